@@ -1,0 +1,40 @@
+"""uavplan planners: the shared world/cost/collision model, the planner interface and registry.
+
+>>> from planners import World, Box, Problem, CostModel, Budget, make
+>>> world = World(bounds=((0, 1000), (0, 1000), (0, 600)), obstacles=[Box.from_footprint(500, 500, 100, 100, 300)])
+>>> problem = Problem(world, start=(50, 500, 50), goal=(950, 500, 50))
+>>> result = make("pso", seed=0).solve(problem, Budget(evaluations=5000))
+>>> result.feasible
+True
+"""
+
+from .base import TRACE_COLUMNS, Budget, Callback, Planner, PlannerBase, PlanResult, PlanStatus, Run
+from .cost import CostModel, breakdown, path_cost, path_costs
+from .problem import Box, MovingBox, Problem, World
+from .registry import PlannerSpec, available, make, register, spec
+
+__all__ = [
+    "World",
+    "Box",
+    "MovingBox",
+    "Problem",
+    "CostModel",
+    "Budget",
+    "PlanResult",
+    "PlanStatus",
+    "Planner",
+    "PlannerBase",
+    "Run",
+    "Callback",
+    "TRACE_COLUMNS",
+    "make",
+    "available",
+    "register",
+    "spec",
+    "PlannerSpec",
+    "path_cost",
+    "path_costs",
+    "breakdown",
+]
+
+__version__ = "0.1.0"

@@ -1,0 +1,260 @@
+"""Exact segment/box collision and the batch cost + violation kernel (the hot path).
+
+Geometry
+--------
+Obstacles are *closed* axis-aligned boxes: touching a face, an edge or a corner is a
+collision. A segment ``p + t (q - p)``, ``t in [0, 1]``, meets a box iff the slab
+intervals ``{t : lo_a <= p_a + t d_a <= hi_a}`` of the three axes and ``[0, 1]``
+have a common point (Kay-Kajiya slabs). Axes with ``d_a == 0`` constrain nothing
+when ``lo_a <= p_a <= hi_a`` and exclude the box otherwise. No sampling.
+
+The slab parameters are computed with IEEE division, which is correctly rounded and
+therefore monotone, so two mathematically equal parameters compare equal: when the
+differences ``lo - p`` and ``hi - p`` are exact (always true for coordinates on a
+common binary grid, e.g. integers or multiples of 1/1024 m), the test never misses a
+real contact; it can at worst report a contact across a gap below one ulp of ``t``.
+The property tests check this against exact rational arithmetic.
+
+Violation
+---------
+0 exactly when the path is feasible, otherwise the sum over segment/box contacts of
+(length of the segment inside the box + :data:`CONTACT_VIOLATION`) plus, for every
+path point, its L1 distance outside the bounds. It is continuous in the waypoints
+except for the small contact step, and grows with how deep a path cuts obstacles.
+
+Speed
+-----
+:func:`evaluate_batch` is compiled with numba. Per segment it first rejects boxes by
+their x-extent (boxes are sorted by ``xmin`` once per problem, so the scan stops at
+the first box starting beyond the segment), then by the full bounding-box overlap,
+and runs the slab test only on the few remaining candidates.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = [
+    "CONTACT_VIOLATION",
+    "segment_box_interval",
+    "segments_hit_boxes",
+    "evaluate_batch",
+    "sort_boxes",
+]
+
+#: Violation added per segment/box contact (metres), so that a grazing contact,
+#: which has zero length inside the box, still counts as infeasible.
+CONTACT_VIOLATION = 1e-3
+
+
+@numba.njit(cache=True, inline="always")
+def _slab(p0, p1, p2, q0, q1, q2, b):  # pragma: no cover - compiled
+    """Clip the segment to box row ``b`` (6,). Returns (t0, t1); empty when t0 > t1."""
+    t0 = 0.0
+    t1 = 1.0
+    for a in range(3):
+        if a == 0:
+            p = p0
+            d = q0 - p0
+        elif a == 1:
+            p = p1
+            d = q1 - p1
+        else:
+            p = p2
+            d = q2 - p2
+        lo = b[a]
+        hi = b[a + 3]
+        if d == 0.0:
+            if p < lo or p > hi:
+                return 1.0, 0.0
+        else:
+            ta = (lo - p) / d
+            tb = (hi - p) / d
+            if ta > tb:
+                ta, tb = tb, ta
+            if ta > t0:
+                t0 = ta
+            if tb < t1:
+                t1 = tb
+            if t0 > t1:
+                return t0, t1
+    return t0, t1
+
+
+@numba.njit(cache=True)
+def _segment_box_interval(p, q, b):  # pragma: no cover - compiled
+    return _slab(p[0], p[1], p[2], q[0], q[1], q[2], b)
+
+
+def segment_box_interval(p: np.ndarray, q: np.ndarray, box: np.ndarray) -> tuple[bool, float, float]:
+    """Exact intersection of the closed segment ``p``-``q`` with a closed box.
+
+    Parameters
+    ----------
+    p, q : array_like, shape (3,)
+        Segment end points.
+    box : array_like, shape (6,)
+        ``xmin, ymin, zmin, xmax, ymax, zmax``.
+
+    Returns
+    -------
+    hit : bool
+        Whether the segment meets the box (touching counts).
+    t0, t1 : float
+        The parameter interval ``[t0, t1]`` of the segment inside the box (when hit).
+    """
+    t0, t1 = _segment_box_interval(
+        np.ascontiguousarray(p, dtype=np.float64),
+        np.ascontiguousarray(q, dtype=np.float64),
+        np.ascontiguousarray(box, dtype=np.float64),
+    )
+    return bool(t0 <= t1), float(t0), float(t1)
+
+
+@numba.njit(cache=True)
+def _hits(p, q, boxes):  # pragma: no cover - compiled
+    n = p.shape[0]
+    m = boxes.shape[0]
+    out = np.zeros((n, m), dtype=np.bool_)
+    for i in range(n):
+        for j in range(m):
+            t0, t1 = _slab(p[i, 0], p[i, 1], p[i, 2], q[i, 0], q[i, 1], q[i, 2], boxes[j])
+            out[i, j] = t0 <= t1
+    return out
+
+
+def segments_hit_boxes(p: np.ndarray, q: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """Which segments meet which boxes.
+
+    Parameters
+    ----------
+    p, q : ndarray, shape (S, 3)
+    boxes : ndarray, shape (M, 6)
+
+    Returns
+    -------
+    ndarray of bool, shape (S, M)
+    """
+    p = np.ascontiguousarray(np.asarray(p, dtype=np.float64).reshape(-1, 3))
+    q = np.ascontiguousarray(np.asarray(q, dtype=np.float64).reshape(-1, 3))
+    b = np.ascontiguousarray(np.asarray(boxes, dtype=np.float64).reshape(-1, 6))
+    return _hits(p, q, b)
+
+
+def sort_boxes(boxes: np.ndarray) -> np.ndarray:
+    """Boxes sorted by ``xmin`` (the order :func:`evaluate_batch` scans fastest)."""
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 6)
+    return np.ascontiguousarray(b[np.argsort(b[:, 0], kind="stable")])
+
+
+@numba.njit(cache=True)
+def _evaluate(paths, boxes, lo, hi, k_c, k_d, costs, viol, raw):  # pragma: no cover - compiled
+    n = paths.shape[0]
+    k = paths.shape[1]
+    m = boxes.shape[0]
+    for i in range(n):
+        c = 0.0
+        v = 0.0
+        for s in range(k):
+            for a in range(3):
+                x = paths[i, s, a]
+                if x < lo[a]:
+                    v += lo[a] - x
+                elif x > hi[a]:
+                    v += x - hi[a]
+                elif x != x:  # NaN
+                    v += math.inf
+        for s in range(k - 1):
+            p0 = paths[i, s, 0]
+            p1 = paths[i, s, 1]
+            p2 = paths[i, s, 2]
+            q0 = paths[i, s + 1, 0]
+            q1 = paths[i, s + 1, 1]
+            q2 = paths[i, s + 1, 2]
+            d0 = q0 - p0
+            d1 = q1 - p1
+            d2 = q2 - p2
+            seg = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            if d2 > 0.0:
+                c += seg + k_c * d2
+            else:
+                c += seg + k_d * d2
+            xlo = min(p0, q0)
+            xhi = max(p0, q0)
+            ylo = min(p1, q1)
+            yhi = max(p1, q1)
+            zlo = min(p2, q2)
+            zhi = max(p2, q2)
+            for j in range(m):
+                if boxes[j, 0] > xhi:
+                    break  # sorted by xmin: no later box can overlap in x
+                if (
+                    boxes[j, 3] < xlo
+                    or boxes[j, 1] > yhi
+                    or boxes[j, 4] < ylo
+                    or boxes[j, 2] > zhi
+                    or boxes[j, 5] < zlo
+                ):
+                    continue
+                t0, t1 = _slab(p0, p1, p2, q0, q1, q2, boxes[j])
+                if t0 <= t1:
+                    v += (t1 - t0) * seg + CONTACT_VIOLATION
+        raw[i] = c
+        viol[i] = v
+        costs[i] = c if v == 0.0 else math.inf
+
+
+def evaluate_batch(
+    paths: np.ndarray,
+    boxes: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    k_c: float,
+    k_d: float,
+    *,
+    presorted: bool = False,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. 1 cost, violation and raw cost of a batch of paths.
+
+    Parameters
+    ----------
+    paths : ndarray, shape (N, K, 3), metres
+    boxes : ndarray, shape (M, 6)
+        Obstacles (already inflated by any clearance).
+    lower, upper : ndarray, shape (3,)
+        World bounds.
+    k_c, k_d : float
+        Eq. 1 gains.
+    presorted : bool
+        Whether ``boxes`` is already sorted by ``xmin`` (:func:`sort_boxes`).
+
+    Returns
+    -------
+    costs : ndarray, shape (N,)
+        Eq. 1 cost, ``inf`` where infeasible.
+    violations : ndarray, shape (N,)
+        0 exactly where feasible (see the module notes).
+    raw_costs : ndarray, shape (N,)
+        Eq. 1 cost regardless of feasibility.
+    """
+    p = np.ascontiguousarray(paths, dtype=np.float64)
+    b = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 6) if presorted else sort_boxes(boxes)
+    n = p.shape[0]
+    costs = np.empty(n)
+    viol = np.empty(n)
+    raw = np.empty(n)
+    _evaluate(
+        p,
+        b,
+        np.ascontiguousarray(lower, dtype=np.float64),
+        np.ascontiguousarray(upper, dtype=np.float64),
+        float(k_c),
+        float(k_d),
+        costs,
+        viol,
+        raw,
+    )
+    return costs, viol, raw
