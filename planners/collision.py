@@ -158,6 +158,7 @@ def _evaluate(paths, boxes, lo, hi, k_c, k_d, costs, viol, raw):  # pragma: no c
     for i in range(n):
         c = 0.0
         v = 0.0
+        bad = False
         for s in range(k):
             for a in range(3):
                 x = paths[i, s, a]
@@ -166,7 +167,12 @@ def _evaluate(paths, boxes, lo, hi, k_c, k_d, costs, viol, raw):  # pragma: no c
                 elif x > hi[a]:
                     v += x - hi[a]
                 elif x != x:  # NaN
-                    v += math.inf
+                    bad = True
+        if bad:
+            raw[i] = math.nan
+            viol[i] = math.inf
+            costs[i] = math.inf
+            continue
         for s in range(k - 1):
             p0 = paths[i, s, 0]
             p1 = paths[i, s, 1]
