@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CostModel", "path_cost", "path_costs", "breakdown"]
+__all__ = ["CostModel", "path_cost", "path_costs", "breakdown", "path_cost_casadi"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -115,3 +115,74 @@ def breakdown(path: np.ndarray, cost_model: CostModel | None = None) -> dict[str
         "descent_credit": cm.k_d * descent,
         "cost": length + cm.k_c * climb - cm.k_d * descent,
     }
+
+
+def path_cost_casadi(path, cost_model: CostModel | None = None, *, abs_dz=None, eps: float = 0.0):
+    """Eq. 1 as a CasADi expression, for the NLP (the symbolic twin of :func:`path_cost`).
+
+    Eq. 1 rewritten with ``max(0, dz) = (dz + |dz|) / 2`` and ``max(0, -dz) = (|dz| - dz) / 2``:
+
+    .. math::
+
+        C = \\sum_k \\lVert \\Delta_k \\rVert + \\frac{k_c + k_d}{2} (z_{goal} - z_{start})
+            + \\frac{k_c - k_d}{2} \\sum_k |dz_k|
+
+    (the ``dz`` terms telescope). The NLP passes slack variables ``a_k`` as ``abs_dz``
+    with the linear constraints ``a_k >= dz_k`` and ``a_k >= -dz_k``: when
+    ``k_c > k_d`` the cost grows with every ``a_k``, so at the optimum ``a_k = |dz_k|``
+    and the expression *equals* Eq. 1 there (a smooth, convex reformulation of the
+    climb/descent split). Without ``abs_dz`` the absolute value is ``sqrt(dz^2 + eps)``
+    (``fabs`` when ``eps == 0``), which is what to use when ``k_c < k_d`` (then Eq. 1
+    is concave in ``dz`` and a slack would be pushed to infinity).
+
+    Parameters
+    ----------
+    path : casadi.SX, casadi.MX, casadi.DM or ndarray, shape (K, 3)
+        Start, waypoints, goal (symbolic or numeric).
+    cost_model : CostModel, optional
+        Defaults to the paper's gains.
+    abs_dz : casadi expression, shape (K - 1,), optional
+        Stand-ins for ``|dz_k|`` (slack variables of the NLP).
+    eps : float
+        Smoothing inside each square root, in m^2: segment length
+        ``sqrt(dx^2 + dy^2 + dz^2 + eps)``. ``eps = 0`` gives Eq. 1 exactly; the NLP
+        uses a tiny ``eps`` so that the gradient exists at zero-length segments.
+
+    Returns
+    -------
+    casadi expression (1 x 1)
+
+    Raises
+    ------
+    ValueError
+        If ``path`` is not (K, 3) with K >= 2, ``abs_dz`` has the wrong length or
+        ``eps`` is negative.
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> float(path_cost_casadi(ca.DM([[0, 0, 0], [3, 4, 0], [3, 4, 10]])))
+    35.0
+    """
+    import casadi as ca
+
+    cm = cost_model or CostModel()
+    if isinstance(path, np.ndarray):
+        path = ca.DM(np.asarray(path, dtype=float))
+    if path.shape[1] != 3 or path.shape[0] < 2:
+        raise ValueError(f"path_cost_casadi: expected a path of shape (K, 3) with K >= 2, got {path.shape}")
+    if not (math.isfinite(float(eps)) and eps >= 0):
+        raise ValueError(f"path_cost_casadi: eps must be a finite number >= 0, got {eps!r}")
+    k = path.shape[0] - 1
+    d = path[1:, :] - path[:-1, :]
+    sq = ca.sum2(d * d)
+    length = ca.sum1(ca.sqrt(sq + eps)) if eps > 0 else ca.sum1(ca.sqrt(sq))
+    dz = d[:, 2]
+    if abs_dz is None:
+        a = ca.sqrt(dz * dz + eps) if eps > 0 else ca.fabs(dz)
+    else:
+        if abs_dz.numel() != k:
+            raise ValueError(f"path_cost_casadi: abs_dz must have {k} entries (one per segment), got {abs_dz.numel()}")
+        a = ca.reshape(abs_dz, k, 1)
+    rise = path[k, 2] - path[0, 2]
+    return length + 0.5 * (cm.k_c + cm.k_d) * rise + 0.5 * (cm.k_c - cm.k_d) * ca.sum1(a)
