@@ -315,12 +315,25 @@ class Problem:
         Eq. 1 gains ``k_c`` (climb) and ``k_d`` (descent).
     clearance : float, metres
         Margin added around every obstacle (e.g. the guidance law's worst deviation).
+    moving : sequence of MovingBox or planners.timed.TimedBox, optional
+        Obstacles moving at constant velocity (and, through
+        :func:`planners.timed.path_tube`, other UAVs' timed paths). When given, a path
+        is taken as flown at constant ``speed`` from ``t_start`` and each segment is
+        tested exactly against where every moving box is while it is flown; the
+        violation of :meth:`evaluate` includes those contacts. Grown by ``clearance``.
+        Empty by default: the problem is then purely static, as before.
+    t_start : float, s
+        Time at which the UAV is at ``start`` (used only with ``moving``).
+    speed : float, m/s, optional
+        Constant flight speed; required when ``moving`` is not empty.
 
     Raises
     ------
     ValueError
         If start or goal is malformed, outside the bounds or inside an (inflated)
-        obstacle, if ``n_waypoints`` is negative, or ``clearance`` is negative.
+        obstacle, if ``n_waypoints`` is negative, or ``clearance`` is negative; if
+        ``moving`` holds something else than moving boxes, or is given without a
+        positive finite ``speed``, or ``t_start`` is not finite.
     """
 
     world: World
@@ -329,6 +342,9 @@ class Problem:
     n_waypoints: int = 5
     cost: CostModel = field(default_factory=CostModel)
     clearance: float = 0.0
+    moving: tuple = ()
+    t_start: float = 0.0
+    speed: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.world, World):
@@ -366,12 +382,36 @@ class Problem:
                     f"Problem.{name} {p.tolist()} is inside obstacle {j} "
                     f"{self.world.obstacles[j].as_array().tolist()} (clearance {self.clearance} m)"
                 )
+        # time-aware model (optional): moving boxes and other UAVs' timed paths
+        _finite("Problem.t_start", self.t_start)
+        object.__setattr__(self, "t_start", float(self.t_start))
+        if self.speed is not None:
+            _finite("Problem.speed", self.speed)
+            if self.speed <= 0:
+                raise ValueError(f"Problem.speed: must be > 0, got {self.speed}")
+            object.__setattr__(self, "speed", float(self.speed))
+        moving = tuple(self.moving)
+        object.__setattr__(self, "moving", moving)
+        if moving:
+            if self.speed is None:
+                raise ValueError("Problem.speed: required (m/s) when moving obstacles are given")
+            from .timed import timed_box_array
+
+            tb = timed_box_array(moving, self.clearance)
+            tb.setflags(write=False)
+            object.__setattr__(self, "_timed", tb)
 
     # -- geometry ------------------------------------------------------------------
     @property
     def inflated_boxes(self) -> np.ndarray:
         """Obstacles grown by ``clearance``, read-only, shape (M, 6)."""
         return self._inflated  # type: ignore[attr-defined]
+
+    @property
+    def timed_boxes(self) -> np.ndarray:
+        """Moving obstacles as timed boxes grown by ``clearance``, read-only, shape (M, 12)
+        (:data:`planners.timed.TIMED_COLUMNS`); empty without ``moving``."""
+        return getattr(self, "_timed", np.zeros((0, 12)))
 
     @property
     def dim(self) -> int:
@@ -437,6 +477,9 @@ class Problem:
             arr = arr[None]
         if arr.ndim != 3 or arr.shape[2] != 3 or arr.shape[1] < 2:
             raise ValueError(f"Problem.evaluate: expected paths of shape (N, K, 3) with K >= 2, got {arr.shape}")
+        if self.moving:
+            costs, viol, _ = self.evaluate_full(arr)
+            return costs, viol
         costs, viol, _ = evaluate_batch(
             arr, self._sorted, self.world.lower, self.world.upper, self.cost.k_c, self.cost.k_d, presorted=True
         )
@@ -455,9 +498,15 @@ class Problem:
         arr = np.asarray(paths, dtype=float)
         if arr.ndim == 2:
             arr = arr[None]
-        return evaluate_batch(
+        costs, viol, raw = evaluate_batch(
             arr, self._sorted, self.world.lower, self.world.upper, self.cost.k_c, self.cost.k_d, presorted=True
         )
+        if self.moving:
+            from .timed import timed_violations
+
+            viol = viol + timed_violations(arr, self._timed, speed=self.speed, t_start=self.t_start)
+            costs = np.where(viol == 0.0, raw, np.inf)
+        return costs, viol, raw
 
     def is_feasible(self, path: np.ndarray) -> bool:
         """Exact feasibility of one path, shape (K, 3)."""
