@@ -1,0 +1,856 @@
+"""The comparison harness: problems x planners x budgets x repetitions as tasks, run on
+local worker processes or a Dask cluster, each finished run stored as it arrives.
+
+The pieces, in data-flow order:
+
+* :class:`ProblemSpec`: one UAV's start and goal in one scenario, carried as the exact
+  scenario TOML text so that any worker (a local process or a Dask worker on another
+  machine) rebuilds the identical :class:`planners.Problem`.
+* :class:`ExperimentConfig`: the sweep as data (problems, planners, budgets,
+  repetitions, root seed); :func:`build_tasks` expands it into :class:`Task` values.
+* :func:`task_seed`: each task's planner seed, from ``numpy.random.SeedSequence`` with
+  the root seed as entropy and stable ids of (problem, planner, budget index,
+  repetition) as spawn key, so the same arguments give the same seeds on any executor.
+* :func:`run_task`: the plain function a worker runs: one planner run, returned as a row
+  (an exception inside the planner becomes a row with status ``"error"``).
+* :class:`LocalExecutor` (``concurrent.futures.ProcessPoolExecutor``, ``spawn``
+  context, one run at a time per worker process) and :class:`DaskExecutor`
+  (``distributed.Client``; a ``LocalCluster`` with one thread per worker process when
+  no scheduler address is given). Scheduling, retries and worker loss are Dask's.
+* :func:`run_sweep`: skip the tasks already in the store, run the others, insert each
+  row in the store as it finishes (one transaction per row), show a progress bar.
+
+A wall-clock budget is fair only when a run has a core to itself: by default there are
+as many workers as cores and each worker runs one planner at a time; the sweep records
+workers, cores and machine in the store.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import hashlib
+import json
+import math
+import multiprocessing
+import os
+import platform
+import socket
+import subprocess
+import sys
+import time
+import tomllib
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
+
+import numpy as np
+
+__all__ = [
+    "ProblemSpec",
+    "Task",
+    "ExperimentConfig",
+    "SweepSummary",
+    "LocalExecutor",
+    "DaskExecutor",
+    "DEFAULT_PLANNERS",
+    "BUDGET_KINDS",
+    "default_planners",
+    "paper_problems",
+    "file_problems",
+    "make_problems",
+    "task_seed",
+    "build_tasks",
+    "run_task",
+    "run_sweep",
+    "sweep_metadata",
+    "git_commit",
+    "make_executor",
+]
+
+#: The default planner list of ``compare`` and ``report``, in this order, restricted at
+#: run time to the planners that are registered.
+DEFAULT_PLANNERS = (
+    "pso-paper",
+    "pso",
+    "de",
+    "nlp",
+    "pso+nlp",
+    "ompl:InformedRRTstar",
+    "ompl:BITstar",
+    "ompl:RRTstar",
+    "ompl:PRMstar",
+)
+
+#: Budget kinds: wall-clock seconds or path evaluations.
+BUDGET_KINDS = ("seconds", "evaluations")
+
+
+def default_planners() -> list[str]:
+    """Every planner of :data:`DEFAULT_PLANNERS` that is registered now, in that order."""
+    from planners import available
+
+    have = set(available())
+    return [p for p in DEFAULT_PLANNERS if p in have]
+
+
+# ----------------------------------------------------------------------------------------
+# problems
+
+
+@dataclass(frozen=True)
+class ProblemSpec:
+    """One UAV's planning problem in one scenario, as portable data.
+
+    Parameters
+    ----------
+    problem_id : str
+        Such as ``"paper-s0-u3"`` or ``"corridor-u0"``.
+    scenario : str
+        ``"paper"`` or the scenario file path as given.
+    scenario_seed : int or None
+        Seed of a generated scenario.
+    uav : int
+        0-based UAV index.
+    scenario_toml : str
+        The complete scenario as TOML (:func:`experiments.scenarios.to_toml`); workers
+        rebuild the problem from it, so no file needs to exist on a worker.
+    """
+
+    problem_id: str
+    scenario: str
+    scenario_seed: int | None
+    uav: int
+    scenario_toml: str
+
+    @property
+    def digest(self) -> str:
+        """First 12 hex digits of the SHA-256 of the scenario text (part of the task key)."""
+        return hashlib.sha256(self.scenario_toml.encode("utf-8")).hexdigest()[:12]
+
+    def build(self):
+        """The :class:`planners.Problem` (static obstacles, the scenario's waypoints, cost, clearance)."""
+        from .scenarios import from_dict
+
+        sc = from_dict(tomllib.loads(self.scenario_toml), source=self.scenario)
+        return sc.problem(self.uav)
+
+    def record(self) -> dict[str, Any]:
+        """The row of the store's ``problems`` table."""
+        return {
+            "problem": self.problem_id,
+            "scenario_digest": self.digest,
+            "scenario": self.scenario,
+            "scenario_seed": self.scenario_seed,
+            "uav": self.uav,
+            "scenario_toml": self.scenario_toml,
+        }
+
+
+def paper_problems(seeds: Iterable[int]) -> list[ProblemSpec]:
+    """The paper scenario's problems at each scenario seed (5 UAVs each).
+
+    Parameters
+    ----------
+    seeds : iterable of int
+        Scenario seeds (>= 0).
+
+    Returns
+    -------
+    list of ProblemSpec
+        ``paper-s{seed}-u{uav}`` for every seed and UAV.
+    """
+    from .scenarios import paper, to_toml
+
+    out = []
+    for s in seeds:
+        sc = paper(int(s))
+        text = to_toml(sc)
+        out += [ProblemSpec(f"paper-s{int(s)}-u{u}", "paper", int(s), u, text) for u in range(len(sc.uavs))]
+    return out
+
+
+def file_problems(path: str | os.PathLike[str]) -> list[ProblemSpec]:
+    """One problem per ``[[uav]]`` of a scenario file (ids ``{stem}-u{uav}``).
+
+    Raises
+    ------
+    ValueError
+        If the file is missing or invalid (:class:`experiments.scenarios.ScenarioError`).
+    """
+    from .scenarios import load, to_toml
+
+    sc = load(path)
+    text = to_toml(sc)
+    stem = Path(path).stem
+    return [ProblemSpec(f"{stem}-u{u}", str(path), sc.seed, u, text) for u in range(len(sc.uavs))]
+
+
+def make_problems(scenarios: Sequence[str], scenario_seeds: Sequence[int] = (0, 1, 2, 3)) -> list[ProblemSpec]:
+    """Problems of ``scenarios`` (``"paper"`` at ``scenario_seeds``, or TOML files).
+
+    Parameters
+    ----------
+    scenarios : sequence of str
+        ``"paper"`` and/or scenario file paths.
+    scenario_seeds : sequence of int
+        Seeds for ``"paper"``.
+
+    Returns
+    -------
+    list of ProblemSpec
+
+    Raises
+    ------
+    ValueError
+        On an empty list, a missing or invalid file, or two problems with one id (two
+        files with the same stem).
+    """
+    if not scenarios:
+        raise ValueError("--scenarios: give at least one scenario ('paper' or a TOML file)")
+    from .scenarios import BUILTIN_NAMES
+
+    out: list[ProblemSpec] = []
+    for s in scenarios:
+        if s in BUILTIN_NAMES and not Path(s).exists():
+            out += paper_problems(scenario_seeds)
+        else:
+            out += file_problems(s)
+    seen: dict[str, str] = {}
+    for p in out:
+        if p.problem_id in seen:
+            raise ValueError(
+                f"--scenarios: problem id {p.problem_id!r} occurs twice ({seen[p.problem_id]} and {p.scenario}); "
+                "give scenario files distinct names"
+            )
+        seen[p.problem_id] = p.scenario
+    return out
+
+
+# ----------------------------------------------------------------------------------------
+# tasks and seeds
+
+
+def _word(text: str) -> int:
+    """A stable 32-bit integer id of ``text`` (SHA-256; never Python's salted ``hash``)."""
+    return int.from_bytes(hashlib.sha256(text.encode("utf-8")).digest()[:4], "little")
+
+
+def task_seed(root_seed: int, problem_id: str, planner: str, budget_index: int, repetition: int) -> int:
+    """The planner seed of one task.
+
+    ``SeedSequence(root_seed, spawn_key=(id(problem), id(planner), budget_index,
+    repetition))``, the child :meth:`numpy.random.SeedSequence.spawn` would make with
+    that spawn key, hashed to one 32-bit integer. Independent of the order of tasks and
+    of the executor.
+
+    Parameters
+    ----------
+    root_seed : int
+        ``--root-seed`` (>= 0).
+    problem_id, planner : str
+    budget_index, repetition : int
+
+    Returns
+    -------
+    int
+        In ``[0, 2**32)``.
+    """
+    ss = np.random.SeedSequence(
+        int(root_seed), spawn_key=(_word(problem_id), _word(planner), int(budget_index), int(repetition))
+    )
+    return int(ss.generate_state(1, dtype=np.uint32)[0])
+
+
+def _params_json(params: Mapping[str, Any]) -> str:
+    return json.dumps(dict(params), sort_keys=True, default=str)
+
+
+@dataclass(frozen=True)
+class Task:
+    """One planner run: (problem, planner, budget, repetition).
+
+    Attributes
+    ----------
+    problem : ProblemSpec
+    planner : str
+        Registry name.
+    params : str
+        Planner parameters as sorted JSON (the registered defaults plus overrides).
+    budget_kind : {"seconds", "evaluations"}
+    budget : float
+        Seconds, or an evaluation count.
+    budget_index : int
+        Position of the budget in the sweep's budget list.
+    repetition : int
+    root_seed : int
+    seed : int
+        The planner seed (:func:`task_seed`).
+    overrides : str
+        The parameters passed to ``make`` as JSON (``params`` minus registered defaults).
+    """
+
+    problem: ProblemSpec
+    planner: str
+    params: str
+    budget_kind: str
+    budget: float
+    budget_index: int
+    repetition: int
+    root_seed: int
+    seed: int
+    overrides: str = "{}"
+
+    @property
+    def key(self) -> str:
+        """The task key: problem (id and scenario digest), planner, parameters, budget,
+        repetition and root seed as one JSON string (the store's primary key)."""
+        b = int(self.budget) if self.budget_kind == "evaluations" else float(self.budget)
+        return json.dumps(
+            [self.problem.problem_id, self.problem.digest, self.planner, self.params, self.budget_kind, b,
+             self.repetition, self.root_seed],
+            separators=(",", ":"),
+        )
+
+    def make_budget(self):
+        """The :class:`planners.Budget` of this task."""
+        from planners import Budget
+
+        if self.budget_kind == "seconds":
+            return Budget(seconds=float(self.budget))
+        return Budget(evaluations=int(self.budget))
+
+    def describe(self) -> dict[str, Any]:
+        """The identifying columns of the task's row."""
+        return {
+            "key": self.key,
+            "problem": self.problem.problem_id,
+            "scenario": self.problem.scenario,
+            "scenario_seed": self.problem.scenario_seed,
+            "scenario_digest": self.problem.digest,
+            "uav": self.problem.uav,
+            "planner": self.planner,
+            "params": self.params,
+            "budget_kind": self.budget_kind,
+            "budget": float(self.budget),
+            "budget_index": self.budget_index,
+            "repetition": self.repetition,
+            "root_seed": self.root_seed,
+            "seed": self.seed,
+        }
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """A sweep as data (after OMPL's ``Benchmark::Request``).
+
+    Parameters
+    ----------
+    problems : tuple of ProblemSpec
+    planners : tuple of str
+    budgets : tuple of float
+        Seconds or evaluation counts (all > 0).
+    budget_kind : {"seconds", "evaluations"}
+    repetitions : int
+        Runs per (problem, planner, budget) for stochastic planners; planners that
+        declare ``stochastic = False`` run once (their seed does not matter).
+    root_seed : int
+    params : Mapping[str, Mapping]
+        Per-planner parameter overrides passed to ``planners.make``.
+
+    Raises
+    ------
+    ValueError
+        On an empty list, a non-positive budget, an unknown budget kind, a negative
+        root seed or fewer than one repetition.
+    """
+
+    problems: tuple[ProblemSpec, ...]
+    planners: tuple[str, ...]
+    budgets: tuple[float, ...]
+    budget_kind: str = "seconds"
+    repetitions: int = 1
+    root_seed: int = 0
+    params: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "problems", tuple(self.problems))
+        object.__setattr__(self, "planners", tuple(self.planners))
+        object.__setattr__(self, "budgets", tuple(self.budgets))
+        if not self.problems:
+            raise ValueError("ExperimentConfig: no problems")
+        if not self.planners:
+            raise ValueError("ExperimentConfig: no planners")
+        if len(set(self.planners)) != len(self.planners):
+            raise ValueError(f"--planners: a planner is listed twice: {', '.join(self.planners)}")
+        if not self.budgets:
+            raise ValueError("ExperimentConfig: no budgets")
+        if self.budget_kind not in BUDGET_KINDS:
+            raise ValueError(f"budget kind must be one of {BUDGET_KINDS}, got {self.budget_kind!r}")
+        for b in self.budgets:
+            if isinstance(b, bool) or not isinstance(b, (int, float, np.integer, np.floating)) or not math.isfinite(b) or b <= 0:
+                flag = "--budgets" if self.budget_kind == "seconds" else "--evaluation-budgets"
+                raise ValueError(f"{flag}: every budget must be a finite number > 0, got {b!r}")
+            if self.budget_kind == "evaluations" and float(b) != int(b):
+                raise ValueError(f"--evaluation-budgets: budgets must be integers, got {b!r}")
+        if isinstance(self.repetitions, bool) or not isinstance(self.repetitions, (int, np.integer)) or self.repetitions < 1:
+            raise ValueError(f"--seeds: must be an integer >= 1, got {self.repetitions!r}")
+        if isinstance(self.root_seed, bool) or not isinstance(self.root_seed, (int, np.integer)) or self.root_seed < 0:
+            raise ValueError(f"--root-seed: must be an integer >= 0, got {self.root_seed!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly summary (recorded with the sweep)."""
+        return {
+            "problems": [p.problem_id for p in self.problems],
+            "planners": list(self.planners),
+            "budget_kind": self.budget_kind,
+            "budgets": list(self.budgets),
+            "repetitions": self.repetitions,
+            "root_seed": self.root_seed,
+            "params": {k: dict(v) for k, v in self.params.items()},
+        }
+
+
+def _resolved_params(planner: str, overrides: Mapping[str, Any]) -> tuple[str, bool]:
+    """(parameters as JSON: registered defaults plus overrides, stochastic flag)."""
+    from planners import make, spec
+
+    s = spec(planner)
+    params = {**dict(s.defaults), **dict(overrides)}
+    obj = make(planner, seed=0, **dict(overrides))
+    return _params_json(params), bool(getattr(obj, "stochastic", True))
+
+
+def build_tasks(config: ExperimentConfig) -> list[Task]:
+    """Every task of ``config`` in a fixed order (problem, planner, budget, repetition).
+
+    Raises
+    ------
+    ValueError
+        If a planner is unknown or cannot be created with its parameters.
+    """
+    tasks: list[Task] = []
+    info = {}
+    for planner in config.planners:
+        overrides = dict(config.params.get(planner, {}))
+        info[planner] = (*_resolved_params(planner, overrides), _params_json(overrides))
+    for prob in config.problems:
+        for planner in config.planners:
+            params, stochastic, overrides = info[planner]
+            reps = config.repetitions if stochastic else 1
+            for bi, b in enumerate(config.budgets):
+                value = float(int(b)) if config.budget_kind == "evaluations" else float(b)
+                for rep in range(reps):
+                    seed = task_seed(config.root_seed, prob.problem_id, planner, bi, rep)
+                    tasks.append(
+                        Task(prob, planner, params, config.budget_kind, value, bi, rep, config.root_seed, seed, overrides)
+                    )
+    return tasks
+
+
+def _json_float(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def run_task(task: Task) -> dict[str, Any]:
+    """Run one task (in a worker) and return its row.
+
+    Parameters
+    ----------
+    task : Task
+
+    Returns
+    -------
+    dict
+        The identifying columns of :meth:`Task.describe` plus status, message,
+        feasible, cost, violation, evaluations, iterations, wall_s,
+        time_to_first_feasible_s, evaluations_to_first_feasible, host, path and trace
+        (JSON text). A planner that raises gives status ``"error"`` and the exception
+        in ``message``, never an exception here.
+    """
+    row = task.describe()
+    row["host"] = socket.gethostname()
+    try:
+        from planners import make
+
+        problem = task.problem.build()
+        planner = make(task.planner, seed=task.seed, **json.loads(task.overrides))
+        result = planner.solve(problem, task.make_budget())
+    except Exception as exc:  # recorded as a failed run, the sweep goes on
+        tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
+        row.update(
+            status="error",
+            message=tb[:2000],
+            feasible=False,
+            cost=math.inf,
+            violation=None,
+            evaluations=None,
+            iterations=None,
+            wall_s=None,
+            time_to_first_feasible_s=None,
+            evaluations_to_first_feasible=None,
+            path=None,
+            trace=None,
+        )
+        return row
+    row.update(
+        status=result.status.value,
+        message=result.message,
+        feasible=bool(result.feasible),
+        cost=float(result.cost),
+        violation=float(result.violation),
+        evaluations=int(result.evaluations),
+        iterations=int(result.iterations),
+        wall_s=float(result.wall_s),
+        time_to_first_feasible_s=_json_float(result.time_to_first_feasible),
+        evaluations_to_first_feasible=_json_float(result.evaluations_to_first_feasible),
+        path=json.dumps(np.asarray(result.path, dtype=float).tolist()),
+        trace=json.dumps([[_json_float(v) for v in r] for r in np.asarray(result.trace, dtype=float).tolist()]),
+    )
+    return row
+
+
+def _error_row(task: Task, message: str) -> dict[str, Any]:
+    row = task.describe()
+    row.update(status="error", message=message[:2000], feasible=False, cost=math.inf, host=None)
+    return row
+
+
+# ----------------------------------------------------------------------------------------
+# executors
+
+
+class LocalExecutor:
+    """Worker processes on this machine (``ProcessPoolExecutor``, ``spawn`` context).
+
+    Parameters
+    ----------
+    workers : int, optional
+        Worker processes (default: the number of cores). Each runs one task at a time.
+
+    Notes
+    -----
+    At most ``4 * workers`` tasks are in flight, so memory does not grow with the
+    sweep. A worker that dies (e.g. a segfault in a native library) breaks the pool:
+    the pool is restarted and the tasks in flight are retried once; a task that breaks
+    the pool again is recorded as an error row.
+    """
+
+    name = "local"
+
+    def __init__(self, workers: int | None = None) -> None:
+        n = (os.cpu_count() or 1) if workers is None else workers
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ValueError(f"--workers: must be an integer >= 1, got {workers!r}")
+        self.workers = n
+        self.scheduler = None
+        self._pool: cf.ProcessPoolExecutor | None = None
+
+    def _new_pool(self) -> cf.ProcessPoolExecutor:
+        return cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"))
+
+    def describe(self) -> dict[str, Any]:
+        """``executor``, ``workers`` and ``scheduler`` for the sweep record."""
+        return {"executor": self.name, "workers": self.workers, "scheduler": None}
+
+    def map_unordered(self, fn: Callable[[Task], dict], tasks: Sequence[Task]) -> Iterator[tuple[Task, dict]]:
+        """Run ``fn`` on every task, yielding ``(task, row)`` as each finishes."""
+        pending = list(reversed(tasks))
+        window = 4 * self.workers
+        retried: set[str] = set()
+        while pending:
+            self._pool = self._new_pool()
+            broken: list[Task] = []
+            inflight: dict[cf.Future, Task] = {}
+            try:
+                while pending or inflight:
+                    while pending and len(inflight) < window and not broken:
+                        t = pending.pop()
+                        inflight[self._pool.submit(fn, t)] = t
+                    if not inflight:
+                        break
+                    done, _ = cf.wait(inflight, return_when=cf.FIRST_COMPLETED)
+                    for fut in done:
+                        t = inflight.pop(fut)
+                        try:
+                            yield t, fut.result()
+                        except cf.process.BrokenProcessPool:
+                            broken.append(t)
+                        except Exception as exc:  # pickling errors and the like
+                            yield t, _error_row(t, f"{type(exc).__name__}: {exc}")
+            finally:
+                self.close()
+            for t in broken:
+                if t.key in retried:
+                    yield t, _error_row(t, "worker process died (twice) while running this task")
+                else:
+                    retried.add(t.key)
+                    pending.append(t)
+
+    def close(self) -> None:
+        """Shut the pool down, cancelling tasks not yet started."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
+
+
+class DaskExecutor:
+    """Tasks on a Dask distributed cluster.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Worker processes of the ``LocalCluster`` started when no scheduler is given
+        (default: the number of cores), one thread each.
+    scheduler : str, optional
+        Address of an existing scheduler, ``tcp://HOST:PORT``. Its workers must have
+        this package installed; for wall-clock budgets they should run one thread each
+        (``dask worker --nthreads 1``).
+    host : str
+        Interface of the ``LocalCluster`` (loopback by default).
+
+    Raises
+    ------
+    ValueError
+        If ``distributed`` is not installed (extra ``uavplan[dask]``) or the scheduler
+        cannot be reached.
+
+    Notes
+    -----
+    Tasks are submitted as plain functions (``client.submit(run_task, task)``) with a
+    key derived from the task key, at most ``4 * nthreads`` at a time, and collected with
+    ``distributed.as_completed``; scheduling, retries and worker loss are Dask's. A
+    task whose workers keep dying (``KilledWorker``) is recorded as an error row.
+    """
+
+    name = "dask"
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None, *, host: str = "127.0.0.1") -> None:
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError as exc:  # pragma: no cover - depends on the environment
+            raise ValueError("--executor dask: the 'distributed' package is not installed (pip install 'uavplan[dask]')") from exc
+        n = (os.cpu_count() or 1) if workers is None else workers
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ValueError(f"--workers: must be an integer >= 1, got {workers!r}")
+        self.cluster = None
+        self.scheduler = scheduler
+        try:
+            if scheduler:
+                self.client = Client(scheduler, timeout="20s")
+            else:
+                self.cluster = LocalCluster(
+                    n_workers=n, threads_per_worker=1, processes=True, host=host, dashboard_address=None
+                )
+                self.client = Client(self.cluster)
+        except (OSError, TimeoutError) as exc:
+            if self.cluster is not None:
+                self.cluster.close()
+            raise ValueError(f"--scheduler {scheduler}: cannot connect to the Dask scheduler ({exc})") from exc
+        self.scheduler = self.client.scheduler.address
+        threads = self.client.nthreads()
+        self.threads_per_worker = sorted(set(threads.values()))
+        self.workers = int(sum(threads.values())) or n
+
+    def describe(self) -> dict[str, Any]:
+        """``executor``, ``workers`` (total worker threads) and ``scheduler`` for the sweep record."""
+        return {"executor": self.name, "workers": self.workers, "scheduler": self.scheduler}
+
+    def map_unordered(self, fn: Callable[[Task], dict], tasks: Sequence[Task]) -> Iterator[tuple[Task, dict]]:
+        """Run ``fn`` on every task on the cluster, yielding ``(task, row)`` as each finishes."""
+        from distributed import as_completed
+
+        pending = list(reversed(tasks))
+        window = 4 * max(1, self.workers)
+        by_key: dict[str, Task] = {}
+
+        def submit(t: Task):
+            k = "uavplan-" + hashlib.sha256(t.key.encode()).hexdigest()[:24]
+            by_key[k] = t
+            return self.client.submit(fn, t, key=k, pure=False)
+
+        first = [submit(pending.pop()) for _ in range(min(window, len(pending)))]
+        ac = as_completed(first)
+        for fut in ac:
+            t = by_key.pop(fut.key)
+            try:
+                row = fut.result()
+            except Exception as exc:  # KilledWorker and the like
+                row = _error_row(t, f"{type(exc).__name__}: {exc}")
+            fut.release()
+            yield t, row
+            if pending:
+                ac.add(submit(pending.pop()))
+
+    def close(self) -> None:
+        """Close the client and the cluster started for the run."""
+        try:
+            self.client.close()
+        finally:
+            if self.cluster is not None:
+                self.cluster.close()
+                self.cluster = None
+
+
+def make_executor(kind: str, *, workers: int | None = None, scheduler: str | None = None):
+    """An executor by name: ``"local"`` or ``"dask"``.
+
+    Raises
+    ------
+    ValueError
+        On an unknown kind, or ``scheduler`` with the local executor.
+    """
+    if kind == "local":
+        if scheduler:
+            raise ValueError("--scheduler: only with --executor dask")
+        return LocalExecutor(workers)
+    if kind == "dask":
+        return DaskExecutor(workers, scheduler)
+    raise ValueError(f"--executor: expected 'local' or 'dask', got {kind!r}")
+
+
+# ----------------------------------------------------------------------------------------
+# sweeps
+
+
+def git_commit(path: str | os.PathLike[str] | None = None) -> str | None:
+    """``git rev-parse HEAD`` of the repository holding ``path`` (this package by default),
+    with ``-dirty`` appended when tracked files under it are modified; None without git."""
+    where = Path(path) if path is not None else Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True, timeout=10, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=where, capture_output=True, text=True, timeout=20
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head + ("-dirty" if dirty else "") if head else None
+
+
+def _versions() -> dict[str, str]:
+    import importlib.metadata as md
+
+    out = {"python": platform.python_version()}
+    for dist in ("uavplan", "numpy", "scipy", "numba", "pandas", "matplotlib", "casadi", "control", "ompl", "distributed"):
+        try:
+            out[dist] = md.version(dist)
+        except md.PackageNotFoundError:
+            continue
+    return out
+
+
+def sweep_metadata(executor: Any, *, command: str = "", config: ExperimentConfig | None = None) -> dict[str, Any]:
+    """What the store records about a sweep: versions, git commit, machine, cores, workers,
+    executor, command line, configuration."""
+    versions = _versions()
+    info = {
+        "package_version": versions.get("uavplan", "unknown"),
+        "git_commit": git_commit(),
+        "machine": f"{platform.platform()}; {platform.processor() or platform.machine()}",
+        "hostname": socket.gethostname(),
+        "python": platform.python_version(),
+        "cores": os.cpu_count(),
+        "command": command,
+        "versions": versions,
+    }
+    info.update(executor.describe())
+    if config is not None:
+        info["config"] = config.to_dict()
+    return info
+
+
+@dataclass(frozen=True)
+class SweepSummary:
+    """What :func:`run_sweep` did.
+
+    Attributes
+    ----------
+    sweep_id : int
+    n_tasks : int
+        Tasks of the configuration.
+    n_skipped : int
+        Already in the store before this sweep.
+    n_run : int
+        Run (and stored) now.
+    n_failed : int
+        Of those, rows with status ``"error"``.
+    wall_s : float
+    keys : tuple of str
+        Every task key of the configuration.
+    """
+
+    sweep_id: int
+    n_tasks: int
+    n_skipped: int
+    n_run: int
+    n_failed: int
+    wall_s: float
+    keys: tuple[str, ...]
+
+
+def run_sweep(
+    config: ExperimentConfig,
+    store: Any,
+    executor: Any,
+    *,
+    command: str = "",
+    progress: bool | None = None,
+    retry_errors: bool = False,
+    desc: str = "compare",
+) -> SweepSummary:
+    """Run every task of ``config`` not yet in ``store`` on ``executor``.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+    store : experiments.store.ResultsStore
+        Rows are inserted one transaction each as tasks finish.
+    executor : LocalExecutor or DaskExecutor
+    command : str
+        Command line recorded with the sweep.
+    progress : bool or None
+        Show a progress bar (tasks done, failures, time left) on standard error;
+        None (default) shows it only when standard error is a terminal.
+    retry_errors : bool
+        Run again the tasks whose stored row has status ``"error"``.
+    desc : str
+        Label of the progress bar.
+
+    Returns
+    -------
+    SweepSummary
+    """
+    from tqdm import tqdm
+
+    tasks = build_tasks(config)
+    keys = tuple(t.key for t in tasks)
+    store.add_problems(p.record() for p in config.problems)
+    if retry_errors:
+        frame = store.frame(keys)
+        store.delete(frame.loc[frame["status"] == "error", "key"])
+    done = store.done_keys()
+    todo = [t for t in tasks if t.key not in done]
+    info = sweep_metadata(executor, command=command, config=config)
+    info.update(n_tasks=len(tasks), n_skipped=len(tasks) - len(todo))
+    sweep_id = store.start_sweep(info)
+    t0 = time.perf_counter()
+    n_run = n_failed = 0
+    disable = None if progress is None else not progress
+    if progress is None and not sys.stderr.isatty():
+        disable = True
+    bar = tqdm(total=len(todo), desc=desc, unit="run", disable=disable, file=sys.stderr, dynamic_ncols=True)
+    bar.set_postfix(failed=0, refresh=False)
+    try:
+        for _task, row in executor.map_unordered(run_task, todo):
+            store.insert(row, sweep_id=sweep_id)
+            n_run += 1
+            if row.get("status") == "error":
+                n_failed += 1
+                bar.set_postfix(failed=n_failed, refresh=False)
+            bar.update(1)
+    finally:
+        bar.close()
+        store.finish_sweep(sweep_id, wall_s=time.perf_counter() - t0, n_run=n_run, n_failed=n_failed)
+    return SweepSummary(sweep_id, len(tasks), len(tasks) - len(todo), n_run, n_failed, time.perf_counter() - t0, keys)
