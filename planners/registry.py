@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.metadata
+import importlib.util
 import re
 import threading
 from dataclasses import dataclass, field
@@ -32,6 +33,16 @@ BUILTIN: Mapping[str, tuple[str, Mapping[str, Any]]] = MappingProxyType(
     {
         "pso": ("planners.pso:PSOPlanner", {}),
         "pso-paper": ("planners.pso:PSOPlanner", {"variant": "paper"}),
+        "de": ("planners.de:DEPlanner", {}),
+        # OMPL adapters, listed only where the optional extra is installed (uavplan[ompl])
+        **(
+            {
+                f"ompl:{algorithm}": ("planners.ompl_adapter:OMPLPlanner", {"algorithm": algorithm})
+                for algorithm in ("RRTstar", "InformedRRTstar", "BITstar", "PRMstar")
+            }
+            if importlib.util.find_spec("ompl") is not None
+            else {}
+        ),
     }
 )
 
@@ -153,6 +164,8 @@ def spec(name: str) -> PlannerSpec:
     specs = _REGISTRY.specs()
     if name in specs:
         return specs[name]
+    if isinstance(name, str) and name.startswith("ompl:") and importlib.util.find_spec("ompl") is None:
+        raise ValueError("ompl extra not installed: pip install 'uavplan[ompl]'")
     raise ValueError(f"unknown planner {name!r}; available: {', '.join(available())}")
 
 
