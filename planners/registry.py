@@ -33,6 +33,7 @@ BUILTIN: Mapping[str, tuple[str, Mapping[str, Any]]] = MappingProxyType(
     {
         "pso": ("planners.pso:PSOPlanner", {}),
         "pso-paper": ("planners.pso:PSOPlanner", {"variant": "paper"}),
+        "nlp": ("planners.nlp:NLPPlanner", {}),
         "de": ("planners.de:DEPlanner", {}),
         # OMPL adapters, listed only where the optional extra is installed (uavplan[ompl])
         **(

@@ -1,0 +1,335 @@
+"""Linearization of the closed loop (Eq. 4 model + pursuit/LOS law) with python-control.
+
+The closed loop as a time-invariant system
+------------------------------------------
+:func:`closed_loop_system` wraps model plus law as a ``control.nlsys`` with the five
+model states, two inputs ``r_h, r_v`` and two outputs ``e_h, e_v``:
+
+* the inputs shift the segment ``A -> B`` sideways by ``r_h`` along its horizontal
+  normal and by ``r_v`` along its vertical normal (:mod:`guidance.law`), so a step in
+  ``r_h`` is a 1 m jump of the path to the left and the step response is the
+  classic "how fast does the UAV get back onto a path that moved" test;
+* the outputs are the UAV's horizontal and vertical deviation from the *nominal*
+  segment.
+
+The law depends on the state only through the deviations from the segment
+(``e_h, e_v``), the heading and pitch, and the line of sight to ``B``. With ``B``
+far ahead (distance ``D`` from the operating point) the line-of-sight angles are
+``atan(-e / D)`` to first order, so the pursuit terms add a small stiffness
+``K / D`` to the LOS stiffness ``R``: steady flight along the segment is a
+(relative) equilibrium. The along-track coordinate does not enter the law to first
+order, so the linearization has one zero eigenvalue (the along-track drift, not
+a guidance mode) and the other four split into two decoupled channels::
+
+    horizontal:  e_h'' = a_h = -(K1 / (V cos theta_s)) e_h' - (K1 / D_h + R1) e_h
+    vertical:    e_v'' = a_v = -(K2 / V) e_v'            - (K2 / D  + R2) e_v
+
+(``D_h`` the horizontal distance to ``B``). So the damping term is fixed by the
+pursuit gain and the speed (``zeta omega_n = K / (2 V)``), the stiffness by the LOS
+gain: K sets the settling time, R the damping ratio.
+
+:func:`operating_point` finds the equilibrium with ``control.find_operating_point``
+(inputs fixed, one coordinate fixed at ``D`` before ``B``, on the line, heading and
+pitch rates zero); :func:`analyze` linearizes with ``control.linearize``, transforms the
+state to ``[along, e_h, psi, e_v, theta]`` and reads each 2x2 channel's poles,
+damping ratio and natural frequency (``control.damp``) and the settling time
+(``control.step_info``, 2 % band), and sets beside it the settling time measured on
+the nonlinear simulation (:class:`guidance.follow.PathFollower`, RK4, zero-order
+hold) from a small offset ``e0`` of the path.
+
+Where linear and nonlinear settling times differ: the pursuit stiffness ``K / D``
+grows as the UAV approaches ``B`` (a few per cent over a settling time with
+``D = 2000 m``), the control is held for ``dt`` (a delay of ``dt / 2``), and the 2 %
+band makes the settling time jump when a response peak sits near the band edge
+(an underdamped response settles on the envelope, in steps of half a period).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import control
+import numpy as np
+
+from .follow import PathFollower
+from .law import Gains, pursuit_los_accelerations, segment_errors, to_controls
+from .model import STATE_NAMES, UAVParams, dynamics
+
+__all__ = ["closed_loop_system", "operating_point", "channel_systems", "analyze", "measured_settling", "segment_frame"]
+
+
+def segment_frame(a: Any, b: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
+    """Unit direction, horizontal normal (left) and vertical normal (up) of segment ``a -> b``.
+
+    Returns
+    -------
+    d, n_h, n_v : ndarray (3,)
+    psi_s, theta_s : float, rad
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    ab = b - a
+    hor = math.hypot(ab[0], ab[1])
+    if hor < 1e-9:
+        raise ValueError("segment_frame: the segment must have a horizontal extent (a vertical segment has no heading)")
+    psi = math.atan2(ab[1], ab[0])
+    th = math.atan2(ab[2], hor)
+    d = np.array([math.cos(th) * math.cos(psi), math.cos(th) * math.sin(psi), math.sin(th)])
+    n_h = np.array([-math.sin(psi), math.cos(psi), 0.0])
+    n_v = np.array([-math.sin(th) * math.cos(psi), -math.sin(th) * math.sin(psi), math.cos(th)])
+    return d, n_h, n_v, psi, th
+
+
+def closed_loop_system(gains: Gains, params: UAVParams, a: Any, b: Any, *, name: str = "uav_closed_loop") -> control.NonlinearIOSystem:
+    """Model (Eq. 4) plus pursuit/LOS law (Eqs. 8-13) on segment ``a -> b`` as a ``control.nlsys``.
+
+    Parameters
+    ----------
+    gains : Gains
+    params : UAVParams
+    a, b : array_like (3,)
+        The nominal segment.
+    name : str
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        States ``x, y, z, psi, theta``; inputs ``r_h, r_v`` (sideways shifts of the
+        segment, m); outputs ``e_h, e_v`` (deviation from the nominal segment, m).
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    _, n_h, n_v, _, _ = segment_frame(a, b)
+    g = gains
+
+    def updfcn(t, x, u, prm):
+        off = u[0] * n_h + u[1] * n_v
+        s = np.asarray(x, dtype=float)[None]
+        a_h, a_v = pursuit_los_accelerations(s, (a + off)[None], (b + off)[None], g.K1, g.K2, g.R1, g.R2, g.los_limit)
+        phi, eta = to_controls(a_h, a_v, s[:, 4], params)
+        return dynamics(t, s[0], np.array([phi[0], eta[0]]), params)
+
+    def outfcn(t, x, u, prm):
+        err = segment_errors(np.asarray(x, dtype=float), a, b)
+        return np.array([float(err.e_h), float(err.e_v)])
+
+    return control.nlsys(
+        updfcn, outfcn, states=list(STATE_NAMES), inputs=["r_h", "r_v"], outputs=["e_h", "e_v"], name=name
+    )
+
+
+def operating_point(sys: control.NonlinearIOSystem, a: Any, b: Any, distance: float) -> control.OperatingPoint:
+    """Steady flight along ``a -> b`` at ``distance`` metres before ``b``.
+
+    Uses ``control.find_operating_point`` with the inputs fixed at 0 (``iu = [0, 1]``),
+    one position coordinate fixed (``ix = [k]``, the axis along which the segment
+    advances most), the outputs required to vanish (``iy = [0, 1]``: the UAV is on
+    the line) and only the heading and pitch rates required to vanish
+    (``idx = [3, 4]``): the position rates are ``V d``, not zero. That is four
+    equations in the four free unknowns (two positions, heading, pitch).
+
+    Raises
+    ------
+    ValueError
+        If the root finder does not converge.
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    d, _, _, psi, th = segment_frame(a, b)
+    p = b - distance * d
+    k = int(np.argmax(np.abs(d)))
+    x0 = np.r_[p, psi + 0.05, th - 0.05]
+    x0[[i for i in range(3) if i != k]] += 0.5  # a poor guess on purpose: the solver places the UAV on the line
+    op = control.find_operating_point(
+        sys, x0, [0.0, 0.0], [0.0, 0.0], iu=[0, 1], iy=[0, 1], ix=[k], idx=[3, 4], return_result=True
+    )
+    if not op.result.success:
+        raise ValueError(f"operating_point: no equilibrium found ({op.result.message})")
+    return op
+
+
+def channel_systems(lin: control.StateSpace, a: Any, b: Any) -> dict[str, Any]:
+    """Split the linearized closed loop into its horizontal and vertical channels.
+
+    The state is transformed to ``z = [along, e_h, psi, e_v, theta]``; the channel
+    blocks are ``z[1:3]`` (input ``r_h``, output ``e_h``) and ``z[3:5]`` (``r_v``, ``e_v``).
+
+    Returns
+    -------
+    dict
+        ``horizontal`` and ``vertical``: ``control.StateSpace`` (2 states, SISO);
+        ``coupling``: largest magnitude of the off-diagonal blocks of the transformed
+        ``A`` (0 for decoupled channels); ``A``: the transformed matrix.
+    """
+    d, n_h, n_v, _, _ = segment_frame(a, b)
+    T = np.zeros((5, 5))
+    T[0, :3] = d
+    T[1, :3] = n_h
+    T[2, 3] = 1.0
+    T[3, :3] = n_v
+    T[4, 4] = 1.0
+    Ti = np.linalg.inv(T)
+    A = T @ np.asarray(lin.A) @ Ti
+    B = T @ np.asarray(lin.B)
+    C = np.asarray(lin.C) @ Ti
+    h, v = [1, 2], [3, 4]
+    coupling = float(max(np.abs(A[np.ix_(h, v)]).max(), np.abs(A[np.ix_(v, h)]).max(), np.abs(A[np.ix_(h + v, [0])]).max()))
+    hs = control.ss(A[np.ix_(h, h)], B[np.ix_(h, [0])], C[np.ix_([0], h)], 0.0)
+    vs = control.ss(A[np.ix_(v, v)], B[np.ix_(v, [1])], C[np.ix_([1], v)], 0.0)
+    return {"horizontal": hs, "vertical": vs, "coupling": coupling, "A": A}
+
+
+def measured_settling(
+    gains: Gains,
+    params: UAVParams,
+    a: Any,
+    b: Any,
+    distance: float,
+    channel: str,
+    *,
+    offset: float = 1.0,
+    dt: float = 0.01,
+    t_end: float = 60.0,
+    threshold: float = 0.02,
+) -> dict[str, Any]:
+    """Settling time of the nonlinear closed loop from a small offset of the path.
+
+    The UAV starts aligned with the segment, ``offset`` metres to the side
+    (``channel='horizontal'``) or below (``'vertical'``) at ``distance`` before ``b``;
+    this is the nonlinear twin of a unit step of ``r_h`` (``r_v``). The settling time
+    is the first time after which ``|e| <= threshold * offset`` for the rest of the run,
+    the definition ``control.step_info`` uses.
+
+    Returns
+    -------
+    dict
+        ``settling_time`` (s, ``nan`` if not settled by ``t_end``), ``overshoot`` (%),
+        ``t`` and ``y`` (the normalized response ``1 - e / e(0)``, comparable with a
+        unit step response).
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    d, n_h, n_v, psi, th = segment_frame(a, b)
+    n = n_h if channel == "horizontal" else n_v
+    p0 = b - distance * d - offset * n
+    f = PathFollower(np.array([a, b]), gains, params, np.r_[p0, psi, th])
+    steps = int(round(t_end / dt))
+    e = np.empty(steps + 1)
+    e[0] = -offset
+    for k in range(steps):
+        f.step(dt)
+        err = segment_errors(f.state, a, b)
+        e[k + 1] = float(err.e_h if channel == "horizontal" else err.e_v)
+        if f.done:
+            e = e[: k + 2]
+            break
+    t = np.arange(len(e)) * dt
+    y = 1.0 + e / offset
+    bad = np.nonzero(np.abs(e) > threshold * offset)[0]
+    if len(bad) and bad[-1] == len(e) - 1:
+        ts = math.nan
+    else:
+        ts = float(t[bad[-1] + 1]) if len(bad) else 0.0
+    over = float(max(0.0, (y.max() - 1.0) * 100.0))
+    return {"settling_time": ts, "overshoot": over, "t": t, "y": y}
+
+
+def analyze(
+    gains: Gains = Gains(),
+    params: UAVParams = UAVParams(),
+    *,
+    direction: Any = (1.0, 0.0, 0.0),
+    distance: float = 2000.0,
+    offset: float = 1.0,
+    dt: float = 0.01,
+    t_end: float = 60.0,
+    measure: bool = True,
+) -> dict[str, Any]:
+    """Linearize the closed loop about steady flight and compare with the nonlinear loop.
+
+    Parameters
+    ----------
+    gains, params
+    direction : array_like (3,)
+        Direction of the straight segment (e.g. ``(1, 1, 1)`` for Fig. 3's
+        ``[0, 0, 0] -> [200, 200, 200]``); its pitch must be within the limits.
+    distance : float, m
+        Distance from the operating point to the segment's end ``B`` (the pursuit
+        target). Large values make the pursuit stiffness ``K / D`` small and nearly
+        constant during the measurement.
+    offset : float, m
+        Initial offset of the nonlinear simulation.
+    dt : float, s
+        Step of the nonlinear simulation.
+    t_end : float, s
+    measure : bool
+        Also run the nonlinear simulations (else only the linear model).
+
+    Returns
+    -------
+    dict
+        ``operating_point`` (state, inputs), ``coupling``, ``zero_eigenvalue``, and for
+        ``horizontal`` and ``vertical``: ``poles`` (list of [re, im]), ``damping_ratio``,
+        ``natural_frequency`` (rad/s), ``settling_time_linear`` (s), ``overshoot_linear``
+        (%), ``settling_time_nonlinear`` (s), ``overshoot_nonlinear`` (%),
+        ``relative_difference`` (|nonlinear - linear| / linear), and the step responses
+        under ``_curves`` (not JSON: arrays).
+
+    Raises
+    ------
+    ValueError
+        If the direction is not usable or its pitch is outside the limits.
+    """
+    d = np.asarray(direction, dtype=float).reshape(3)
+    nrm = float(np.linalg.norm(d))
+    if not math.isfinite(nrm) or nrm == 0:
+        raise ValueError(f"analyze: direction must be a non-zero finite vector, got {direction!r}")
+    d = d / nrm
+    th = math.atan2(d[2], math.hypot(d[0], d[1]))
+    if not (-params.max_descent < th < params.max_climb):
+        raise ValueError(f"analyze: segment pitch {math.degrees(th):.1f} deg is outside the flight-path limits")
+    length = distance + 1000.0
+    a = np.zeros(3)
+    b = a + length * d
+    sys = closed_loop_system(gains, params, a, b)
+    op = operating_point(sys, a, b, distance)
+    lin = control.linearize(sys, op.states, op.inputs)
+    parts = channel_systems(lin, a, b)
+    eig = np.linalg.eigvals(np.asarray(lin.A))
+    out: dict[str, Any] = {
+        "gains": gains.as_dict(),
+        "speed": params.V,
+        "segment_direction": d.tolist(),
+        "segment_pitch_deg": math.degrees(th),
+        "distance_to_waypoint": distance,
+        "operating_point": {"states": np.asarray(op.states).tolist(), "inputs": np.asarray(op.inputs).tolist()},
+        "coupling": parts["coupling"],
+        "zero_eigenvalue": float(np.abs(eig).min()),
+        "_curves": {},
+    }
+    for ch in ("horizontal", "vertical"):
+        s = parts[ch]
+        wn, zeta, poles = control.damp(s, doprint=False)
+        info = control.step_info(s)
+        tl = control.step_response(s, T=np.linspace(0, t_end, 1201))
+        rec: dict[str, Any] = {
+            "poles": [[float(p.real), float(p.imag)] for p in np.asarray(poles)],
+            "damping_ratio": float(np.min(zeta)),
+            "natural_frequency": float(np.sqrt(np.prod(np.abs(np.asarray(poles))))),
+            "settling_time_linear": float(info["SettlingTime"]),
+            "overshoot_linear": float(info["Overshoot"]),
+            "dc_gain": float(np.real(control.dcgain(s))),
+        }
+        curves = {"t_lin": np.asarray(tl.time), "y_lin": np.asarray(tl.outputs).reshape(-1)}
+        if measure:
+            m = measured_settling(gains, params, a, b, distance, ch, offset=offset, dt=dt, t_end=t_end)
+            rec["settling_time_nonlinear"] = m["settling_time"]
+            rec["overshoot_nonlinear"] = m["overshoot"]
+            lin_ts = rec["settling_time_linear"]
+            rec["relative_difference"] = abs(m["settling_time"] - lin_ts) / lin_ts if lin_ts > 0 else math.nan
+            curves["t_nl"] = m["t"]
+            curves["y_nl"] = m["y"]
+        out[ch] = rec
+        out["_curves"][ch] = curves
+    return out
