@@ -1,0 +1,706 @@
+"""CasADi/IPOPT refinement of a path's waypoints with exact, linear obstacle constraints.
+
+``make("nlp")`` takes a path (``initial=``, e.g. the PSO's best; by default the
+straight line lifted over the obstacles it crosses) and moves its free waypoints to
+a local optimum of Eq. 1 while keeping every segment clear of every (inflated) box.
+
+Formulation
+-----------
+Variables: the free waypoints ``W_1 .. W_n`` and one slack ``a_k`` per segment.
+
+Objective: :func:`planners.cost.path_cost_casadi` in its slack form,
+``sum_k sqrt(|W_{k+1} - W_k|^2 + eps) + (k_c + k_d)/2 (z_goal - z_start)
++ (k_c - k_d)/2 sum_k a_k`` with ``a_k >= dz_k`` and ``a_k >= -dz_k`` (linear).
+When ``k_c > k_d`` every ``a_k`` sits at ``|dz_k|`` at the optimum, so the objective
+*is* Eq. 1 there (up to ``eps``, 1e-6 m^2 by default, i.e. < 1e-6 m per segment of
+a metre or more); it is convex. When ``k_c <= k_d`` the slack form is replaced by the
+smoothed ``sqrt(dz^2 + eps)`` (Eq. 1 is then concave in ``dz``).
+
+Obstacles, exactly: for every segment ``(p, q)`` and every box ``B`` near it, one
+separating plane ``n . x = c`` with ``c = max_{x in B} n . x`` (so ``B`` lies
+entirely on the side ``n . x <= c``) is chosen from the *current* path, and the
+linear constraints ``n . p >= c + margin`` and ``n . q >= c + margin`` are imposed
+on the segment's free end points. A segment whose two end points are on the outer
+side of such a plane misses the box: no sampling, exact clearance. The candidate
+normals are the separating axis theorem's for a segment against a box (the 3 face
+normals with both signs and the cross products of the segment direction with the
+3 axes, i.e. planes through box edges) plus the direction between the segment's and
+the box's closest points (the maximum-margin plane, also through a vertex); the
+candidate with the largest separation is used (the least penetrating one when the
+current segment cuts the box, which turns the solve into a feasibility step).
+
+With the planes fixed, each solve is a small convex program (convex objective,
+linear constraints) that IPOPT solves in a few iterations. The planes are re-chosen
+from the new path and the problem solved again (a sequential convex loop) until the
+exact cost stops improving: re-choosing lets a segment slide around a box edge or
+corner. Boxes are "near" a segment when they meet its bounding box grown by the
+trust radius (``trust_radius=None``: every box is constrained); waypoints move at
+most that radius per solve, so a box that was not constrained cannot be reached.
+
+Exactness of the result: every solve's path is checked by the shared exact model
+(:meth:`planners.base.Run.evaluate`) and is accepted only if it is feasible and
+cheaper than the current path; the run's incumbent therefore never gets worse than
+the initial path and the returned path always passes the exact check (or, if no
+feasible path was seen, is the least infeasible one with ``NO_FEASIBLE_FOUND``).
+
+Counting
+--------
+``evaluations`` (the shared count, which an evaluation budget limits) counts the
+exact path checks: one for the initial path and one per IPOPT solve. IPOPT's own
+objective and constraint evaluations of the smooth model are not path checks; they
+are reported in ``extras`` (``nlp_f_evals``, ``nlp_g_evals``, ``ipopt_iterations``)
+so comparisons can count them if they wish. ``iterations`` counts IPOPT solves.
+IPOPT's ``max_wall_time`` is the budget's remaining seconds (or
+``NLPConfig.max_wall_time`` without a time budget).
+
+Instance state
+--------------
+:class:`NLPPlanner` caches the compiled ``casadi.nlpsol`` objects per structure
+(number of waypoints, number of plane slots per segment, cost gains) in
+``self._solvers``: building one takes milliseconds, a solve with a cached one well
+under that. The cache changes no result (a solver is a pure function of its
+structure and inputs); there is no module-level state.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+
+from .base import Budget, Callback, PlannerBase, PlanResult, PlanStatus, Run
+from .cost import CostModel, path_cost_casadi
+from .problem import Problem
+
+__all__ = ["NLPConfig", "NLPPlanner", "RefineReport", "separating_planes", "lifted_line"]
+
+#: Golden-section steps of the closest-point search along a segment.
+_GOLDEN_STEPS = 40
+
+
+@dataclass(frozen=True)
+class NLPConfig:
+    """Settings of the NLP refinement.
+
+    Parameters
+    ----------
+    max_solves : int
+        Maximum IPOPT solves (outer sequential-convex iterations) per refinement.
+    max_iter : int
+        IPOPT ``max_iter`` per solve.
+    trust_radius : float or None
+        Maximum move of a waypoint coordinate per solve, as a fraction of the
+        start-goal distance; only boxes within that reach of a segment get a plane.
+        ``None``: no trust region, every box is constrained for every segment.
+    margin : float, metres
+        Clearance kept between each plane and the segment end points (covers
+        IPOPT's constraint tolerance; the exact check uses closed boxes).
+    eps : float, m^2
+        Smoothing inside the segment-length square roots.
+    rtol : float
+        Stop when a solve lowers the exact cost by less than ``rtol`` times the cost.
+    tol : float
+        IPOPT ``tol``.
+    max_wall_time : float, seconds
+        IPOPT wall-clock limit per solve when the budget has no seconds.
+    ipopt_options : tuple of (str, value) pairs
+        Extra IPOPT options, e.g. ``(("mu_init", 1e-3),)`` (names without the
+        ``ipopt.`` prefix).
+    """
+
+    max_solves: int = 25
+    max_iter: int = 200
+    trust_radius: float | None = 0.2
+    margin: float = 1e-3
+    eps: float = 1e-6
+    rtol: float = 1e-7
+    tol: float = 1e-8
+    max_wall_time: float = 5.0
+    ipopt_options: tuple = ()
+
+    def __post_init__(self) -> None:
+        for name in ("max_solves", "max_iter"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ValueError(f"NLPConfig.{name}: must be an integer >= 1, got {v!r}")
+        if self.trust_radius is not None:
+            v = self.trust_radius
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise ValueError(f"NLPConfig.trust_radius: must be a number > 0 or None, got {v!r}")
+        for name in ("margin", "eps", "rtol", "tol", "max_wall_time"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+                raise ValueError(f"NLPConfig.{name}: must be a finite number >= 0, got {v!r}")
+        try:
+            opts = tuple((str(k), v) for k, v in dict(self.ipopt_options).items())
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"NLPConfig.ipopt_options: expected (name, value) pairs, got {self.ipopt_options!r}") from exc
+        object.__setattr__(self, "ipopt_options", opts)
+        if self.tol <= 0 or self.max_wall_time <= 0:
+            raise ValueError("NLPConfig.tol and NLPConfig.max_wall_time must be > 0")
+
+
+@dataclass(frozen=True)
+class RefineReport:
+    """What one refinement did (also copied into the result's ``extras``).
+
+    Attributes
+    ----------
+    status : PlanStatus
+        ``CONVERGED`` (the exact cost stopped improving), ``BUDGET_EXHAUSTED``,
+        ``STOPPED_BY_CALLBACK``, ``SOLVER_FAILED`` (IPOPT failed and no solve
+        improved the path: the initial path is kept) or ``NO_FEASIBLE_FOUND``.
+    message : str
+    initial_cost, final_cost : float
+        Exact Eq. 1 cost of the initial and of the refined path (``inf`` if infeasible).
+    path : ndarray, shape (n_waypoints + 2, 3)
+        The refined path (the initial one if nothing better was found).
+    feasible : bool
+    solves, accepted : int
+        IPOPT solves run and solves whose path was accepted.
+    ipopt_iterations, nlp_f_evals, nlp_g_evals : int
+        IPOPT's own counts summed over the solves.
+    return_statuses : tuple of str
+        IPOPT's ``return_status`` of each solve.
+    """
+
+    status: PlanStatus
+    message: str
+    initial_cost: float
+    final_cost: float
+    path: np.ndarray
+    feasible: bool
+    solves: int
+    accepted: int
+    ipopt_iterations: int
+    nlp_f_evals: int
+    nlp_g_evals: int
+    return_statuses: tuple[str, ...]
+
+    def as_extras(self) -> dict[str, Any]:
+        """Flat, JSON-friendly summary for :attr:`PlanResult.extras`."""
+        return {
+            "refine_status": self.status.value,
+            "initial_cost": self.initial_cost,
+            "nlp_solves": self.solves,
+            "nlp_accepted": self.accepted,
+            "ipopt_iterations": self.ipopt_iterations,
+            "nlp_f_evals": self.nlp_f_evals,
+            "nlp_g_evals": self.nlp_g_evals,
+            "ipopt_return_status": self.return_statuses[-1] if self.return_statuses else "",
+        }
+
+
+# ----------------------------------------------------------------------------------------------
+# geometry
+
+
+def _support(n: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """``max_{x in box} n . x`` for normals (..., 3) and boxes (..., 3)."""
+    return np.maximum(n * lo, n * hi).sum(axis=-1)
+
+
+def separating_planes(
+    path: np.ndarray, boxes: np.ndarray, *, fixed_first: bool = True, fixed_last: bool = True
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The best separating plane of every segment of ``path`` against every box.
+
+    Parameters
+    ----------
+    path : ndarray, shape (K, 3)
+    boxes : ndarray, shape (M, 6)
+        ``xmin, ymin, zmin, xmax, ymax, zmax`` (already inflated).
+    fixed_first, fixed_last : bool
+        The first / last point is fixed (start / goal): only planes that already
+        have it strictly on their outer side are eligible for the first / last segment.
+
+    Returns
+    -------
+    normals : ndarray, shape (K - 1, M, 3)
+        Unit normals pointing away from the box.
+    offsets : ndarray, shape (K - 1, M)
+        ``c = max_{x in box} n . x``: the box lies in ``n . x <= c``.
+    separation : ndarray, shape (K - 1, M)
+        ``min(n . p, n . q) - c``: positive when the plane separates the segment from
+        the box (the segment then misses it), negative when the segment cuts the box
+        (the least penetrating plane).
+
+    Notes
+    -----
+    Candidates: the 6 face planes, the planes with normals ``±(q - p) x e_a``
+    (through box edges; the separating axis theorem says one of these 12 separates a
+    segment and a box that are disjoint) and the plane through the box point closest
+    to the segment (maximum margin). The largest ``separation`` wins.
+    """
+    P = np.asarray(path, dtype=float)
+    B = np.asarray(boxes, dtype=float).reshape(-1, 6)
+    ns, m = P.shape[0] - 1, B.shape[0]
+    p = P[:-1, None, :]  # (ns, 1, 3)
+    q = P[1:, None, :]
+    lo = np.broadcast_to(B[None, :, :3], (ns, m, 3))
+    hi = np.broadcast_to(B[None, :, 3:], (ns, m, 3))
+    cands_n = []
+    eye = np.eye(3)
+    for a in range(3):
+        for sgn in (1.0, -1.0):
+            cands_n.append(np.broadcast_to(sgn * eye[a], (ns, m, 3)))
+    d = (q - p)[:, 0, :]  # (ns, 3)
+    for a in range(3):
+        c = np.cross(d, eye[a])  # (ns, 3)
+        nrm = np.linalg.norm(c, axis=1, keepdims=True)
+        c = np.where(nrm > 1e-12, c / np.where(nrm > 0, nrm, 1.0), 0.0)
+        for sgn in (1.0, -1.0):
+            cands_n.append(np.broadcast_to(sgn * c[:, None, :], (ns, m, 3)))
+    # closest points: golden-section search of the (convex) distance along the segment
+    pp = np.broadcast_to(p, (ns, m, 3))
+    dd = np.broadcast_to((q - p), (ns, m, 3))
+
+    def dist2(t: np.ndarray) -> np.ndarray:
+        s = pp + t[..., None] * dd
+        e = np.maximum(lo - s, 0.0) + np.maximum(s - hi, 0.0)
+        return (e * e).sum(axis=-1)
+
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    a0 = np.zeros((ns, m))
+    b0 = np.ones((ns, m))
+    x1 = b0 - g * (b0 - a0)
+    x2 = a0 + g * (b0 - a0)
+    f1, f2 = dist2(x1), dist2(x2)
+    for _ in range(_GOLDEN_STEPS):
+        left = f1 < f2
+        b0 = np.where(left, x2, b0)
+        a0 = np.where(left, a0, x1)
+        x2n = np.where(left, x1, a0 + g * (b0 - a0))
+        x1n = np.where(left, b0 - g * (b0 - a0), x2)
+        x1, x2 = x1n, x2n
+        f1, f2 = dist2(x1), dist2(x2)
+    ts = [np.zeros((ns, m)), np.ones((ns, m)), 0.5 * (a0 + b0)]
+    f = [dist2(t) for t in ts]
+    t_best = np.choose(np.argmin(np.stack(f), axis=0), ts)
+    s = pp + t_best[..., None] * dd
+    cp = s - np.clip(s, lo, hi)
+    nrm = np.linalg.norm(cp, axis=-1, keepdims=True)
+    cands_n.append(np.where(nrm > 1e-12, cp / np.where(nrm > 0, nrm, 1.0), 0.0))
+
+    N = np.stack(cands_n)  # (C, ns, m, 3)
+    off = _support(N, lo[None], hi[None])  # (C, ns, m)
+    npp = (N * p[None]).sum(-1)
+    nqq = (N * q[None]).sum(-1)
+    sep = np.minimum(npp, nqq) - off
+    valid = np.linalg.norm(N, axis=-1) > 0.5
+    if ns > 0 and fixed_first:
+        valid[:, 0] &= npp[:, 0] > off[:, 0]
+    if ns > 0 and fixed_last:
+        valid[:, -1] &= nqq[:, -1] > off[:, -1]
+    sep = np.where(valid, sep, -np.inf)
+    best = np.argmax(sep, axis=0)  # (ns, m)
+    ii, jj = np.meshgrid(np.arange(ns), np.arange(m), indexing="ij")
+    normals, offsets, seps = N[best, ii, jj], off[best, ii, jj], sep[best, ii, jj]
+    # boxes cut by several segments: one shared face plane for all of them (each
+    # segment's own least-penetrating plane may push a shared waypoint two ways)
+    for j in np.flatnonzero((seps < 0).sum(axis=0) >= 2):
+        ks = np.flatnonzero(seps[:, j] < 0)
+        pts = np.concatenate([P[ks], P[ks + 1]])
+        fixed = np.zeros(pts.shape[0], dtype=bool)
+        fixed[: ks.size] = (ks == 0) & fixed_first
+        fixed[ks.size :] = (ks + 1 == ns) & fixed_last
+        best_face, best_val = -1, -math.inf
+        for f in range(6):
+            n = N[f, 0, j]
+            val = pts @ n - off[f, 0, j]
+            if np.any(val[fixed] <= 0):
+                continue
+            if val.min() > best_val:
+                best_face, best_val = f, float(val.min())
+        if best_face >= 0:
+            normals[ks, j] = N[best_face, 0, j]
+            offsets[ks, j] = off[best_face, 0, j]
+            seps[ks, j] = [min(P[k] @ N[best_face, 0, j], P[k + 1] @ N[best_face, 0, j]) - off[best_face, 0, j] for k in ks]
+    return normals, offsets, seps
+
+
+def _crossing_top(problem: Problem) -> float:
+    """Top of the tallest inflated box met by the start-goal ground track widened to the
+    columns above start and goal (``-inf`` if none)."""
+    boxes = problem.inflated_boxes
+    if boxes.shape[0] == 0:
+        return -math.inf
+    p, q = problem.start[:2], problem.goal[:2]
+    d = q - p
+    top = -math.inf
+    for b in boxes:
+        t0, t1 = 0.0, 1.0
+        ok = True
+        for a in range(2):
+            if d[a] == 0.0:
+                if not b[a] <= p[a] <= b[a + 3]:
+                    ok = False
+                    break
+                continue
+            ta, tb = sorted(((b[a] - p[a]) / d[a], (b[a + 3] - p[a]) / d[a]))
+            t0, t1 = max(t0, ta), min(t1, tb)
+        if ok and t0 <= t1:
+            top = max(top, float(b[5]))
+    return top
+
+
+def lifted_line(problem: Problem, clearance: float = 1.0) -> np.ndarray:
+    """The default start: the straight line with its free waypoints lifted over the
+    obstacles its ground track crosses.
+
+    The first and last free waypoints go straight up above start and goal (when
+    there are at least two), the others are spread along the line, all at
+    ``clearance`` metres above the tallest crossed (inflated) box, capped at the top
+    of the bounds. The result may still be infeasible (a box over the start, a box
+    taller than the bounds); the NLP then treats it as a feasibility problem.
+
+    Returns
+    -------
+    ndarray, shape (n_waypoints + 2, 3)
+    """
+    path = problem.straight_line()
+    top = _crossing_top(problem)
+    n = problem.n_waypoints
+    if not math.isfinite(top) or n == 0:
+        return path
+    h = min(top + clearance, float(problem.world.upper[2]))
+    out = path.copy()
+    if n >= 2:
+        s = np.linspace(0.0, 1.0, n)
+        out[1:-1, :2] = problem.start[None, :2] * (1 - s[:, None]) + problem.goal[None, :2] * s[:, None]
+    out[1:-1, 2] = np.maximum(out[1:-1, 2], h)
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# the planner
+
+
+class NLPPlanner(PlannerBase):
+    """CasADi/IPOPT waypoint refinement with exact separating-plane constraints (``make("nlp")``).
+
+    See the module notes for the formulation, the counting rule and the cached state.
+
+    Parameters
+    ----------
+    seed : int, optional
+        Accepted for the common interface; the planner is deterministic.
+    **overrides
+        Any :class:`NLPConfig` field, e.g. ``trust_radius=0.2``.
+
+    Raises
+    ------
+    ValueError
+        On an unknown parameter or an invalid value.
+
+    Examples
+    --------
+    >>> from planners import Box, Budget, Problem, World, make
+    >>> world = World(((0, 1000), (0, 1000), (0, 600)), [Box.from_footprint(500, 500, 100, 100, 300)])
+    >>> problem = Problem(world, (50, 500, 50), (950, 500, 50))
+    >>> result = make("nlp").solve(problem, Budget(evaluations=50))
+    >>> result.feasible, result.status.value
+    (True, 'converged')
+    """
+
+    name = "nlp"
+    anytime = True
+    stochastic = False
+    accepts_initial = True
+
+    def __init__(self, seed: int | None = None, **overrides: Any) -> None:
+        super().__init__(seed)
+        known = {f.name for f in fields(NLPConfig)}
+        unknown = sorted(set(overrides) - known)
+        if unknown:
+            raise ValueError(f"nlp: unknown parameter(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
+        self.config = replace(NLPConfig(), **overrides)
+        #: compiled solvers per structure (n_waypoints, slots, k_c, k_d): see the module notes
+        self._solvers: dict[tuple, Any] = {}
+
+    # -- the compiled NLP --------------------------------------------------------------------------
+    def _wall_bucket(self, wall: float) -> float:
+        """IPOPT's ``max_wall_time`` for ``wall`` seconds left: the configured limit, or the
+        largest ``0.005 * 2**k`` not above ``wall`` (so a time-budgeted run compiles
+        only a few solvers and IPOPT never overruns the budget by its own limit)."""
+        cap = self.config.max_wall_time
+        if wall >= cap:
+            return cap
+        b = 0.005
+        while 2.0 * b <= wall:
+            b *= 2.0
+        return b
+
+    def _solver(self, n: int, slots: int, cm: CostModel, wall: float) -> Any:
+        """The compiled ``nlpsol`` for a structure and wall limit (cached on the instance)."""
+        key = (n, slots, cm.k_c, cm.k_d, wall)
+        if key in self._solvers:
+            return self._solvers[key]
+        import casadi as ca
+
+        cfg = self.config
+        ns = n + 1
+        X = ca.SX.sym("X", 3 * n)
+        slack = cm.k_c > cm.k_d
+        A = ca.SX.sym("A", ns) if slack else ca.SX.sym("A", 0)
+        ps = ca.SX.sym("ps", 3)
+        pg = ca.SX.sym("pg", 3)
+        Nrm = ca.SX.sym("N", ns * slots * 3)
+        Off = ca.SX.sym("C", ns * slots)
+        P = ca.vertcat(ps.T, ca.reshape(X, 3, n).T, pg.T)  # (n + 2, 3)
+        f = path_cost_casadi(P, cm, abs_dz=A if slack else None, eps=cfg.eps)
+        rows = []
+        for k in range(ns):
+            for s in range(slots):
+                i = k * slots + s
+                nv = Nrm[3 * i : 3 * i + 3]
+                for j in (k, k + 1):
+                    if 1 <= j <= n:
+                        rows.append(ca.dot(nv, P[j, :].T) - Off[i])
+        if slack:
+            dz = P[1:, 2] - P[:-1, 2]
+            rows.append(A - dz)
+            rows.append(A + dz)
+        g = ca.vertcat(*rows)
+        opts = {
+            "print_time": False,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "ipopt.max_iter": cfg.max_iter,
+            "ipopt.tol": cfg.tol,
+            "ipopt.max_wall_time": wall,
+            **{f"ipopt.{k}": v for k, v in cfg.ipopt_options},
+        }
+        solver = ca.nlpsol("refine", "ipopt", {"x": ca.vertcat(X, A), "p": ca.vertcat(ps, pg, Nrm, Off), "f": f, "g": g}, opts)
+        n_plane_rows = int(g.numel()) - (2 * ns if slack else 0)
+        entry = (solver, slack, n_plane_rows)
+        self._solvers[key] = entry
+        return entry
+
+    def _solve_once(self, problem: Problem, cur: np.ndarray, radius: float, wall: float) -> tuple[np.ndarray, dict]:
+        """One IPOPT solve with planes chosen from ``cur``; returns the new path and stats."""
+        cfg = self.config
+        n = problem.n_waypoints
+        boxes = problem.inflated_boxes
+        ns = n + 1
+        lo_w, hi_w = problem.world.lower, problem.world.upper
+        if boxes.shape[0]:
+            normals, offsets, _ = separating_planes(cur, boxes)
+            if math.isfinite(radius):
+                seg_lo = np.minimum(cur[:-1], cur[1:]) - radius
+                seg_hi = np.maximum(cur[:-1], cur[1:]) + radius
+                near = np.all((boxes[None, :, :3] <= seg_hi[:, None]) & (boxes[None, :, 3:] >= seg_lo[:, None]), axis=-1)
+            else:
+                near = np.ones((ns, boxes.shape[0]), dtype=bool)
+        else:
+            normals = np.zeros((ns, 0, 3))
+            offsets = np.zeros((ns, 0))
+            near = np.zeros((ns, 0), dtype=bool)
+        count = int(near.sum(axis=1).max()) if near.size else 0
+        slots = max(1, 1 << max(0, count - 1).bit_length()) if count > 0 else 1
+        N = np.zeros((ns, slots, 3))
+        C = np.full((ns, slots), -1.0)  # unused slot: 0 >= -1 + margin, always true
+        for k in range(ns):
+            idx = np.flatnonzero(near[k])
+            N[k, : idx.size] = normals[k, idx]
+            C[k, : idx.size] = offsets[k, idx]
+        solver, slack, n_rows = self._solver(n, slots, problem.cost, self._wall_bucket(wall))
+        x_cur = cur[1:-1].reshape(-1)
+        lo = np.tile(lo_w, n)
+        hi = np.tile(hi_w, n)
+        if math.isfinite(radius):
+            lo = np.maximum(lo, x_cur - radius)
+            hi = np.minimum(hi, x_cur + radius)
+        x0 = np.clip(x_cur, lo, hi)
+        if slack:
+            dz = np.diff(cur[:, 2])
+            x0 = np.concatenate([x0, np.abs(dz) + 1e-3])
+            lbx = np.concatenate([lo, np.zeros(ns)])
+            ubx = np.concatenate([hi, np.full(ns, np.inf)])
+            lbg = np.concatenate([np.full(n_rows, cfg.margin), np.zeros(2 * ns)])
+        else:
+            lbx, ubx = lo, hi
+            lbg = np.full(n_rows, cfg.margin)
+        par = np.concatenate([problem.start, problem.goal, N.reshape(-1), C.reshape(-1)])
+        try:
+            sol = solver(x0=x0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=np.inf)
+            stats = dict(solver.stats())
+            x = np.array(sol["x"]).reshape(-1)[: 3 * n]
+        except RuntimeError as exc:  # CasADi raises on evaluation errors
+            stats = {"return_status": f"error: {exc}".splitlines()[0][:120], "success": False}
+            x = x_cur.copy()
+        if not np.all(np.isfinite(x)):
+            x = x_cur.copy()
+            stats["success"] = False
+        x = np.clip(x, np.tile(lo_w, n), np.tile(hi_w, n))
+        out = cur.copy()
+        out[1:-1] = x.reshape(n, 3)
+        return out, stats
+
+    # -- refinement inside a run --------------------------------------------------------------------
+    def refine(self, run: Run, problem: Problem, path: np.ndarray) -> RefineReport:
+        """Refine ``path`` inside ``run`` (which counts, keeps the incumbent and the trace).
+
+        Parameters
+        ----------
+        run : Run
+            The tracker of the solve this refinement is part of (the hybrid planner
+            passes a phase of its own run); its budget bounds the refinement.
+        problem : Problem
+        path : ndarray, shape (n_waypoints + 2, 3)
+            The path to refine; it need not be feasible.
+
+        Returns
+        -------
+        RefineReport
+        """
+        cfg = self.config
+        cur = np.array(path, dtype=float)
+        if cur.shape != (problem.n_waypoints + 2, 3):
+            raise ValueError(f"nlp: path must have shape ({problem.n_waypoints + 2}, 3), got {cur.shape}")
+        c, v, _ = run.evaluate(cur[None])
+        cur_cost = float(c[0])
+        initial_cost = cur_cost
+        feasible = bool(v[0] == 0.0)
+        cur_viol = float(v[0])
+        dist = float(np.linalg.norm(problem.goal - problem.start)) or 1.0
+        radius = math.inf if cfg.trust_radius is None else cfg.trust_radius * dist
+        statuses: list[str] = []
+        iters = fev = gev = solves = accepted = 0
+        status = PlanStatus.CONVERGED
+        message = ""
+        if problem.n_waypoints == 0:
+            message = "no free waypoints: nothing to refine"
+            return RefineReport(status, message, initial_cost, cur_cost, cur, feasible, 0, 0, 0, 0, 0, ())
+        rejected = 0
+        while True:
+            if run.should_stop():
+                status = PlanStatus.STOPPED_BY_CALLBACK if getattr(run, "stopped_by_callback", False) else PlanStatus.BUDGET_EXHAUSTED
+                message = "budget reached during refinement"
+                break
+            if solves >= cfg.max_solves:
+                status = PlanStatus.CONVERGED if feasible else PlanStatus.NO_FEASIBLE_FOUND
+                message = f"stopped after max_solves={cfg.max_solves} solves"
+                break
+            wall = run.remaining_seconds()
+            if wall < 0.005:
+                status = PlanStatus.BUDGET_EXHAUSTED
+                message = "no time left for a solve"
+                break
+            new, st = self._solve_once(problem, cur, radius, wall)
+            solves += 1
+            statuses.append(str(st.get("return_status", "")))
+            iters += int(st.get("iter_count", 0))
+            fev += int(st.get("n_call_nlp_f", 0))
+            gev += int(st.get("n_call_nlp_g", 0))
+            c, v, _ = run.evaluate(new[None])
+            if not math.isfinite(float(v[0])):
+                # the evaluation budget cut the check (an evaluated path has a finite violation)
+                status = PlanStatus.BUDGET_EXHAUSTED
+                message = "evaluation budget reached during refinement"
+                break
+            new_cost, new_viol = float(c[0]), float(v[0])
+            new_ok = new_viol == 0.0
+            success = bool(st.get("success", False))
+            step = float(np.max(np.abs(new - cur)))
+            at_edge = math.isfinite(radius) and step >= 0.999 * radius
+            stop = False
+            if feasible and new_ok and new_cost < cur_cost:
+                gain = cur_cost - new_cost
+                cur, cur_cost = new, new_cost
+                accepted += 1
+                rejected = 0
+                if gain <= cfg.rtol * abs(cur_cost) and not at_edge:
+                    message = f"converged: the last solve gained {gain:.3g}"
+                    stop = True
+                elif at_edge:
+                    radius *= 2.0
+            elif not feasible and (new_ok or new_viol < cur_viol):
+                # feasibility phase: accept any decrease of the violation
+                cur, cur_viol = new, new_viol
+                accepted += 1
+                rejected = 0
+                if new_ok:
+                    cur_cost, feasible = new_cost, True
+                elif math.isfinite(radius):
+                    radius *= 2.0
+            else:
+                rejected += 1
+                if math.isfinite(radius) and rejected <= 3 and (not success or not feasible):
+                    # a failed solve: a tighter region (when feasible) or a wider one (when not)
+                    radius = radius * 0.5 if feasible else radius * 2.0
+                else:
+                    if feasible:
+                        status = PlanStatus.CONVERGED if accepted or success else PlanStatus.SOLVER_FAILED
+                        message = (
+                            "converged: the last solve did not lower the exact cost"
+                            if status is PlanStatus.CONVERGED
+                            else f"IPOPT failed ({statuses[-1]}); the initial path is returned"
+                        )
+                    else:
+                        status = PlanStatus.NO_FEASIBLE_FOUND
+                        message = f"no feasible path: IPOPT {statuses[-1]}, the exact check rejected its last iterate"
+                    stop = True
+            if run.iteration_done() or stop:
+                if not stop:
+                    status = PlanStatus.STOPPED_BY_CALLBACK if getattr(run, "stopped_by_callback", False) else PlanStatus.BUDGET_EXHAUSTED
+                    message = "budget reached during refinement"
+                break
+        if not message:
+            message = status.value.replace("_", " ")
+        return RefineReport(
+            status, message, initial_cost, cur_cost, cur, feasible, solves, accepted, iters, fev, gev, tuple(statuses)
+        )
+
+    # -- the Planner interface ----------------------------------------------------------------------
+    def solve(
+        self,
+        problem: Problem,
+        budget: Budget,
+        *,
+        initial: np.ndarray | None = None,
+        callback: Callback | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> PlanResult:
+        """Refine ``initial`` (default: :func:`lifted_line`) within ``budget``.
+
+        See :meth:`planners.base.Planner.solve` for the parameters; ``rng`` is
+        accepted and unused (the planner is deterministic). The result's ``status``
+        is the refinement's (``SOLVER_FAILED`` when IPOPT failed and the initial path
+        is returned); ``extras`` holds :meth:`RefineReport.as_extras`. An infeasible
+        ``initial`` that the refinement cannot repair is followed, budget permitting,
+        by a refinement of :func:`lifted_line` (``extras["start_from"]`` says so).
+
+        Raises
+        ------
+        ValueError
+            If ``initial`` is not a path of shape (K, 3) with K >= 2 and finite values.
+        """
+        if rng is not None and not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
+        run = Run(problem, budget, planner=self.name, callback=callback)
+        if initial is not None:
+            init = np.asarray(initial, dtype=float)
+            if init.ndim != 2 or init.shape[1] != 3 or init.shape[0] < 2 or not np.all(np.isfinite(init)):
+                raise ValueError(f"nlp: initial must be a finite path of shape (K, 3) with K >= 2, got {init.shape}")
+            from .pso import resample_path
+
+            path = resample_path(init, problem.n_waypoints)
+            path[0], path[-1] = problem.start, problem.goal
+            source = "initial"
+        else:
+            path = lifted_line(problem)
+            source = "lifted straight line"
+        if run.should_stop():
+            return run.result()
+        rep = self.refine(run, problem, path)
+        if not rep.feasible and initial is not None and not run.should_stop():
+            # an infeasible warm start that could not be repaired: try the default start
+            rep = self.refine(run, problem, lifted_line(problem))
+            source = "lifted straight line (the initial path could not be repaired)"
+        run.extras.update(rep.as_extras())
+        run.extras["start_from"] = source
+        return run.result(rep.status, rep.message)
