@@ -76,12 +76,12 @@ class PSOConfig:
         Fraction of uniform particles in a structured swarm.
     """
 
-    n_particles: int = 40
+    n_particles: int = 60
     c_cognitive: float = 1.49618
     c_social: float = 1.49618
     constriction: float = 1.0
-    inertia_start: float = 0.9
-    inertia_end: float = 0.4
+    inertia_start: float = 0.7298
+    inertia_end: float = 0.7298
     inertia_iters: int = 60
     init: str = "structured"
     constraint: str = "violation"
