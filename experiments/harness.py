@@ -86,12 +86,31 @@ DEFAULT_PLANNERS = (
 BUDGET_KINDS = ("seconds", "evaluations")
 
 
-def default_planners() -> list[str]:
-    """Every planner of :data:`DEFAULT_PLANNERS` that is registered now, in that order."""
-    from planners import available
+def default_planners(*, skipped: list[str] | None = None) -> list[str]:
+    """Every planner of :data:`DEFAULT_PLANNERS` that is registered now and whose code
+    can be loaded, in that order.
+
+    Parameters
+    ----------
+    skipped : list, optional
+        Receives ``"name: reason"`` for each registered planner that could not be
+        loaded (e.g. a module not yet installed).
+    """
+    from planners import available, spec
 
     have = set(available())
-    return [p for p in DEFAULT_PLANNERS if p in have]
+    out = []
+    for p in DEFAULT_PLANNERS:
+        if p not in have:
+            continue
+        try:
+            spec(p).resolve()
+        except (ValueError, ImportError) as exc:
+            if skipped is not None:
+                skipped.append(f"{p}: {exc}")
+            continue
+        out.append(p)
+    return out
 
 
 # ----------------------------------------------------------------------------------------

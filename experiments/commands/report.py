@@ -1,0 +1,260 @@
+"""``uavplan report``: the project's main job, the default comparison written up.
+
+Runs the default sweep (the 20 paper problems of scenario seeds 0-3, every registered
+planner of the default list, wall-clock budgets 0.1, 0.5 and 2 s, 2 seeds each; sized
+for about 10 minutes on 2 cores with the other sections), then the consistency study
+(50 seeds per planner at 0.25 s on one problem), then the guidance and mission
+sections when their modules exist, and writes ``OUT/REPORT.md`` with the tables,
+figures, the exact command, versions, git commit, machine, cores, workers and wall
+times. Sweep results live in ``OUT/compare/`` and ``OUT/consistency/`` (each with its
+results store, so an interrupted report resumes where it stopped). ``--quick`` runs a
+tiny evaluation-budget version for tests.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import time
+from pathlib import Path
+
+from .common import pos_int
+
+__all__ = ["add_parser", "run", "default_setup", "optional_section", "consistency_markdown"]
+
+#: Problem of the consistency study (paper scenario seed 0, UAV 0: its straight line
+#: crosses an obstacle, so the route is a real choice).
+CONSISTENCY_PROBLEM = "paper-s0-u0"
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    """Add the ``report`` sub-command to ``sub``."""
+    p = sub.add_parser(
+        "report",
+        help="run the default comparison and write REPORT.md",
+        description="Run the default sweep (20 paper problems x the registered planners x budgets 0.1, 0.5, 2 s "
+        "x 2 seeds), the consistency study (50 seeds per planner at 0.25 s on one problem), the guidance and "
+        "mission sections, and write OUT/REPORT.md with tables, figures, command, versions and machine.",
+    )
+    p.add_argument("--out", default="results", help="output directory (default: results)")
+    p.add_argument("--quick", action="store_true", help="a tiny sweep (evaluation budgets, 2 problems) for tests")
+    p.add_argument("--executor", choices=["local", "dask"], default="local", help="local process pool (default) or Dask")
+    p.add_argument("--workers", type=pos_int, default=None, help="worker processes (default: the number of cores)")
+    p.add_argument("--scheduler", default=None, help="tcp://HOST:PORT of a Dask scheduler (with --executor dask)")
+    p.add_argument("--progress", choices=["auto", "on", "off"], default="auto", help="progress bars (default: auto)")
+    p.set_defaults(func=run)
+    return p
+
+
+def default_setup(quick: bool) -> dict:
+    """The sweep and consistency settings of the report (``quick`` for tests)."""
+    if quick:
+        return {
+            "scenario_seeds": [0],
+            "n_problems": 2,
+            "budget_kind": "evaluations",
+            "budgets": [200, 600],
+            "seeds": 2,
+            "consistency_runs": 10,
+            "consistency_budget": 300,
+        }
+    return {
+        "scenario_seeds": [0, 1, 2, 3],
+        "n_problems": None,
+        "budget_kind": "seconds",
+        "budgets": [0.1, 0.5, 2.0],
+        "seeds": 2,
+        "consistency_runs": 50,
+        "consistency_budget": 0.25,
+    }
+
+
+def optional_section(module: str, function: str, out: Path, *, quick: bool) -> tuple[str, bool]:
+    """Markdown of a section provided by another module, imported lazily.
+
+    Returns
+    -------
+    (str, bool)
+        The Markdown and whether it failed. A missing module gives "not yet
+        available"; an exception inside the provider is reported in the section (and
+        counted as a failure), never replaced by made-up content.
+    """
+    try:
+        mod = importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name == module:
+            return f"_Not yet available: `{module}` is not part of this installation._\n", False
+        raise
+    fn = getattr(mod, function, None)
+    if fn is None:
+        return f"_Not yet available: `{module}` has no `{function}`._\n", False
+    try:
+        return str(fn(out, quick=quick)), False
+    except Exception as exc:  # reported, not hidden
+        return f"_This section failed: `{type(exc).__name__}: {exc}`._\n", True
+
+
+def consistency_markdown(table, *, problem: str, budget_label: str) -> str:
+    """The consistency table as Markdown."""
+    from ..tables import fmt3, fmt_rate
+
+    lines = [
+        f"Each planner ran {int(table['runs'].max()) if len(table) else 0} times (seeds from the root seed) on "
+        f"`{problem}` with a budget of {budget_label}. Two runs give *the same result* when their costs are within "
+        "1 % of the modal cost (the cost with the most runs within 1 % of it) and they take the most common route "
+        "(route signature: for every obstacle, over it or on which side, from the exact ground-track geometry; "
+        "see `experiments/consistency.py`). The paper reports 48 of 50 (96 %) for its PSO on its own runs.",
+        "",
+        "| planner | runs | feasible | best cost | modal cost | within 1 % of modal | most common route | same result | distinct routes |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for _, r in table.iterrows():
+        lines.append(
+            f"| {r['planner']} | {int(r['runs'])} | {fmt_rate(r['feasible_rate'])} | {fmt3(r['best_cost'])} | "
+            f"{fmt3(r['modal_cost'])} | {fmt_rate(r['within_rate'])} | {fmt_rate(r['route_rate'])} | "
+            f"**{fmt_rate(r['same_rate'])}** ({int(round(r['same_rate'] * r['runs']))}/{int(r['runs'])}) | {int(r['n_routes'])} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _versions_md(sweeps) -> str:
+    import json
+
+    last = sweeps.iloc[-1]
+    versions = json.loads(last["versions"]) if isinstance(last["versions"], str) else {}
+    return ", ".join(f"{k} {v}" for k, v in versions.items())
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``uavplan report``."""
+    from ..consistency import consistency_table
+    from ..harness import ExperimentConfig, build_tasks, default_planners, make_problems
+    from ..io import ensure_out_dir, write_csv
+    from ..report import FIGURES, assemble_report
+    from .compare import command_line, execute
+
+    if args.scheduler and args.executor != "dask":
+        raise ValueError("--scheduler: only with --executor dask")
+    setup = default_setup(args.quick)
+    skipped: list[str] = []
+    planners = default_planners(skipped=skipped)
+    for msg in skipped:
+        print(f"uavplan report: skipping planner {msg}", file=sys.stderr)
+    if not planners:
+        raise ValueError("no planner of the default list is registered")
+    problems = make_problems(["paper"], setup["scenario_seeds"])
+    if setup["n_problems"]:
+        problems = problems[: setup["n_problems"]]
+    config = ExperimentConfig(
+        problems=tuple(problems),
+        planners=tuple(planners),
+        budgets=tuple(setup["budgets"]),
+        budget_kind=setup["budget_kind"],
+        repetitions=setup["seeds"],
+        root_seed=0,
+    )
+    cons_problem = [p for p in problems if p.problem_id == CONSISTENCY_PROBLEM] or problems[:1]
+    cons_config = ExperimentConfig(
+        problems=tuple(cons_problem),
+        planners=tuple(planners),
+        budgets=(setup["consistency_budget"],),
+        budget_kind=setup["budget_kind"],
+        repetitions=setup["consistency_runs"],
+        root_seed=1,
+    )
+    build_tasks(config)  # every planner can be made: fail before writing anything
+    out = ensure_out_dir(args.out)
+    progress = {"auto": None, "on": True, "off": False}[args.progress]
+    command = command_line()
+    t_all = time.perf_counter()
+    kw = dict(executor=args.executor, workers=args.workers, scheduler=args.scheduler, command=command, progress=progress)
+
+    res = execute(config, out / "compare", desc="report: sweep", **kw)
+    s = res["summary"]
+    cons = execute(cons_config, out / "consistency", desc="report: consistency", figures=False, **kw)
+    cons_frame = cons["frame"]
+    boxes = cons_problem[0].build().inflated_boxes
+    ctable = consistency_table(cons_frame, boxes)
+    write_csv(out / "consistency" / "consistency.csv", ctable)
+    t_sweeps = time.perf_counter() - t_all
+
+    guidance_md, g_fail = optional_section("experiments.report_guidance", "write_guidance_section", out, quick=args.quick)
+    mission_md, m_fail = optional_section("experiments.report_mission", "write_mission_section", out, quick=args.quick)
+    t_total = time.perf_counter() - t_all
+
+    sweeps = res["sweeps"]
+    last = sweeps.iloc[-1]
+    ex = res["executor"]
+    unit = "s" if setup["budget_kind"] == "seconds" else "evaluations"
+    budgets_txt = ", ".join(f"{b:g}" for b in setup["budgets"]) + f" {unit}"
+    header = "\n".join(
+        [
+            f"- command: `{command}`" + (" (quick mode: a tiny sweep for tests, not the results)" if args.quick else ""),
+            f"- finished: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}",
+            f"- wall time: {t_total:.0f} s in total; comparison sweep {s.wall_s:.0f} s ({s.n_run} runs now, "
+            f"{s.n_skipped} already in the store), consistency sweep {cons['summary'].wall_s:.0f} s",
+            f"- package {last['package_version']}, git commit `{last['git_commit']}`",
+            f"- machine: {last['machine']}, host `{last['hostname']}`, {last['cores']} cores; executor "
+            f"{ex['executor']} with {ex['workers']} workers (one planner run per worker at a time)",
+            f"- versions: {_versions_md(sweeps)}",
+        ]
+    )
+    sweep_md = "\n".join(
+        [
+            f"{len(problems)} problems (one UAV's start and goal each: paper scenario, seeds "
+            f"{', '.join(map(str, setup['scenario_seeds']))}), planners {', '.join(f'`{p}`' for p in planners)}, "
+            f"budgets {budgets_txt}, {setup['seeds']} seeds per (problem, planner, budget) for stochastic planners "
+            f"(one run for deterministic ones), root seed 0: {s.n_tasks} runs. Ratios are to the best-known cost "
+            "of each problem, the best feasible cost over every run of every planner in the store. A run without a "
+            "feasible path counts as cost inf in medians and quartiles; times to the first feasible path and to "
+            "within 5 % / 1 % of the best-known cost are medians over the runs that got there, the share that did "
+            "is given beside them.",
+            "",
+            res["markdown"].rstrip(),
+            "",
+            f"All runs: [compare/runs.csv](compare/runs.csv); table: [compare/table.csv](compare/table.csv); "
+            "results store: `compare/store.sqlite`.",
+            "",
+        ]
+        + [f"![{cap}](compare/{name})\n\n_{cap}_\n" for name, cap in FIGURES.items() if name in res["files"]]
+    )
+    cons_label = f"{setup['consistency_budget']:g} {'s' if unit == 's' else 'evaluations'}"
+    cons_md = consistency_markdown(ctable, problem=cons_problem[0].problem_id, budget_label=cons_label)
+    cons_md += "\nRuns: `consistency/store.sqlite`, table: [consistency/consistency.csv](consistency/consistency.csv).\n"
+    reproduce = "\n".join(
+        [
+            "```bash",
+            command if command.startswith("uavplan") else "uavplan report --out results",
+            "```",
+            "",
+            "The same sweep by hand (any planners, budgets, seeds; `--executor dask --scheduler tcp://HOST:PORT` "
+            "for a cluster; rerun the same command to finish an interrupted sweep):",
+            "",
+            "```bash",
+            "uavplan compare --scenarios paper --scenario-seeds "
+            + ",".join(map(str, setup["scenario_seeds"]))
+            + " --planners "
+            + ",".join(planners)
+            + (f" --budgets {','.join(f'{b:g}' for b in setup['budgets'])}" if unit == "s" else f" --evaluation-budgets {','.join(str(int(b)) for b in setup['budgets'])}")
+            + f" --seeds {setup['seeds']} --out results/compare",
+            "```",
+        ]
+    )
+    assemble_report(
+        out / "REPORT.md",
+        "uavplan report: anytime multi-UAV path planning compared",
+        [
+            ("Run", header),
+            ("Anytime quality", sweep_md),
+            ("Consistency (the paper's 48 of 50 runs)", cons_md),
+            ("Guidance", guidance_md),
+            ("Mission", mission_md),
+            ("Reproduce", reproduce),
+        ],
+    )
+    print(f"wrote {out}/REPORT.md ({t_total:.0f} s: sweeps {t_sweeps:.0f} s)")
+    if g_fail or m_fail:
+        print("uavplan: error: a report section failed (see REPORT.md)", file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,370 @@
+"""Figures and reports from stored results (never from live planner objects).
+
+:func:`write_compare_outputs` turns the runs of a sweep (read back from the results
+store) into the files of the ``uavplan compare`` contract: ``runs.csv``,
+``table.csv``, ``table.md`` and the figures
+
+``anytime.png`` / ``anytime_evaluations.png``
+    Median ratio of the best cost so far to the best-known cost against computation
+    time (evaluations) on a log axis, with interquartile bands, one line per planner,
+    rebuilt from the anytime traces of each planner's runs at its largest budget. At
+    time t a run's value is its best cost so far over the best-known cost of its
+    problem, ``inf`` before its first feasible path; where the median is ``inf`` the
+    line is not drawn, where only the upper quartile is ``inf`` the band reaches the
+    top of the axis.
+``profiles.png``
+    Dolan-Moré performance profiles, one panel per budget: the fraction of runs
+    (problem x repetition) whose cost is within a factor tau of the problem's
+    best-known cost, against tau.
+``boxplots.png``
+    Box plots of that ratio per planner, one panel per budget (feasible runs; the
+    success rate is under each planner's name).
+``gallery.png``
+    The best path of each planner on a few problems, in 3D over the world.
+
+:func:`assemble_report` writes ``REPORT.md`` from Markdown sections.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from .io import save_figure, write_csv, write_text  # noqa: E402
+from .store import parse_path, parse_trace  # noqa: E402
+from .tables import add_ratios, anytime_table, best_known, quantile, table_markdown  # noqa: E402
+
+__all__ = [
+    "anytime_matrix",
+    "anytime_figure",
+    "profile_figure",
+    "boxplot_figure",
+    "gallery_figure",
+    "write_compare_outputs",
+    "assemble_report",
+    "FIGURES",
+]
+
+#: Figure files written by :func:`write_compare_outputs`, with captions.
+FIGURES = {
+    "anytime.png": "Anytime quality: median cost ratio to the best-known cost against computation time (log), IQR bands.",
+    "anytime_evaluations.png": "The same against path evaluations.",
+    "profiles.png": "Performance profiles (Dolan-Moré): fraction of runs within a factor tau of the best-known cost.",
+    "boxplots.png": "Cost ratio to the best-known cost per planner and budget (feasible runs; success rate in brackets).",
+    "gallery.png": "Best path of each planner on a few problems.",
+}
+
+
+def _planner_colors(planners: Sequence[str]) -> dict[str, Any]:
+    cmap = plt.get_cmap("tab10")
+    return {p: cmap(i % 10) for i, p in enumerate(planners)}
+
+
+def anytime_matrix(runs: pd.DataFrame, grid: np.ndarray, *, column: int = 0) -> np.ndarray:
+    """Best-cost ratio of each run at each grid point, from the traces.
+
+    Parameters
+    ----------
+    runs : DataFrame
+        Runs with ``trace`` (JSON) and ``best_known`` columns.
+    grid : ndarray, shape (G,)
+        Times (``column=0``, seconds) or evaluation counts (``column=1``).
+    column : {0, 1}
+        Trace column the grid refers to.
+
+    Returns
+    -------
+    ndarray, shape (n_runs, G)
+        ``best cost so far / best-known``; ``inf`` before the first feasible path.
+    """
+    out = np.full((len(runs), grid.size), math.inf)
+    for i, (text, bk) in enumerate(zip(runs["trace"], runs["best_known"])):
+        tr = parse_trace(text)
+        if tr.shape[0] == 0 or not math.isfinite(bk):
+            continue
+        idx = np.searchsorted(tr[:, column], grid, side="right") - 1
+        vals = np.where(idx >= 0, tr[np.maximum(idx, 0), 2], math.inf)
+        out[i] = vals / bk
+    return out
+
+
+def _column_quantiles(m: np.ndarray, qs: Sequence[float]) -> np.ndarray:
+    return np.array([[quantile(m[:, j], q) for j in range(m.shape[1])] for q in qs])
+
+
+def anytime_figure(frame: pd.DataFrame, best: pd.Series | None = None, *, by: str = "seconds", title: str = ""):
+    """Anytime curves: median ratio to best-known (IQR band) against time or evaluations.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        Runs (one budget kind).
+    best : Series, optional
+        Best-known cost per problem.
+    by : {"seconds", "evaluations"}
+        The x axis.
+    title : str
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    df = add_ratios(frame, best)
+    df = df[df["status"] != "error"]
+    col = 0 if by == "seconds" else 1
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    planners = list(dict.fromkeys(df["planner"]))
+    colors = _planner_colors(planners)
+    top = 1.1
+    curves = []
+    for p in planners:
+        g = df[df["planner"] == p]
+        g = g[g["budget"] == g["budget"].max()]
+        traces = [parse_trace(t) for t in g["trace"]]
+        xs = np.concatenate([tr[:, col] for tr in traces if tr.shape[0]] or [np.zeros(0)])
+        if xs.size == 0:
+            continue
+        pos = xs[xs > 0]
+        lo = max(float(pos.min()) if pos.size else 1e-5, 1e-6 if col == 0 else 1.0)
+        hi = max(float(xs.max()), lo * 10)
+        grid = np.geomspace(lo, hi, 200)
+        m = anytime_matrix(g, grid, column=col)
+        q25, med, q75 = _column_quantiles(m, (0.25, 0.5, 0.75))
+        finite = np.isfinite(med)
+        if finite.any():
+            top = max(top, float(np.nanmax(med[finite])) * 1.08)
+        curves.append((p, grid, q25, med, q75, _budget_label(g["budget_kind"].iloc[0], g["budget"].max()), len(g)))
+    top = min(top, 4.0)
+    for p, grid, q25, med, q75, b, n in curves:
+        c = colors[p]
+        lab = f"{p} ({n} runs at {b})"
+        ok = np.isfinite(q25)
+        ax.fill_between(grid[ok], q25[ok], np.minimum(q75[ok], top), color=c, alpha=0.18, lw=0)
+        med_plot = np.where(np.isfinite(med), med, np.nan)
+        ax.plot(grid, med_plot, color=c, lw=1.9, label=lab)
+    ax.set_xscale("log")
+    ax.set_ylim(0.98, top)
+    ax.axhline(1.0, color="k", lw=0.6, ls=":")
+    ax.set_xlabel("computation time (s)" if col == 0 else "path evaluations")
+    ax.set_ylabel("best cost so far / best-known cost")
+    ax.grid(True, which="both", alpha=0.3)
+    if curves:
+        ax.legend(fontsize=8)
+    ax.set_title(title or "anytime quality (median, IQR band)")
+    return fig
+
+
+def _budget_label(kind: str, b: float) -> str:
+    return f"{b:g} s" if kind == "seconds" else f"{int(b)} evals"
+
+
+def profile_figure(frame: pd.DataFrame, best: pd.Series | None = None):
+    """Dolan-Moré performance profiles, one panel per budget.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    df = add_ratios(frame, best)
+    df = df[np.isfinite(df["best_known"])]
+    budgets = sorted(df[["budget_kind", "budget"]].drop_duplicates().itertuples(index=False, name=None))
+    n = max(1, len(budgets))
+    fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.8), squeeze=False, sharey=True)
+    planners = list(dict.fromkeys(df["planner"]))
+    colors = _planner_colors(planners)
+    finite = df["ratio"][np.isfinite(df["ratio"])]
+    tau_max = max(1.5, float(finite.quantile(0.98)) * 1.05) if len(finite) else 2.0
+    taus = np.geomspace(1.0, tau_max, 300)
+    for ax, (kind, b) in zip(axes[0], budgets):
+        g = df[(df["budget_kind"] == kind) & (df["budget"] == b)]
+        for p in planners:
+            r = g.loc[g["planner"] == p, "ratio"].to_numpy(dtype=float)
+            if r.size == 0:
+                continue
+            frac = (r[None, :] <= taus[:, None] * (1 + 1e-12)).mean(axis=1)
+            ax.step(taus, frac, where="post", color=colors[p], lw=1.7, label=p)
+        ax.set_xscale("log")
+        ax.set_title(f"budget {_budget_label(kind, b)}")
+        ax.set_xlabel("tau (cost / best-known)")
+        ax.set_ylim(0, 1.02)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].set_ylabel("fraction of runs with ratio <= tau")
+    axes[0][-1].legend(fontsize=8, loc="lower right")
+    fig.suptitle("performance profiles")
+    fig.tight_layout()
+    return fig
+
+
+def boxplot_figure(frame: pd.DataFrame, best: pd.Series | None = None):
+    """Box plots of the cost ratio per planner, one panel per budget.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    df = add_ratios(frame, best)
+    budgets = sorted(df[["budget_kind", "budget"]].drop_duplicates().itertuples(index=False, name=None))
+    n = max(1, len(budgets))
+    planners = list(dict.fromkeys(df["planner"]))
+    colors = _planner_colors(planners)
+    fig, axes = plt.subplots(1, n, figsize=(max(4.0, 0.9 * len(planners) + 1.5) * n, 4.2), squeeze=False, sharey=True)
+    for ax, (kind, b) in zip(axes[0], budgets):
+        g = df[(df["budget_kind"] == kind) & (df["budget"] == b)]
+        data, labels, cols = [], [], []
+        for p in planners:
+            gp = g[g["planner"] == p]
+            if len(gp) == 0:
+                continue
+            r = gp["ratio"].to_numpy(dtype=float)
+            r = r[np.isfinite(r)]
+            data.append(r if r.size else np.array([np.nan]))
+            labels.append(f"{p}\n({100 * gp['feasible'].mean():.0f}%)")
+            cols.append(colors[p])
+        if data:
+            bp = ax.boxplot(data, patch_artist=True, showfliers=True, widths=0.6)
+            for patch, c in zip(bp["boxes"], cols):
+                patch.set_facecolor(c)
+                patch.set_alpha(0.55)
+            ax.set_xticks(range(1, len(labels) + 1), labels, rotation=30, fontsize=8)
+        ax.axhline(1.0, color="k", lw=0.6, ls=":")
+        ax.set_title(f"budget {_budget_label(kind, b)}")
+        ax.grid(True, axis="y", alpha=0.3)
+    axes[0][0].set_ylabel("cost / best-known cost")
+    fig.tight_layout()
+    return fig
+
+
+def gallery_figure(frame: pd.DataFrame, problems: pd.DataFrame, *, n_problems: int = 4):
+    """The best path of each planner on the first ``n_problems`` problems, in 3D.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        Runs (``problem, planner, feasible, cost, path``).
+    problems : DataFrame
+        The store's ``problems`` table (scenario text to rebuild the worlds).
+    n_problems : int
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from .harness import ProblemSpec
+    from .plots import draw_world
+
+    ids = [p for p in sorted(frame["problem"].unique()) if p in set(problems["problem"])][:n_problems]
+    n = max(1, len(ids))
+    cols = min(2, n)
+    rows = int(math.ceil(n / cols))
+    fig = plt.figure(figsize=(6.2 * cols, 5.0 * rows))
+    planners = list(dict.fromkeys(frame["planner"]))
+    colors = _planner_colors(planners)
+    for k, pid in enumerate(ids):
+        rec = problems[problems["problem"] == pid].iloc[-1]
+        spec = ProblemSpec(pid, rec["scenario"], None if pd.isna(rec["scenario_seed"]) else int(rec["scenario_seed"]), int(rec["uav"]), rec["scenario_toml"])
+        prob = spec.build()
+        ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
+        draw_world(ax, prob.world, colorbar=False, alpha=0.35)
+        g = frame[(frame["problem"] == pid) & frame["feasible"].astype(bool)]
+        for p in planners:
+            gp = g[g["planner"] == p]
+            if len(gp) == 0:
+                continue
+            r = gp.loc[gp["cost"].astype(float).idxmin()]
+            path = parse_path(r["path"])
+            ax.plot(path[:, 0], path[:, 1], path[:, 2], "-o", ms=2.5, lw=1.7, color=colors[p], label=f"{p}: {float(r['cost']):.0f}")
+        ax.scatter(*prob.start, marker="^", s=60, c="k")
+        ax.scatter(*prob.goal, marker="*", s=90, c="k")
+        ax.view_init(elev=30, azim=-65)
+        ax.set_title(pid, fontsize=10)
+        ax.legend(fontsize=7, loc="upper left")
+    fig.suptitle("best path of each planner (legend: Eq. 1 cost)")
+    return fig
+
+
+def write_compare_outputs(
+    out: str | os.PathLike[str],
+    store: Any,
+    keys: Sequence[str] | None = None,
+    *,
+    figures: bool = True,
+    n_gallery: int = 4,
+) -> dict[str, Any]:
+    """Write ``runs.csv``, ``table.csv``, ``table.md`` and the figures into ``out``.
+
+    Parameters
+    ----------
+    out : path-like
+        The sweep directory (beside the store).
+    store : experiments.store.ResultsStore
+    keys : sequence of str, optional
+        Task keys of the sweep to tabulate and plot (default: every run in the store).
+        ``runs.csv`` always exports the whole store; best-known costs are taken over
+        the whole store.
+    figures : bool
+    n_gallery : int
+        Problems in the gallery.
+
+    Returns
+    -------
+    dict
+        ``table`` (DataFrame), ``markdown`` (str), ``files`` (list of written names),
+        ``frame`` (the runs tabulated), ``best`` (best-known per problem).
+    """
+    out = Path(out)
+    everything = store.frame()
+    best = best_known(everything) if len(everything) else pd.Series(dtype=float)
+    frame = everything if keys is None else everything[everything["key"].isin(set(keys))].reset_index(drop=True)
+    files = []
+    write_csv(out / "runs.csv", everything)
+    files.append("runs.csv")
+    table = anytime_table(frame, best)
+    write_csv(out / "table.csv", table)
+    md = table_markdown(table)
+    write_text(out / "table.md", md)
+    files += ["table.csv", "table.md"]
+    if figures and len(frame):
+        kinds = list(dict.fromkeys(frame["budget_kind"]))
+        main = frame[frame["budget_kind"] == kinds[0]]
+        save_figure(out / "anytime.png", anytime_figure(main, best, by="seconds"))
+        save_figure(out / "anytime_evaluations.png", anytime_figure(main, best, by="evaluations"))
+        save_figure(out / "profiles.png", profile_figure(frame, best))
+        save_figure(out / "boxplots.png", boxplot_figure(frame, best))
+        files += ["anytime.png", "anytime_evaluations.png", "profiles.png", "boxplots.png"]
+        if n_gallery > 0:
+            save_figure(out / "gallery.png", gallery_figure(frame, store.problems(), n_problems=n_gallery))
+            files.append("gallery.png")
+    return {"table": table, "markdown": md, "files": files, "frame": frame, "best": best}
+
+
+def assemble_report(path: str | os.PathLike[str], title: str, sections: Sequence[tuple[str, str]]) -> Path:
+    """Write a Markdown report from ``(heading, body)`` sections, atomically.
+
+    Parameters
+    ----------
+    path : path-like
+        ``REPORT.md``.
+    title : str
+    sections : sequence of (str, str)
+        Level-2 heading and Markdown body; a body that already starts with a level-2
+        heading is written as is.
+    """
+    parts = [f"# {title}", ""]
+    for heading, body in sections:
+        body = body.strip("\n")
+        if body.startswith("## "):
+            parts += [body, ""]
+        else:
+            parts += [f"## {heading}", "", body, ""]
+    return write_text(path, "\n".join(parts).rstrip() + "\n")
