@@ -338,6 +338,15 @@ class PSOPlanner(PlannerBase):
         x[0] = center
         return x
 
+    def _make_run(self, problem: Problem, budget: Budget, callback: Callback | None) -> Run:
+        """The :class:`~planners.base.Run` one :meth:`solve` works in.
+
+        A hook (the only one): :class:`planners.hybrid.HybridPlanner` overrides it in a
+        private subclass to run the PSO as a phase of its own run, so that the
+        evaluation count, the incumbent and the anytime trace are shared.
+        """
+        return Run(problem, budget, planner=self.name, callback=callback)
+
     # -- the anytime loop (Algorithm 1) ---------------------------------------------------------
     def solve(
         self,
@@ -353,7 +362,7 @@ class PSOPlanner(PlannerBase):
         See :meth:`planners.base.Planner.solve` for the parameters.
         """
         rng = self.make_rng(rng)
-        run = Run(problem, budget, planner=self.name, callback=callback)
+        run = self._make_run(problem, budget, callback)
         cfg = self.config
         n, d = cfg.n_particles, problem.dim
         if d == 0:
