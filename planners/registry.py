@@ -34,6 +34,7 @@ BUILTIN: Mapping[str, tuple[str, Mapping[str, Any]]] = MappingProxyType(
         "pso": ("planners.pso:PSOPlanner", {}),
         "pso-paper": ("planners.pso:PSOPlanner", {"variant": "paper"}),
         "nlp": ("planners.nlp:NLPPlanner", {}),
+        "pso+nlp": ("planners.hybrid:HybridPlanner", {}),
         "de": ("planners.de:DEPlanner", {}),
         # OMPL adapters, listed only where the optional extra is installed (uavplan[ompl])
         **(
