@@ -417,9 +417,10 @@ class MissionSim:
     horizon_s : float, s
         How far ahead a sensed UAV outside communication range is extrapolated.
     clearance : float, metres, optional
-        Obstacle inflation for planning and conflict checks; default the larger of
-        the scenario's and :func:`guidance.deviation_margin` (capped at
-        ``max_clearance``).
+        Obstacle inflation for planning and conflict checks; default the largest of
+        the scenario's, :func:`guidance.deviation_margin` and the minimum turn radius
+        (a replanned path starts with a turn from the current heading), capped at
+        ``max_clearance``.
     max_clearance : float, metres
         Cap of the default clearance.
     max_replan_s : float, s, optional
@@ -489,12 +490,12 @@ class MissionSim:
         self.min_budget_s = float(min_budget_s)
         self.horizon_s = float(horizon_s)
         if clearance is None:
-            # the guidance analysis' worst deviation; until it is available, the
-            # acceptance radius of the follower (corners are cut by at most about that)
+            # the guidance analysis' worst deviation on the standard corners, but at least
+            # one minimum turn radius: a replanned path starts with a turn from the UAV's
+            # current heading (up to 180 deg), which deviates by up to about that much
+            margin = float(self.params.min_turn_radius)
             if guidance.deviation_margin is not None:
-                margin = float(guidance.deviation_margin(self.gains, self.params))
-            else:
-                margin = float(self.params.min_turn_radius)
+                margin = max(margin, float(guidance.deviation_margin(self.gains, self.params)))
             clearance = min(max(scenario.clearance, margin), max_clearance)
         self.clearance = float(clearance)
         V = scenario.speed

@@ -1,0 +1,101 @@
+"""``uavplan mission``: fly the multi-UAV mission and write its logs and figures.
+
+Writes into ``--out DIR`` (contract): ``scenario.toml`` (the scenario flown, replayable
+with ``--scenario DIR/scenario.toml``), ``trajectories.csv``, ``events.csv``,
+``summary.json``, and the figures ``mission.png`` (3D and top views),
+``replan_K.png`` (the first replans, as the paper's Figs. 5-6) and ``mission.gif``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from ..io import ensure_out_dir, save_figure, write_csv, write_json, write_text
+from .common import nonneg_int, pos_float, pos_int
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    """Register ``uavplan mission``."""
+    p = sub.add_parser(
+        "mission",
+        help="fly the multi-UAV mission (pop-ups, replanning, deconfliction)",
+        description="Simulate the paper's multi-UAV mission: every UAV flies its path with the pursuit+LOS guidance, "
+        "senses pop-ups and moving obstacles within the sensor range, shares plans within the communication range, "
+        "computes the time to collide T_c and to maneuver T_m, and replans with the anytime planner for T_m. Writes "
+        "scenario.toml, trajectories.csv, events.csv, summary.json, mission.png, replan_K.png and mission.gif.",
+    )
+    p.add_argument("--scenario", default="paper", help="'paper' or a scenario TOML file (default: paper)")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="scenario and planner seed (default: 0)")
+    p.add_argument("--planner", default="pso", help="planner name (default: pso)")
+    p.add_argument(
+        "--evaluation-rate", type=pos_float, default=None, metavar="R",
+        help="reproducible clock: a replan gets R * T_m evaluations and an initial plan R * initial-budget "
+        "(default: wall clock, a replan gets T_m seconds of real time)",
+    )
+    p.add_argument("--initial-budget", type=pos_float, default=3.0,
+                   help="budget of each initial plan at the base in seconds (paper: 60; default: 3)")
+    p.add_argument("--dt", type=pos_float, default=0.1, help="simulation step in seconds (default: 0.1)")
+    p.add_argument("--time-limit", type=pos_float, default=None, help="simulated time limit in seconds (default: 3x the longest straight flight + 60)")
+    p.add_argument("--uavs", type=pos_int, default=None, help="with --scenario paper: number of UAVs (default: 5)")
+    p.add_argument("--size", type=pos_float, default=None, help="with --scenario paper: world side in metres (default: 1000)")
+    p.add_argument("--static", type=nonneg_int, default=None, help="with --scenario paper: static obstacles (default: 15)")
+    p.add_argument("--popups", type=nonneg_int, default=None, help="with --scenario paper: pop-up obstacles (default: 5)")
+    p.add_argument("--frames", type=nonneg_int, default=60, help="frames of mission.gif (0: no animation; default: 60)")
+    p.add_argument("--out", default="out/mission", help="output directory (default: out/mission)")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``uavplan mission``; returns the exit status (0 when every UAV reached its goal, 1 otherwise)."""
+    from planners import available
+
+    from ..mission import run_mission
+    from ..mission_plots import mission_animation, mission_figure, replan_figure
+    from ..scenarios import load, paper, to_toml
+
+    if args.planner not in available():
+        raise ValueError(f"unknown planner {args.planner!r} (available: {', '.join(available())})")
+    gen = {k: getattr(args, a) for k, a in (("n_uavs", "uavs"), ("size", "size"), ("n_static", "static"), ("n_popups", "popups")) if getattr(args, a) is not None}
+    if gen:
+        if args.scenario != "paper":
+            raise ValueError("--uavs/--size/--static/--popups apply to the generated scenario only (--scenario paper)")
+        if gen.get("size", 1000.0) < 200.0:
+            raise ValueError(f"--size: the world must be at least 200 m wide, got {gen['size']:g}")
+        sc = paper(args.seed, **gen)
+    else:
+        sc = load(args.scenario, seed=args.seed)
+    out = ensure_out_dir(args.out)
+    log = run_mission(
+        sc, args.planner, seed=args.seed, evaluation_rate=args.evaluation_rate, initial_budget_s=args.initial_budget,
+        dt=args.dt, time_limit=args.time_limit,
+    )
+    s = log.summary
+    write_text(out / "scenario.toml", to_toml(sc))
+    write_csv(out / "trajectories.csv", log.trajectories)
+    write_csv(out / "events.csv", log.events)
+    write_json(out / "summary.json", s)
+    save_figure(out / "mission.png", mission_figure(log))
+    n_replans = len([p for p in log.plans if p["kind"] != "plan"])
+    for k in range(min(3, n_replans)):
+        save_figure(out / f"replan_{k}.png", replan_figure(log, k))
+    if args.frames:
+        mission_animation(log, out / "mission.gif", frames=args.frames)
+
+    print(f"scenario      {sc.source or sc.name}: {len(sc.uavs)} UAVs, {len(sc.world.obstacles)} static, "
+          f"{len(sc.world.popups)} pop-ups, {len(sc.world.moving)} moving")
+    print(f"planner       {args.planner}, clock {s['clock']}, initial budget {args.initial_budget:g} s")
+    print(f"status        {s['status']} at t = {s['sim_time_s']:.1f} s (wall {s['wall_s']:.2f} s, planner {s['planner_wall_s']:.2f} s)")
+    print(f"replans       {s['replans']} ({s['unavoidable']} unavoidable situations)")
+    print(f"collisions    {s['collisions']}, separation losses {s['separation_losses']}")
+    mc = s["min_clearance_m"]
+    print(f"min clearance {mc:.2f} m" if math.isfinite(mc) else "min clearance -")
+    for u in s["uavs"]:
+        arr = f"{u['arrival_time_s']:.1f} s" if u["arrival_time_s"] is not None else "-"
+        print(f"  A{u['uav'] + 1}: {u['status']:9s} arrival {arr:>8s}, length {u['path_length_m']:7.1f} m, replans {u['replans']}")
+    print(f"wrote         {out}/scenario.toml, trajectories.csv, events.csv, summary.json, mission.png"
+          + (", mission.gif" if args.frames else ""))
+    return 0 if s["all_reached_goal"] else 1
