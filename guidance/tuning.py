@@ -1,0 +1,497 @@
+"""Gain tuning and the deviation margin the planner needs (paper Section IV, last paragraph).
+
+The standard corner set
+-----------------------
+:func:`corner_set` builds the path-following cases every gain set is judged on:
+level horizontal turns of 30, 60, 90 and 120 degrees, and the vertical corners at
+the flight-path limits (level to the maximum climb, maximum climb back to level,
+level to the maximum descent, maximum descent back to level). Each case is three
+waypoints: a ``lead`` metre segment flown from an aligned start, the corner, and a
+``runout`` metre segment long enough for the UAV to settle.
+
+Metrics (per case, :func:`corner_metrics`)
+------------------------------------------
+* ``max_dev``, ``rms_dev``: worst and RMS distance (m) from the waypoint polyline;
+* ``settle``: time (s) from the switch onto the last segment until the distance to the
+  polyline stays below ``band`` (1 m by default); ``nan`` if it never does (the
+  corners onto a segment at a flight-path limit never do, see
+  :attr:`CornerCase.recoverable`; aggregates of ``settle`` leave them out);
+* ``overshoot``: how far (m) the UAV swings beyond the new segment's line, on the far
+  side from where it came;
+* ``peak_eta``, ``min_eta``, ``peak_bank``: the extremes of the inputs the law asks
+  for, before the load factor and bank limits clip them (after the flight-path
+  envelope protection, which is part of the vehicle's limits);
+* ``effort``: control effort, ``integral |a| dt`` of the acceleration actually applied
+  (m/s);
+* ``saturated``: fraction of the time an input was clipped.
+
+A gain set *meets the limits* when on every case the asked-for load factor stays in
+``[eta_min, eta_max]`` and the asked-for bank within ``max_bank`` (except on the turns
+sharper than 90 degrees, where any useful gain banks at the limit, see
+:attr:`CornerCase.bank_may_saturate`), so the law does not rely on saturation on
+the standard corners.
+
+The deviation margin
+--------------------
+:func:`deviation_margin` is the worst ``max_dev`` over the corner set for given gains:
+before the mission the gains are fixed, this deviation is computed, and
+``Problem(..., clearance=margin)`` inflates every obstacle by it so that a planned
+path whose segments avoid the inflated boxes is flown clear of the real ones
+(as long as its corners are no sharper than the corner set's; for a given path
+:func:`path_margin` flies that very path).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+import pandas as pd
+
+from .follow import BatchResult, as_waypoints, polyline_distance, simulate_batch
+from .law import Gains, applied_accelerations, segment_errors
+from .laws import PursuitLOSBatch
+from .model import UAVParams
+
+__all__ = [
+    "CornerCase",
+    "corner_set",
+    "corner_metrics",
+    "fly_corners",
+    "evaluate_gains",
+    "sweep",
+    "meets_limits",
+    "recommend",
+    "deviation_margin",
+    "path_margin",
+    "compare_laws",
+    "TURN_ANGLES_DEG",
+]
+
+#: Horizontal turn angles of the standard corner set (degrees).
+TURN_ANGLES_DEG = (30.0, 60.0, 90.0, 120.0)
+
+
+@dataclass(frozen=True, eq=False)
+class CornerCase:
+    """One standard path-following case.
+
+    Attributes
+    ----------
+    name : str
+    waypoints : ndarray (3, 3)
+    channel : str
+        ``"horizontal"`` or ``"vertical"``: the plane of the corner.
+    recoverable : bool
+        False for the corners onto a segment *at* a flight-path limit (level to the
+        maximum climb or descent): the UAV cuts the corner on the inside, ends up on
+        the side of the new line it could only regain by flying steeper than the
+        limit, and so flies parallel to it at a small steady offset instead of
+        settling. Those cases count for the deviation (and the margin) but not for
+        the settling time.
+    bank_may_saturate : bool
+        True for horizontal turns sharper than 90 degrees: their initial heading
+        error alone asks for ``K1 * angle`` m/s^2, more than ``g tan(max_bank)`` for any
+        useful ``K1`` (above 4.7 m/s^2/rad for 120 degrees at the default limits), so a
+        turn at the bank limit is part of the manoeuvre there, not a tuning failure;
+        :func:`meets_limits` does not hold the bank against such cases (the
+        simulation includes the saturation, so the deviation still counts).
+    """
+
+    name: str
+    waypoints: np.ndarray
+    channel: str
+    recoverable: bool = True
+    bank_may_saturate: bool = False
+
+    @property
+    def start_state(self) -> np.ndarray:
+        """Aligned start: first waypoint, heading and pitch of the first segment."""
+        err = segment_errors(np.r_[self.waypoints[0], 0.0, 0.0], self.waypoints[0], self.waypoints[1])
+        return np.r_[self.waypoints[0], float(err.psi_s), float(err.theta_s)]
+
+
+def corner_set(
+    params: UAVParams = UAVParams(),
+    *,
+    angles_deg: Sequence[float] = TURN_ANGLES_DEG,
+    lead: float = 120.0,
+    runout: float = 300.0,
+    altitude: float = 300.0,
+    vertical: bool = True,
+) -> list[CornerCase]:
+    """The standard corners (see the module docstring).
+
+    Parameters
+    ----------
+    params : UAVParams
+        Its ``max_climb`` and ``max_descent`` set the vertical corners.
+    angles_deg : sequence of float
+        Horizontal turn angles (left turns; the law is symmetric).
+    lead, runout : float, m
+        Lengths of the segments before and after the corner.
+    altitude : float, m
+    vertical : bool
+        Include the four vertical corners.
+
+    Returns
+    -------
+    list of CornerCase
+    """
+    cases = []
+    for ang in angles_deg:
+        t = math.radians(float(ang))
+        w = np.array([[0.0, 0.0, altitude], [lead, 0.0, altitude], [lead + runout * math.cos(t), runout * math.sin(t), altitude]])
+        cases.append(CornerCase(f"turn {ang:g} deg", w, "horizontal", True, float(ang) > 90.0))
+    if vertical:
+        c, d = params.max_climb, params.max_descent
+        cd, dd = math.degrees(c), math.degrees(d)
+        up = np.array([math.cos(c), 0.0, math.sin(c)])
+        dn = np.array([math.cos(d), 0.0, -math.sin(d)])
+        p0 = np.array([0.0, 0.0, altitude])
+        p1 = p0 + [lead, 0.0, 0.0]
+        cases.append(CornerCase(f"level to climb {cd:.0f} deg", np.array([p0, p1, p1 + runout * up]), "vertical", False))
+        cases.append(CornerCase(f"level to descent {dd:.0f} deg", np.array([p0, p1, p1 + runout * dn]), "vertical", False))
+        q1 = p0 + lead * up
+        cases.append(CornerCase(f"climb {cd:.0f} deg to level", np.array([p0, q1, q1 + [runout, 0.0, 0.0]]), "vertical"))
+        r1 = p0 + lead * dn
+        cases.append(CornerCase(f"descent {dd:.0f} deg to level", np.array([p0, r1, r1 + [runout, 0.0, 0.0]]), "vertical"))
+    return cases
+
+
+def _asked(acc: np.ndarray, theta: np.ndarray, params: UAVParams) -> tuple[np.ndarray, np.ndarray]:
+    """Load factor and bank the law asks for, before the eta and bank clipping."""
+    a_h, a_v = acc[..., 0], acc[..., 1]
+    V, tau = params.V, params.pitch_limit_tau
+    a_v = np.clip(a_v, V * (-params.max_descent - theta) / tau, V * (params.max_climb - theta) / tau)
+    gc = params.g * np.cos(theta)
+    eta_cmd = 1.0 + a_v / gc
+    eta = np.clip(eta_cmd, params.eta_min, params.eta_max)
+    bank_cmd = np.arctan2(a_h, eta * gc)
+    return eta_cmd, bank_cmd
+
+
+def corner_metrics(res: BatchResult, i: int, channel: str, params: UAVParams, *, band: float = 1.0) -> dict[str, float]:
+    """The metrics of UAV ``i`` of a batch run (module docstring).
+
+    Returns
+    -------
+    dict
+        ``max_dev, rms_dev, settle, overshoot, peak_eta, min_eta, peak_bank (deg),
+        effort, saturated, reached``.
+    """
+    act = res.active[:, i].copy()
+    n = int(act.sum()) + (0 if act.all() else 1)
+    n = max(2, min(n, len(res.t)))
+    st = res.states[:n, i]
+    w = res.waypoints[i]
+    dist = polyline_distance(w, st[:, :3])
+    dt = float(res.t[1] - res.t[0]) if len(res.t) > 1 else 0.0
+    idx = res.index[:n, i]
+    k = w.shape[0] - 1
+    on_last = np.nonzero(idx == k)[0]
+    settle = math.nan
+    overshoot = 0.0
+    if len(on_last):
+        j0 = int(on_last[0])
+        bad = np.nonzero(dist[j0:] > band)[0]
+        if len(bad) == 0:
+            settle = 0.0
+        elif j0 + bad[-1] < n - 1:
+            settle = float(res.t[j0 + bad[-1] + 1] - res.t[j0])
+        err = segment_errors(st[j0:], w[k - 1], w[k])
+        e = err.e_h if channel == "horizontal" else err.e_v
+        sgn = np.sign(e[0]) if e[0] != 0 else 1.0
+        overshoot = float(max(0.0, np.max(-sgn * e)))
+    ctrl = res.controls[:n, i]
+    acc = res.accelerations[:n, i]
+    eta_cmd, bank_cmd = _asked(acc, st[:, 4], params)
+    ah, av = applied_accelerations(ctrl[:, 0], ctrl[:, 1], st[:, 4], params)
+    sat = (np.abs(eta_cmd - ctrl[:, 1]) > 1e-9) | (np.abs(bank_cmd - ctrl[:, 0]) > 1e-9)
+    return {
+        "max_dev": float(dist.max()),
+        "rms_dev": float(np.sqrt(np.mean(dist**2))),
+        "settle": settle,
+        "overshoot": overshoot,
+        "peak_eta": float(eta_cmd[:-1].max()) if n > 2 else float(eta_cmd.max()),
+        "min_eta": float(eta_cmd[:-1].min()) if n > 2 else float(eta_cmd.min()),
+        "peak_bank": float(np.degrees(np.abs(bank_cmd).max())),
+        "effort": float(np.sum(np.hypot(ah, av)[:-1]) * dt),
+        "saturated": float(sat[:-1].mean()) if n > 2 else float(sat.mean()),
+        "reached": bool(res.reached[i]),
+    }
+
+
+def fly_corners(
+    law: Any,
+    params: UAVParams,
+    cases: Sequence[CornerCase],
+    n_sets: int = 1,
+    *,
+    dt: float = 0.05,
+    switch_radius: Any = None,
+) -> BatchResult:
+    """Fly every case with ``n_sets`` gain sets in one batch.
+
+    UAV ``j * len(cases) + c`` flies case ``c`` with gain set ``j``; ``law``'s gains must
+    then be arrays of that layout (or scalars when ``n_sets == 1``).
+    """
+    w = np.array([c.waypoints for c in cases] * n_sets)
+    x0 = np.array([c.start_state for c in cases] * n_sets)
+    t_max = max(float(np.linalg.norm(np.diff(c.waypoints, axis=0), axis=1).sum()) for c in cases) / params.V * 1.6 + 20.0
+    return simulate_batch(w, law, params, x0, dt=dt, t_max=t_max, switch_radius=switch_radius)
+
+
+def evaluate_gains(
+    gain_sets: Sequence[Gains],
+    params: UAVParams = UAVParams(),
+    *,
+    cases: Sequence[CornerCase] | None = None,
+    dt: float = 0.05,
+    band: float = 1.0,
+) -> pd.DataFrame:
+    """Fly the corner set with every gain set (one vectorized batch).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (gain set, case): ``set, K1, K2, R1, R2, case, channel`` and the
+        :func:`corner_metrics`.
+    """
+    cases = corner_set(params) if cases is None else list(cases)
+    gs = list(gain_sets)
+    if not gs:
+        raise ValueError("evaluate_gains: no gain sets given")
+    nc = len(cases)
+
+    def col(attr: str) -> np.ndarray:
+        return np.repeat([getattr(g, attr) for g in gs], nc).astype(float)
+
+    law = PursuitLOSBatch(col("K1"), col("K2"), col("R1"), col("R2"), col("los_limit"))
+    radius = np.repeat([g.acceptance(params) for g in gs], nc)
+    res = fly_corners(law, params, cases, len(gs), dt=dt, switch_radius=radius)
+    rows = []
+    for j, g in enumerate(gs):
+        for c, case in enumerate(cases):
+            m = corner_metrics(res, j * nc + c, case.channel, params, band=band)
+            rows.append(
+                {"set": j, "K1": g.K1, "K2": g.K2, "R1": g.R1, "R2": g.R2, "case": case.name, "channel": case.channel,
+                 "recoverable": case.recoverable, **m,
+                 "within_limits": _within(m, params, case.bank_may_saturate)}
+            )
+    return pd.DataFrame(rows)
+
+
+def _within(m: Any, params: UAVParams, bank_exempt: bool) -> bool:
+    eta_ok = m["peak_eta"] <= params.eta_max + 1e-9 and m["min_eta"] >= params.eta_min - 1e-9
+    bank_ok = bank_exempt or m["peak_bank"] <= math.degrees(params.max_bank) + 1e-9
+    return bool(eta_ok and bank_ok)
+
+
+def meets_limits(per_case: pd.DataFrame) -> bool:
+    """Whether one gain set's :func:`evaluate_gains` rows all stay within the limits.
+
+    See the module docstring: asked-for load factor in range on every case, asked-for
+    bank within the limit on every case but the turns sharper than 90 degrees.
+    """
+    return bool(per_case["within_limits"].all())
+
+
+def sweep(
+    K1_values: Iterable[float],
+    K2_values: Iterable[float],
+    R_values: Iterable[float],
+    params: UAVParams = UAVParams(),
+    *,
+    dt: float = 0.05,
+    band: float = 1.0,
+    linear: bool = True,
+    cases: Sequence[CornerCase] | None = None,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Sweep ``K1 x K2 x R`` (``R1 = R2 = R``) over the corner set.
+
+    Parameters
+    ----------
+    K1_values, K2_values, R_values : iterables of float
+    params : UAVParams
+    dt : float, s
+    band : float, m
+        Settling band for the corner metrics.
+    linear : bool
+        Also linearize each gain set (:func:`guidance.linearize.analyze`, level
+        segment, no nonlinear measurement) for the predicted settling time,
+        overshoot, damping ratio and natural frequency per channel.
+    cases : sequence of CornerCase, optional
+
+    Returns
+    -------
+    summary : pandas.DataFrame
+        One row per gain set: the gains, the worst case over the corner set of each
+        metric (``max_dev``, ``settle`` (over the recoverable cases), ``overshoot``, ``peak_eta``, ``peak_bank``, the
+        lowest ``min_eta``, mean ``rms_dev``, total ``effort``), ``meets_limits``, and
+        the linear-model columns ``ts_h, ts_v, os_h, os_v, zeta_h, zeta_v, wn_h, wn_v``.
+    per_case : pandas.DataFrame
+        The :func:`evaluate_gains` rows.
+    """
+    grid = [Gains(K1=float(k1), K2=float(k2), R1=float(r), R2=float(r)) for k1 in K1_values for k2 in K2_values for r in R_values]
+    per = evaluate_gains(grid, params, cases=cases, dt=dt, band=band)
+    per = per.assign(settle_r=per["settle"].where(per["recoverable"], 0.0))
+    agg = per.groupby("set").agg(
+        K1=("K1", "first"),
+        K2=("K2", "first"),
+        R1=("R1", "first"),
+        R2=("R2", "first"),
+        max_dev=("max_dev", "max"),
+        rms_dev=("rms_dev", "mean"),
+        settle=("settle_r", lambda s: float(s.max()) if s.notna().all() else math.nan),
+        overshoot=("overshoot", "max"),
+        peak_eta=("peak_eta", "max"),
+        min_eta=("min_eta", "min"),
+        peak_bank=("peak_bank", "max"),
+        effort=("effort", "sum"),
+        saturated=("saturated", "max"),
+    )
+    agg = agg.reset_index()
+    per = per.drop(columns="settle_r")
+    agg["meets_limits"] = [meets_limits(per[per["set"] == j]) for j in agg["set"]]
+    if linear:
+        from .linearize import analyze
+
+        lin_rows = []
+        for g in grid:
+            a = analyze(g, params, measure=False)
+            lin_rows.append(
+                {
+                    "ts_h": a["horizontal"]["settling_time_linear"],
+                    "ts_v": a["vertical"]["settling_time_linear"],
+                    "os_h": a["horizontal"]["overshoot_linear"],
+                    "os_v": a["vertical"]["overshoot_linear"],
+                    "zeta_h": a["horizontal"]["damping_ratio"],
+                    "zeta_v": a["vertical"]["damping_ratio"],
+                    "wn_h": a["horizontal"]["natural_frequency"],
+                    "wn_v": a["vertical"]["natural_frequency"],
+                }
+            )
+        agg = pd.concat([agg, pd.DataFrame(lin_rows)], axis=1)
+    return agg, per
+
+
+def recommend(summary: pd.DataFrame) -> pd.Series:
+    """The recommended gain set of a :func:`sweep` summary.
+
+    Among the gain sets that meet the limits and settle on every corner, the one
+    with the shortest worst-case corner settling time; ties (within 5 %) are broken
+    by the smaller worst deviation. If none meets the limits, the same rule over all
+    gain sets that settle, preferring the least saturation.
+
+    Raises
+    ------
+    ValueError
+        If no gain set settles on every corner.
+    """
+    ok = summary[summary["settle"].notna()]
+    if ok.empty:
+        raise ValueError("recommend: no gain set settles on every corner of the set")
+    good = ok[ok["meets_limits"]]
+    pool = good if not good.empty else ok[ok["saturated"] <= ok["saturated"].min() + 1e-9]
+    best = pool["settle"].min()
+    near = pool[pool["settle"] <= best * 1.05]
+    return near.sort_values(["max_dev", "settle"]).iloc[0]
+
+
+def deviation_margin(
+    gains: Gains = Gains(),
+    params: UAVParams = UAVParams(),
+    *,
+    cases: Sequence[CornerCase] | None = None,
+    dt: float = 0.05,
+) -> float:
+    """Worst deviation (m) from the waypoint polyline over the standard corner set.
+
+    Parameters
+    ----------
+    gains : Gains
+    params : UAVParams
+    cases : sequence of CornerCase, optional
+        Default :func:`corner_set` (turns up to 120 degrees, climbs and descents at
+        the limits).
+    dt : float, s
+
+    Returns
+    -------
+    float
+        The clearance to give :class:`planners.Problem` for these gains.
+    """
+    per = evaluate_gains([gains], params, cases=cases, dt=dt)
+    return float(per["max_dev"].max())
+
+
+def path_margin(waypoints: Any, gains: Gains = Gains(), params: UAVParams = UAVParams(), *, dt: float = 0.05, state: Any = None) -> float:
+    """Worst deviation (m) when flying this very path (aligned start unless ``state``)."""
+    from .follow import follow, path_deviation
+
+    w = as_waypoints(waypoints)
+    if state is None:
+        err = segment_errors(np.r_[w[0], 0.0, 0.0], w[0], w[1])
+        heading, pitch = float(err.psi_s), float(np.clip(err.theta_s, -params.max_descent, params.max_climb))
+    else:
+        s = np.asarray(state, dtype=float).reshape(5)
+        heading, pitch = float(s[3]), float(s[4])
+    traj = follow(w, params.V, gains, dt, heading, pitch, params=params)
+    return path_deviation(w, traj)
+
+
+def _worst_settle(rows: pd.DataFrame) -> float:
+    r = rows[rows["recoverable"]]["settle"]
+    return float(r.max()) if r.notna().all() else math.nan
+
+
+def compare_laws(
+    laws: Sequence[Any],
+    params: UAVParams = UAVParams(),
+    *,
+    cases: Sequence[CornerCase] | None = None,
+    dt: float = 0.05,
+    band: float = 1.0,
+    switch_radius: float | None = None,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Fly the corner set with each law (same model, limits and switching).
+
+    Returns
+    -------
+    table : pandas.DataFrame
+        One row per law: ``law``, ``rms_xtrack`` (mean over cases of the RMS distance),
+        ``max_xtrack`` (worst), ``settle`` (worst over the recoverable cases, ``nan`` if
+        one of them never settles), ``settled_cases`` (of the recoverable ones), ``effort`` (total ``integral |a| dt`` over the cases, m/s),
+        ``peak_eta`` (asked for), ``peak_bank`` (deg, asked for), ``saturated``.
+    per_case : pandas.DataFrame
+    """
+    cases = corner_set(params) if cases is None else list(cases)
+    rows = []
+    for law in laws:
+        res = fly_corners(law, params, cases, 1, dt=dt, switch_radius=switch_radius)
+        for c, case in enumerate(cases):
+            m = corner_metrics(res, c, case.channel, params, band=band)
+            rows.append({"law": law.name, "case": case.name, "recoverable": case.recoverable, **m})
+    per = pd.DataFrame(rows)
+    order = [law.name for law in laws]
+    g = per.groupby("law", sort=False)
+    table = pd.DataFrame(
+        {
+            "law": order,
+            "rms_xtrack": [float(g.get_group(n)["rms_dev"].mean()) for n in order],
+            "max_xtrack": [float(g.get_group(n)["max_dev"].max()) for n in order],
+            "settle": [_worst_settle(g.get_group(n)) for n in order],
+            "settled_cases": [
+                f"{int((g.get_group(n)['settle'].notna() & g.get_group(n)['recoverable']).sum())}/{sum(c.recoverable for c in cases)}"
+                for n in order
+            ],
+            "effort": [float(g.get_group(n)["effort"].sum()) for n in order],
+            "peak_eta": [float(g.get_group(n)["peak_eta"].max()) for n in order],
+            "peak_bank": [float(g.get_group(n)["peak_bank"].max()) for n in order],
+            "saturated": [float(g.get_group(n)["saturated"].max()) for n in order],
+        }
+    )
+    return table, per
