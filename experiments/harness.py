@@ -627,6 +627,8 @@ class DaskExecutor:
         (``dask worker --nthreads 1``).
     host : str
         Interface of the ``LocalCluster`` (loopback by default).
+    connect_timeout : float
+        Seconds to wait for an existing scheduler.
 
     Raises
     ------
@@ -644,7 +646,9 @@ class DaskExecutor:
 
     name = "dask"
 
-    def __init__(self, workers: int | None = None, scheduler: str | None = None, *, host: str = "127.0.0.1") -> None:
+    def __init__(
+        self, workers: int | None = None, scheduler: str | None = None, *, host: str = "127.0.0.1", connect_timeout: float = 20.0
+    ) -> None:
         try:
             from distributed import Client, LocalCluster
         except ImportError as exc:  # pragma: no cover - depends on the environment
@@ -656,7 +660,7 @@ class DaskExecutor:
         self.scheduler = scheduler
         try:
             if scheduler:
-                self.client = Client(scheduler, timeout="20s")
+                self.client = Client(scheduler, timeout=f"{float(connect_timeout)}s")
             else:
                 self.cluster = LocalCluster(
                     n_workers=n, threads_per_worker=1, processes=True, host=host, dashboard_address=None

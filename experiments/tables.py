@@ -259,8 +259,8 @@ def fmt3(x: float) -> str:
         return "—"
     if math.isinf(x):
         return "inf" if x > 0 else "-inf"
-    if x != 0 and 1 <= abs(x) < 1e5:
-        # plain digits between 1 and 1e5 (1234.5 -> '1230'), not exponent notation
+    if x != 0 and 1e-4 <= abs(x) < 1e5:
+        # plain digits between 1e-4 and 1e5 (1234.5 -> '1230'), not exponent notation
         digits = 3 - int(math.floor(math.log10(abs(x)))) - 1
         return f"{round(x, digits):.{max(digits, 0)}f}"
     return f"{x:.3g}"
