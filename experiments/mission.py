@@ -60,17 +60,22 @@ contact of the timed model). At the contact point ``c`` with path direction ``d`
 the avoidance maneuver needs an along-track distance ``x_m``:
 
 * turning away: the lateral offset ``w`` to leave the box (the smaller of the box's
-  extents on either side of ``c`` across ``d``, horizontally) on a turn at the
-  minimum radius ``R``: ``x_turn = sqrt(w (2R - w))`` (= ``R sin(acos(1 - w/R))``)
-  when ``w < R``, else ``R`` (a quarter turn, after which the UAV moves away
-  sideways);
+  extents on either side of ``c`` across ``d``, horizontally). At the minimum turn
+  radius ``R`` the arc alone needs ``sqrt(w (2R - w))`` (= ``R sin(acos(1 - w/R))``)
+  when ``w < R``, else ``R`` (a quarter turn). But the new path is a polyline the
+  guidance flies at the minimum radius, and a polyline that turns by more than
+  ``max_turn`` (60 deg) right at the maneuver point is flown with a deviation beyond
+  the planning clearance (measured with the pursuit + LOS follower: 8 m at 60 deg,
+  15 m at 90 deg, 22 m at 120 deg), so the offset must be gained at no more than
+  ``max_turn``: ``x_turn = max(arc, w / tan(max_turn))``;
 * climbing over: the height ``h`` from ``c`` to the top of the box at the maximum
   climb angle: ``x_climb = h / tan(max_climb)``;
 
 ``x_m = min(x_turn, x_climb)`` and ``T_m = T_c - x_m / V - settle_s``, where
-``settle_s`` (default 0.5 s) is the guidance law's reaction time before it turns
-at full rate. With the paper's numbers (V = 12 m/s, R = 14.7 m, sensing at 100 m)
-this gives ``T_m`` of about 6.6-7.1 s, the paper's 6.59-7.53 s.
+``settle_s`` (default 0.5 s) is the guidance law's reaction time. With V = 12 m/s,
+R = 14.7 m and sensing at 100 m this gives ``T_m`` of about 4-7 s (the paper reports
+6.59-7.53 s without giving its formula; ours is more conservative for wide
+obstacles, which the flown trajectories showed to be necessary).
 
 Two clocks
 ----------
@@ -263,7 +268,7 @@ def _point_box_distance(p: np.ndarray, boxes: np.ndarray) -> np.ndarray:
 
 def time_to_maneuver(
     t_collide: float, contact: np.ndarray, direction: np.ndarray, box: np.ndarray, *, speed: float,
-    turn_radius: float, max_climb: float, settle_s: float = 0.5,
+    turn_radius: float, max_climb: float, settle_s: float = 0.5, max_turn: float = math.radians(60.0),
 ) -> tuple[float, str]:
     """Time to maneuver ``T_m`` for a contact predicted ``t_collide`` seconds ahead.
 
@@ -284,6 +289,8 @@ def time_to_maneuver(
         Maximum climb angle.
     settle_s : float, s
         Guidance reaction time.
+    max_turn : float, rad
+        Largest heading change a new path may ask for at the maneuver point.
 
     Returns
     -------
@@ -301,7 +308,8 @@ def time_to_maneuver(
         proj = corners @ n
         w = max(0.0, min(float(proj.max()), float(-proj.min())))
         r = float(turn_radius)
-        x_turn = math.sqrt(w * (2.0 * r - w)) if w < r else r
+        x_arc = math.sqrt(w * (2.0 * r - w)) if w < r else r
+        x_turn = max(x_arc, w / math.tan(max_turn))
     else:
         x_turn = 0.0
     climb = max(0.0, float(box[5]) - float(c[2]))

@@ -1,0 +1,221 @@
+"""The multi-UAV mission: pop-up replanning, head-on deconfliction, unavoidable situations,
+moving obstacles, and an exact check of every trajectory step (evaluation clock: deterministic)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from experiments.mission import (
+    EVENT_COLUMNS,
+    TRAJECTORY_COLUMNS,
+    MissionSim,
+    check_trajectories,
+    run_mission,
+    time_to_maneuver,
+)
+from experiments.scenarios import from_dict
+
+RATE = 2000.0
+
+
+def scenario(uavs, popups=(), moving=(), obstacles=(), **top):
+    data = {
+        "name": "test",
+        "bounds": [[0, 1000], [0, 1000], [0, 600]],
+        "uav": [{"start": list(s), "goal": list(g)} for s, g in uavs],
+        "popup": [dict(p) for p in popups],
+        "moving": [dict(m) for m in moving],
+        "obstacle": [dict(o) for o in obstacles],
+        **top,
+    }
+    return from_dict(data, "test")
+
+
+def fly(sc, **kw):
+    kw.setdefault("evaluation_rate", RATE)
+    kw.setdefault("initial_budget_s", 1.0)
+    return run_mission(sc, "pso", seed=kw.pop("seed", 0), **kw)
+
+
+def kinds(log, kind, uav=None):
+    ev = log.events
+    sel = ev["kind"] == kind
+    if uav is not None:
+        sel &= ev["uav"] == uav
+    return ev[sel]
+
+
+def test_popup_on_path_triggers_exactly_one_replan_and_is_avoided():
+    # a tall pop-up on the straight route, appearing when the UAV is ~200 m away
+    sc = scenario([((50, 500, 100), (950, 500, 100))], popups=[{"x": 400, "y": 500, "w": 60, "l": 80, "h": 450, "t": 10.0}])
+    log = fly(sc)
+    det = kinds(log, "detect")
+    assert len(det) == 1 and "pop-up 0" in det["detail"].iloc[0]
+    rep = kinds(log, "replan")
+    assert len(rep) == 1, log.events.to_string()
+    r = rep.iloc[0]
+    assert "pop-up 0" in r["detail"]
+    # detected at the sensor range: T_c about (100 m - clearance) / V, T_m < T_c, budget = T_m
+    assert 0 < r["t_maneuver"] < r["t_collide"] < 100 / 12
+    assert r["budget_s"] == pytest.approx(r["t_maneuver"])
+    assert math.isfinite(r["cost"]) and r["planner_s"] >= 0
+    assert r["t"] >= det["t"].iloc[0]
+    s = log.summary
+    assert s["status"] == "completed" and s["all_reached_goal"]
+    assert s["collisions"] == 0 and s["unavoidable"] == 0
+    assert s["uavs"][0]["replans"] == 1
+    assert s["min_clearance_m"] > 0
+    assert check_trajectories(sc, log.trajectories).empty
+    assert len(kinds(log, "arrival")) == 1
+
+
+def test_two_uavs_head_on_resolve_their_conflict():
+    sc = scenario([((100, 500, 100), (900, 500, 100)), ((900, 500, 100), (100, 500, 100))])
+    log = fly(sc)
+    conflicts = kinds(log, "conflict")
+    assert len(conflicts) >= 1
+    # priority: the lower-priority UAV (index 1) replans around UAV 0's shared plan
+    assert set(conflicts["uav"]) == {1}
+    assert conflicts["detail"].str.contains("UAV 0 plan").all()
+    assert len(kinds(log, "replan", uav=1)) >= 1 and len(kinds(log, "replan", uav=0)) == 0
+    s = log.summary
+    assert s["status"] == "completed" and s["all_reached_goal"]
+    assert s["separation_losses"] == 0
+    assert s["min_separation_m"] >= sc.separation
+    # without coordination they would have met: the straight lines cross head-on
+    pos = log.trajectories
+    a = pos[pos.uav == 0].set_index("t")[["x", "y", "z"]]
+    b = pos[pos.uav == 1].set_index("t")[["x", "y", "z"]]
+    common = a.index.intersection(b.index)
+    d = np.linalg.norm(a.loc[common].to_numpy() - b.loc[common].to_numpy(), axis=1)
+    assert d.min() >= sc.separation
+
+
+def test_uavs_outside_comm_range_sense_each_other_as_moving_obstacles():
+    sc = scenario([((100, 500, 100), (900, 500, 100)), ((900, 500, 100), (100, 500, 100))], comm_range=0.0)
+    log = fly(sc)
+    conflicts = kinds(log, "conflict")
+    assert len(conflicts) >= 1
+    assert conflicts["detail"].str.contains("sensed").all()
+    s = log.summary
+    assert s["all_reached_goal"] and s["collisions"] == 0
+
+
+def test_unavoidable_situation_is_reported_never_hidden():
+    # a pop-up appears 10 m in front of the UAV: far too close to turn or climb away
+    sc = scenario([((100, 500, 100), (900, 500, 100))], popups=[{"box": [232, 420, 0, 290, 580, 500], "t": 10.0}])
+    log = fly(sc)
+    un = kinds(log, "unavoidable")
+    assert len(un) >= 1
+    assert (un["t_maneuver"] <= 0).all()
+    assert un["detail"].str.contains("too close").all()
+    s = log.summary
+    assert s["unavoidable"] == len(un) == s["uavs"][0]["unavoidable"]
+    # the UAV still tried: a best-effort replan with the tiny budget follows
+    rep = log.events[log.events["kind"].isin(["replan", "replan_failed"])]
+    assert (rep["budget_s"] <= 0.05 + 1e-12).any()
+    # whatever happened next is in the summary and agrees with the exact check
+    hits = check_trajectories(sc, log.trajectories)
+    assert (s["collisions"] > 0) == (not hits.empty)
+    if s["collisions"]:
+        assert s["status"] == "collided" and not s["all_reached_goal"]
+
+
+def test_moving_obstacle_is_sensed_and_avoided_where_it_will_be():
+    # a box crossing the route from the south, timed to meet the UAV near x = 500
+    sc = scenario(
+        [((50, 500, 100), (950, 500, 100))],
+        moving=[{"box": [470, 280, 0, 530, 340, 400], "velocity": [0.0, 5.0, 0.0], "t": 0.0}],
+    )
+    # without avoidance the straight line would hit it: check with the exact timed model
+    line = np.array([[50.0, 500, 100], [950.0, 500, 100]])
+    from planners.timed import timed_box_array, timed_violations
+
+    assert timed_violations(line, timed_box_array(sc.world.moving), speed=12.0)[0] > 0
+    log = fly(sc)
+    assert len(kinds(log, "detect")) == 1 and "moving obstacle 0" in kinds(log, "detect")["detail"].iloc[0]
+    assert len(kinds(log, "replan")) >= 1
+    s = log.summary
+    assert s["all_reached_goal"] and s["collisions"] == 0
+    assert check_trajectories(sc, log.trajectories).empty
+
+
+def test_every_trajectory_step_checked_exactly_against_the_scenario():
+    sc = scenario(
+        [((50, 300, 80), (950, 700, 120)), ((50, 700, 90), (950, 300, 60))],
+        obstacles=[{"x": 500, "y": 500, "w": 120, "l": 120, "h": 300}],
+        popups=[{"x": 300, "y": 380, "w": 50, "l": 50, "h": 350, "t": 5.0}],
+    )
+    log = fly(sc)
+    traj = log.trajectories
+    assert list(traj.columns) == list(TRAJECTORY_COLUMNS)
+    assert list(log.events.columns) == list(EVENT_COLUMNS)
+    # the slow reference loop over every step and every obstacle present at that time
+    ref = check_trajectories(sc, traj, reference=True)
+    fast = check_trajectories(sc, traj)
+    pd.testing.assert_frame_equal(ref.reset_index(drop=True), fast.reset_index(drop=True))
+    assert ref.empty == (log.summary["collisions"] == 0)
+    # each step is flown at the constant speed (a chord of an arc of length V dt)
+    for _, g in traj.groupby("uav"):
+        step = np.linalg.norm(np.diff(g[["x", "y", "z"]].to_numpy(), axis=0), axis=1)
+        moving = step[step > 0]
+        assert np.all(moving <= sc.speed * 0.1 + 1e-9)
+        assert np.all(moving >= sc.speed * 0.1 * 0.95)
+    # a path cut through the static obstacle is caught by the same exact check
+    bad = traj.copy()
+    bad.loc[bad.uav == 0, ["x", "y", "z"]] = np.linspace([50, 500, 100], [950, 500, 100], (bad.uav == 0).sum())
+    assert not check_trajectories(sc, bad).empty
+
+
+def test_evaluation_clock_is_bit_for_bit_reproducible():
+    sc = scenario([((50, 500, 100), (950, 500, 100))], popups=[{"x": 400, "y": 500, "w": 60, "l": 80, "h": 450, "t": 10.0}])
+    a, b = fly(sc, seed=3), fly(sc, seed=3)
+    pd.testing.assert_frame_equal(a.trajectories, b.trajectories, check_exact=True)
+    ev_a = a.events.drop(columns=["planner_s"])
+    ev_b = b.events.drop(columns=["planner_s"])
+    pd.testing.assert_frame_equal(ev_a, ev_b, check_exact=True)
+
+
+def test_step_interface_and_time_limit():
+    sc = scenario([((50, 500, 100), (950, 500, 100))])
+    sim = MissionSim(sc, "pso", seed=0, evaluation_rate=RATE, initial_budget_s=0.5, time_limit=5.0)
+    first = sim.reset(seed=0)
+    assert [e.kind for e in first] == ["plan"]
+    n = 0
+    while not sim.finished:
+        sim.step()
+        n += 1
+    assert n == 50
+    log = sim.log()
+    assert log.summary["status"] == "time_limit"
+    assert len(kinds(log, "time_limit")) == 1
+    assert not log.summary["all_reached_goal"]
+
+
+def test_time_to_maneuver_formula():
+    # level flight along +x toward a 60 m wide box: w = 30 m > R, gained at <= 60 deg: x_m = 30 / tan 60
+    box = np.array([100.0, -30, 0, 160, 30, 400])
+    tm, how = time_to_maneuver(8.0, np.array([100.0, 0, 100]), np.array([1.0, 0, 0]), box,
+                               speed=12.0, turn_radius=14.68, max_climb=math.radians(40), settle_s=0.5)
+    assert how == "turn"
+    assert tm == pytest.approx(8.0 - 30.0 / math.tan(math.radians(60)) / 12.0 - 0.5)
+    # a low box is cheaper to climb over: 10 m at 40 deg
+    low = np.array([100.0, -300, 0, 160, 300, 110])
+    tm2, how2 = time_to_maneuver(8.0, np.array([100.0, 0, 100]), np.array([1.0, 0, 0]), low,
+                                 speed=12.0, turn_radius=14.68, max_climb=math.radians(40), settle_s=0.5)
+    assert how2 == "climb"
+    assert tm2 == pytest.approx(8.0 - 10.0 / math.tan(math.radians(40)) / 12.0 - 0.5)
+
+
+def test_bad_options_raise_clear_errors():
+    sc = scenario([((50, 500, 100), (950, 500, 100))])
+    with pytest.raises(ValueError, match="unknown planner"):
+        MissionSim(sc, "nope")
+    with pytest.raises(ValueError, match="evaluation_rate"):
+        MissionSim(sc, "pso", evaluation_rate=-1.0)
+    with pytest.raises(ValueError, match="dt"):
+        MissionSim(sc, "pso", dt=0.0)
