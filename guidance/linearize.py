@@ -263,6 +263,8 @@ def analyze(
     dt : float, s
         Step of the nonlinear simulation.
     t_end : float, s
+        Longest nonlinear run (each run lasts ``max(20, 3 x`` the linear settling
+        time), at most ``t_end``).
     measure : bool
         Also run the nonlinear simulations (else only the linear model).
 
@@ -323,7 +325,8 @@ def analyze(
         }
         curves = {"t_lin": np.asarray(tl.time), "y_lin": np.asarray(tl.outputs).reshape(-1)}
         if measure:
-            m = measured_settling(gains, params, a, b, distance, ch, offset=offset, dt=dt, t_end=t_end)
+            horizon = min(t_end, max(20.0, 3.0 * rec["settling_time_linear"]))
+            m = measured_settling(gains, params, a, b, distance, ch, offset=offset, dt=dt, t_end=horizon)
             rec["settling_time_nonlinear"] = m["settling_time"]
             rec["overshoot_nonlinear"] = m["overshoot"]
             lin_ts = rec["settling_time_linear"]

@@ -68,6 +68,9 @@ __all__ = [
     "path_margin",
     "compare_laws",
     "TURN_ANGLES_DEG",
+    "FIG3_WAYPOINTS",
+    "fig3",
+    "settling_time",
 ]
 
 #: Horizontal turn angles of the standard corner set (degrees).
@@ -495,3 +498,58 @@ def compare_laws(
         }
     )
     return table, per
+
+
+#: The paper's Fig. 3 segment.
+FIG3_WAYPOINTS = ((0.0, 0.0, 0.0), (200.0, 200.0, 200.0))
+
+
+def settling_time(t: np.ndarray, x: np.ndarray, band: float) -> float:
+    """First time after which ``|x| <= band`` for the rest of the record (``nan`` if never)."""
+    bad = np.nonzero(np.abs(np.asarray(x)) > band)[0]
+    if len(bad) == 0:
+        return 0.0
+    if bad[-1] == len(x) - 1:
+        return math.nan
+    return float(t[bad[-1] + 1])
+
+
+def fig3(gains: Gains = Gains(), params: UAVParams = UAVParams(), *, dt: float = 0.02) -> tuple[Any, dict[str, float]]:
+    """The paper's Fig. 3: from ``[0, 0, 0]`` with heading and pitch 0, fly ``[0,0,0] -> [200,200,200]``.
+
+    Returns
+    -------
+    trajectory : Trajectory
+    metrics : dict
+        ``settling_time`` (s, distance to the segment stays below 1 m), ``settle_heading``
+        and ``settle_pitch`` (s, within 1 deg of the segment's angles), ``settle_eta`` (s,
+        within 0.01 of 1), ``final_heading_deg``, ``final_pitch_deg``, ``final_eta``,
+        ``segment_heading_deg``, ``segment_pitch_deg``, ``max_deviation`` (m),
+        ``peak_eta``, ``peak_bank_deg``, ``flight_time`` (s).
+    """
+    from .follow import follow
+
+    w = np.array(FIG3_WAYPOINTS)
+    traj = follow(w, params.V, gains, dt, 0.0, 0.0, params=params)
+    err = segment_errors(np.r_[w[0], 0.0, 0.0], w[0], w[1])
+    psi_s, th_s = float(err.psi_s), float(err.theta_s)
+    dist = polyline_distance(w, traj.positions)
+    t = traj.t
+    st = traj.states
+    eta = traj.controls[:, 1]
+    m = {
+        "settling_time": settling_time(t, dist, 1.0),
+        "settle_heading": settling_time(t, np.degrees(st[:, 3] - psi_s), 1.0),
+        "settle_pitch": settling_time(t, np.degrees(st[:, 4] - th_s), 1.0),
+        "settle_eta": settling_time(t, eta - 1.0, 0.01),
+        "final_heading_deg": float(np.degrees(st[-1, 3])),
+        "final_pitch_deg": float(np.degrees(st[-1, 4])),
+        "final_eta": float(eta[-1]),
+        "segment_heading_deg": math.degrees(psi_s),
+        "segment_pitch_deg": math.degrees(th_s),
+        "max_deviation": float(dist.max()),
+        "peak_eta": float(eta.max()),
+        "peak_bank_deg": float(np.degrees(np.abs(traj.controls[:, 0]).max())),
+        "flight_time": float(t[-1]),
+    }
+    return traj, m

@@ -1,0 +1,237 @@
+"""Guidance experiments: the Fig. 3 case, the gain sweep, the law comparison.
+
+Runnable as ``python -m experiments.guidance_tuning --out DIR [--quick]`` (all three);
+``uavplan guidance`` calls the same functions one at a time. Every file is written
+atomically through :mod:`experiments.io` after the inputs were validated.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import pandas as pd
+
+from guidance import Gains, UAVParams
+from guidance.follow import follow
+from guidance.law import segment_errors
+from guidance.linearize import analyze
+from guidance.laws import comparison_laws
+from guidance.tuning import (
+    compare_laws,
+    corner_set,
+    deviation_margin,
+    evaluate_gains,
+    fig3,
+    fly_corners,
+    recommend,
+    sweep,
+)
+from guidance.laws import PursuitLOSBatch
+
+from .io import ensure_out_dir, save_figure, write_csv, write_json, write_text
+
+__all__ = ["run_fig3", "run_sweep", "run_compare", "markdown_table", "main", "SWEEP_GRID", "QUICK_GRID"]
+
+#: Full sweep grid: K1 values, K2 values, R values (R1 = R2 = R).
+SWEEP_GRID = ((2.5, 5.0, 10.0, 20.0, 40.0), (2.5, 5.0, 10.0, 20.0, 40.0), (0.1, 0.25, 0.5, 1.0))
+#: Quick grid (tests, ``--quick``).
+QUICK_GRID = ((5.0, 10.0, 20.0), (5.0, 10.0, 20.0), (0.25, 0.5))
+
+
+def _fmt(v: Any, digits: int = 2) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return "yes" if v else "no"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        if not math.isfinite(float(v)):
+            return "n/s" if math.isnan(float(v)) else "inf"
+        return f"{float(v):.{digits}f}"
+    return str(v)
+
+
+def markdown_table(frame: pd.DataFrame, digits: int = 2) -> str:
+    """A GitHub Markdown table of ``frame`` (no index); NaN shows as ``n/s`` (not settled)."""
+    cols = [str(c) for c in frame.columns]
+    lines = ["| " + " | ".join(cols) + " |", "| " + " | ".join("---" for _ in cols) + " |"]
+    for _, r in frame.iterrows():
+        lines.append("| " + " | ".join(_fmt(r[c], digits) for c in frame.columns) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _json_ready(a: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in a.items() if not k.startswith("_")}
+
+
+def run_fig3(out: Path, gains: Gains = Gains(), params: UAVParams = UAVParams(), *, dt: float = 0.02, lin_dt: float = 0.01) -> dict[str, Any]:
+    """Reproduce Fig. 3 and linearize along its segment; write the contract files.
+
+    Writes ``trajectory.csv`` (``t, x, y, z, psi, theta, phi, eta``), ``linearization.json``
+    (per channel: poles, damping ratio, natural frequency, settling time of the linear
+    model and of the nonlinear simulation; the same for a level segment under
+    ``level``), ``fig3.json`` (the Fig. 3 numbers), ``fig3_trajectory.png``,
+    ``fig3_states.png`` and ``step_responses.png``.
+
+    Returns
+    -------
+    dict
+        ``metrics`` (Fig. 3 numbers), ``linearization`` (Fig. 3 direction) and
+        ``level`` (level segment) analyses, ``files``.
+    """
+    from guidance.plots import states_figure, step_response_figure, trajectory_3d_figure
+
+    out = ensure_out_dir(out)
+    traj, m = fig3(gains, params, dt=dt)
+    lin = analyze(gains, params, direction=(1.0, 1.0, 1.0), dt=lin_dt)
+    lev = analyze(gains, params, direction=(1.0, 0.0, 0.0), dt=lin_dt)
+    write_csv(out / "trajectory.csv", traj.to_frame())
+    doc = _json_ready(lin)
+    doc["note"] = (
+        "Closed loop (Eq. 4 model + pursuit/LOS law) linearized with python-control about steady flight "
+        f"along the Fig. 3 direction, {lin['distance_to_waypoint']:.0f} m before the pursued waypoint; inputs "
+        "r_h, r_v shift the path sideways, outputs e_h, e_v are the deviations. settling_time_linear from "
+        "control.step_info (2 % band); settling_time_nonlinear from the RK4 simulation of the same law starting "
+        "1 m off the path (2 % of the offset)."
+    )
+    doc["level"] = _json_ready(lev)
+    write_json(out / "linearization.json", doc)
+    write_json(out / "fig3.json", {"gains": gains.as_dict(), "speed": params.V, "dt": dt, **m})
+    seg = (math.radians(m["segment_heading_deg"]), math.radians(m["segment_pitch_deg"]))
+    save_figure(out / "fig3_trajectory.png", trajectory_3d_figure(traj, title=f"Fig. 3: K1 = {gains.K1:g}, K2 = {gains.K2:g}, V = {params.V:g} m/s"))
+    save_figure(out / "fig3_states.png", states_figure(traj, reference=seg, title=f"Fig. 3: on the path (< 1 m) after {m['settling_time']:.2f} s"))
+    save_figure(out / "step_responses.png", step_response_figure(lin, title="Fig. 3 direction: 1 m sideways jump of the path, linear vs nonlinear"))
+    files = ["trajectory.csv", "linearization.json", "fig3.json", "fig3_trajectory.png", "fig3_states.png", "step_responses.png"]
+    return {"metrics": m, "linearization": lin, "level": lev, "files": files}
+
+
+def linearization_table(analyses: Sequence[tuple[str, dict[str, Any]]]) -> pd.DataFrame:
+    """Rows (case, channel): poles, damping ratio, natural frequency, predicted and measured settling."""
+    rows = []
+    for name, a in analyses:
+        for ch in ("horizontal", "vertical"):
+            r = a[ch]
+            p = r["poles"][0]
+            rows.append(
+                {
+                    "segment": name,
+                    "channel": ch,
+                    "poles": f"{p[0]:.3f} ± {abs(p[1]):.3f}j" if abs(p[1]) > 1e-9 else ", ".join(f"{q[0]:.3f}" for q in r["poles"]),
+                    "zeta": r["damping_ratio"],
+                    "wn (rad/s)": r["natural_frequency"],
+                    "Ts linear (s)": r["settling_time_linear"],
+                    "Ts nonlinear (s)": r.get("settling_time_nonlinear", math.nan),
+                    "difference": f"{100 * r.get('relative_difference', math.nan):.1f} %",
+                    "overshoot lin/nonlin (%)": f"{r['overshoot_linear']:.1f} / {r.get('overshoot_nonlinear', math.nan):.1f}",
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def _pole_rows(params: UAVParams, K_values: Sequence[float], R_values: Sequence[float]) -> pd.DataFrame:
+    rows = []
+    for r in R_values:
+        for k in K_values:
+            a = analyze(Gains(K1=float(k), K2=float(k), R1=float(r), R2=float(r)), params, measure=False)
+            for p in a["horizontal"]["poles"]:
+                rows.append({"K1": float(k), "R1": float(r), "re": p[0], "im": p[1]})
+    return pd.DataFrame(rows)
+
+
+def run_sweep(out: Path, params: UAVParams = UAVParams(), *, quick: bool = False, dt: float = 0.05) -> dict[str, Any]:
+    """The gain sweep over the corner set; write tables and figures.
+
+    Writes ``sweep.csv`` (one row per gain set), ``sweep_cases.csv`` (per case),
+    ``limits.csv``/``limits.md`` (the gain sets that meet the limits), ``recommended.json``
+    (recommended gains, their deviation margin and per-case metrics), ``heatmap.png``
+    (worst settling time and peak load factor over (K1, K2)), ``pole_map.png`` and
+    ``corners.png`` (the recommended gains on the corner set).
+    """
+    from guidance.plots import corners_figure, heatmap_figure, pole_map_figure
+
+    out = ensure_out_dir(out)
+    k1s, k2s, rs = QUICK_GRID if quick else SWEEP_GRID
+    summary, per = sweep(k1s, k2s, rs, params, dt=dt)
+    write_csv(out / "sweep.csv", summary)
+    write_csv(out / "sweep_cases.csv", per)
+    cols = ["K1", "K2", "R1", "R2", "settle", "max_dev", "overshoot", "peak_eta", "min_eta", "peak_bank", "ts_h", "zeta_h", "ts_v", "zeta_v"]
+    ok = summary[summary["meets_limits"]].sort_values(["settle", "max_dev"])[cols]
+    write_csv(out / "limits.csv", ok)
+    write_text(out / "limits.md", markdown_table(ok))
+    rec = recommend(summary)
+    g = Gains(K1=float(rec["K1"]), K2=float(rec["K2"]), R1=float(rec["R1"]), R2=float(rec["R2"]))
+    cases = corner_set(params)
+    margin = deviation_margin(g, params, dt=dt)
+    rec_cases = per[per["set"] == rec["set"]].drop(columns=["set"])
+    write_json(
+        out / "recommended.json",
+        {
+            "gains": g.as_dict(),
+            "deviation_margin_m": margin,
+            "worst_settling_s": float(rec["settle"]),
+            "max_deviation_m": float(rec["max_dev"]),
+            "peak_eta": float(rec["peak_eta"]),
+            "min_eta": float(rec["min_eta"]),
+            "peak_bank_deg": float(rec["peak_bank"]),
+            "linear": {k: float(rec[k]) for k in ("ts_h", "ts_v", "zeta_h", "zeta_v", "wn_h", "wn_v") if k in rec},
+            "rule": "shortest worst-case corner settling among the gain sets within the limits; ties (5 %) by smaller deviation",
+            "cases": rec_cases.to_dict(orient="records"),
+        },
+    )
+    r_mid = float(rec["R1"])
+    save_figure(out / "heatmap.png", heatmap_figure(summary, r_mid, title=f"corner set at R1 = R2 = {r_mid:g} 1/s^2 (n/s: a corner never settles)"))
+    kk = np.array([2.0, 5.0, 10.0, 20.0, 40.0]) if quick else np.geomspace(1.0, 60.0, 14)
+    save_figure(out / "pole_map.png", pole_map_figure(_pole_rows(params, kk, rs)))
+    law = PursuitLOSBatch(g.K1, g.K2, g.R1, g.R2, g.los_limit)
+    batch = fly_corners(law, params, cases, 1, dt=dt, switch_radius=g.acceptance(params))
+    save_figure(out / "corners.png", corners_figure(batch, cases, title=f"recommended gains K1 = {g.K1:g}, K2 = {g.K2:g}, R = {g.R1:g}: margin {margin:.1f} m"))
+    files = ["sweep.csv", "sweep_cases.csv", "limits.csv", "limits.md", "recommended.json", "heatmap.png", "pole_map.png", "corners.png"]
+    return {"summary": summary, "per_case": per, "limits": ok, "recommended": rec, "gains": g, "margin": margin, "files": files}
+
+
+def run_compare(out: Path, gains: Gains = Gains(), params: UAVParams = UAVParams(), *, dt: float = 0.05) -> dict[str, Any]:
+    """Fly the corner set with every comparison law; write ``laws.csv``, ``laws.md``, ``laws_cases.csv``, ``laws.png``."""
+    from guidance.plots import laws_figure
+
+    out = ensure_out_dir(out)
+    laws = comparison_laws(gains, params)
+    table, per = compare_laws(laws, params, dt=dt, switch_radius=gains.acceptance(params))
+    write_csv(out / "laws.csv", table)
+    write_csv(out / "laws_cases.csv", per)
+    write_text(out / "laws.md", markdown_table(table))
+    case = [c for c in corner_set(params) if c.name == "turn 90 deg"][0]
+    e = segment_errors(case.start_state, case.waypoints[0], case.waypoints[1])
+    trajs = [
+        follow(case.waypoints, params.V, gains, dt, float(e.psi_s), float(e.theta_s), params=params, law=law, t_max=60.0)
+        for law in laws
+    ]
+    save_figure(out / "laws.png", laws_figure(trajs, case.waypoints, title="the laws on the 90 degree turn"))
+    return {"table": table, "per_case": per, "files": ["laws.csv", "laws_cases.csv", "laws.md", "laws.png"]}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m experiments.guidance_tuning --out DIR [--quick]``: Fig. 3, sweep and law comparison."""
+    p = argparse.ArgumentParser(prog="python -m experiments.guidance_tuning", description=__doc__.splitlines()[0])
+    p.add_argument("--out", default="out/guidance", help="output directory (default: out/guidance)")
+    p.add_argument("--quick", action="store_true", help="small sweep grid (seconds)")
+    args = p.parse_args(argv)
+    try:
+        out = ensure_out_dir(args.out)
+        f3 = run_fig3(out / "fig3")
+        sw = run_sweep(out / "sweep", quick=args.quick)
+        cmp_ = run_compare(out / "laws")
+    except ValueError as exc:
+        print(f"guidance_tuning: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 2
+    print(json.dumps({"fig3": f3["metrics"], "recommended": sw["gains"].as_dict(), "margin_m": sw["margin"]}, indent=2))
+    print(markdown_table(cmp_["table"]))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
