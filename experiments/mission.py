@@ -582,10 +582,27 @@ class MissionSim:
         return _dedupe(np.vstack([u.pos[None], ahead[::5], ahead[-1:], new[1:]]))
 
     def _remaining(self, u: _UAV) -> np.ndarray:
-        """The part of the follower's current path still to fly, from the current position."""
+        """The part of the follower's current path still to fly, from the current position.
+
+        The UAV rejoins its current segment (waypoint ``index - 1`` to ``index``) a
+        turn radius ahead of its projection on it, then follows the waypoints; this
+        models how the guidance converges to the segment after a waypoint switch (a
+        straight line from the position to the next waypoint would cut the corner the
+        UAV does not cut)."""
         idx = int(getattr(u.follower, "index", 1))
         idx = min(max(idx, 1), len(u.path) - 1)
-        return _dedupe(np.vstack([u.pos[None], u.path[idx:]]))
+        pos = u.pos
+        a, b = u.path[idx - 1], u.path[idx]
+        d = b - a
+        length = float(np.linalg.norm(d))
+        pts = [pos[None]]
+        if length > 0:
+            along = float(np.dot(pos - a, d)) / length
+            s_join = min(max(along + float(self.params.min_turn_radius), 0.0), length)
+            if s_join < length:
+                pts.append((a + d * (s_join / length))[None])
+        pts.append(u.path[idx:])
+        return _dedupe(np.vstack(pts))
 
     def _others_moving(self, u: _UAV, t: float, *, initial: bool = False) -> tuple[list, list[str]]:
         """Timed boxes of the other UAVs that ``u`` must respect, with their labels."""
