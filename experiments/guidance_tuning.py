@@ -107,7 +107,7 @@ def run_fig3(out: Path, gains: Gains = Gains(), params: UAVParams = UAVParams(),
     save_figure(out / "fig3_states.png", states_figure(traj, reference=seg, title=f"Fig. 3: on the path (< 1 m) after {m['settling_time']:.2f} s"))
     save_figure(out / "step_responses.png", step_response_figure(lin, title="Fig. 3 direction: 1 m sideways jump of the path, linear vs nonlinear"))
     files = ["trajectory.csv", "linearization.json", "fig3.json", "fig3_trajectory.png", "fig3_states.png", "step_responses.png"]
-    return {"metrics": m, "linearization": lin, "level": lev, "files": files}
+    return {"metrics": m, "linearization": lin, "level": lev, "trajectory": traj, "files": files}
 
 
 def linearization_table(analyses: Sequence[tuple[str, dict[str, Any]]]) -> pd.DataFrame:

@@ -314,7 +314,6 @@ def analyze(
         s = parts[ch]
         wn, zeta, poles = control.damp(s, doprint=False)
         info = control.step_info(s)
-        tl = control.step_response(s, T=np.linspace(0, t_end, 1201))
         rec: dict[str, Any] = {
             "poles": [[float(p.real), float(p.imag)] for p in np.asarray(poles)],
             "damping_ratio": float(np.min(zeta)),
@@ -323,8 +322,10 @@ def analyze(
             "overshoot_linear": float(info["Overshoot"]),
             "dc_gain": float(np.real(control.dcgain(s))),
         }
-        curves = {"t_lin": np.asarray(tl.time), "y_lin": np.asarray(tl.outputs).reshape(-1)}
+        curves: dict[str, np.ndarray] = {}
         if measure:
+            tl = control.step_response(s, T=np.linspace(0, t_end, 1201))
+            curves = {"t_lin": np.asarray(tl.time), "y_lin": np.asarray(tl.outputs).reshape(-1)}
             horizon = min(t_end, max(20.0, 3.0 * rec["settling_time_linear"]))
             m = measured_settling(gains, params, a, b, distance, ch, offset=offset, dt=dt, t_end=horizon)
             rec["settling_time_nonlinear"] = m["settling_time"]

@@ -11,7 +11,8 @@ waypoints: a ``lead`` metre segment flown from an aligned start, the corner, and
 
 Metrics (per case, :func:`corner_metrics`)
 ------------------------------------------
-* ``max_dev``, ``rms_dev``: worst and RMS distance (m) from the waypoint polyline;
+* ``max_dev``, ``rms_dev``, ``final_dev``: worst, RMS and final distance (m) from the
+  waypoint polyline;
 * ``settle``: time (s) from the switch onto the last segment until the distance to the
   polyline stays below ``band`` (1 m by default); ``nan`` if it never does (the
   corners onto a segment at a flight-path limit never do, see
@@ -182,7 +183,7 @@ def corner_metrics(res: BatchResult, i: int, channel: str, params: UAVParams, *,
     Returns
     -------
     dict
-        ``max_dev, rms_dev, settle, overshoot, peak_eta, min_eta, peak_bank (deg),
+        ``max_dev, rms_dev, final_dev, settle, overshoot, peak_eta, min_eta, peak_bank (deg),
         effort, saturated, reached``.
     """
     act = res.active[:, i].copy()
@@ -215,6 +216,7 @@ def corner_metrics(res: BatchResult, i: int, channel: str, params: UAVParams, *,
     sat = (np.abs(eta_cmd - ctrl[:, 1]) > 1e-9) | (np.abs(bank_cmd - ctrl[:, 0]) > 1e-9)
     return {
         "max_dev": float(dist.max()),
+        "final_dev": float(dist[-1]),
         "rms_dev": float(np.sqrt(np.mean(dist**2))),
         "settle": settle,
         "overshoot": overshoot,

@@ -1,0 +1,250 @@
+"""The guidance section of ``uavplan report``.
+
+:func:`write_guidance_section` computes everything the section shows (the Fig. 3
+reproduction, the linear-versus-nonlinear table, the gain sweep with its limits
+table, recommended gains and deviation margin, the law comparison and a check of
+the margin on planned paths), writes figures and tables under ``OUT/guidance/`` and
+returns the Markdown of the section with links relative to ``OUT``. The section
+heading itself is added by the report.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from guidance import Gains, UAVParams
+from guidance.follow import follow, path_deviation
+from guidance.law import segment_errors
+
+from .guidance_tuning import linearization_table, markdown_table, run_compare, run_fig3, run_sweep
+from .io import ensure_out_dir, write_csv
+
+__all__ = ["write_guidance_section", "margin_check"]
+
+
+def margin_check(margin: float, gains: Gains, params: UAVParams, *, uavs: int = 5, evaluations: int = 5000, seed: int = 0) -> pd.DataFrame:
+    """Plan with ``clearance = margin`` on the paper scenario (seed ``seed``), fly, check the real obstacles.
+
+    For each UAV: PSO with an evaluation budget on ``paper(seed).problem(i, clearance=margin)``,
+    the path flown with :func:`guidance.follow` from an aligned start, every flown
+    segment tested against the un-inflated obstacles with the exact kernel, and the
+    same path planned without clearance for contrast.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``uav, clearance, feasible, cost, flown_deviation, hits_real_obstacles, reached``
+        (one row per UAV and clearance 0 / ``margin``).
+    """
+    from planners import Budget, make
+    from planners.collision import segments_hit_boxes
+
+    from .scenarios import paper
+
+    sc = paper(seed)
+    rows = []
+    for i in range(min(uavs, len(sc.uavs))):
+        real = sc.problem(i).world.box_array
+        for clearance in (0.0, margin):
+            pr = sc.problem(i, clearance=clearance)
+            res = make("pso", seed=seed).solve(pr, Budget(evaluations=evaluations))
+            w = res.path
+            e = segment_errors(np.r_[w[0], 0.0, 0.0], w[0], w[1])
+            pitch = float(np.clip(e.theta_s, -params.max_descent, params.max_climb))
+            tr = follow(w, params.V, gains, 0.05, float(e.psi_s), pitch, params=params)
+            p = tr.positions
+            hits = int(segments_hit_boxes(p[:-1], p[1:], real).any(axis=1).sum())
+            rows.append(
+                {
+                    "uav": i,
+                    "clearance": clearance,
+                    "feasible": bool(res.feasible),
+                    "cost": float(res.cost),
+                    "flown_deviation": path_deviation(w, tr),
+                    "hits_real_obstacles": hits,
+                    "reached": bool(tr.reached),
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def write_guidance_section(out_dir: Path, *, quick: bool = False) -> str:
+    """Compute the guidance results, write them under ``out_dir/guidance``, return the Markdown.
+
+    Parameters
+    ----------
+    out_dir : pathlib.Path
+        The report directory; files go to ``out_dir/guidance/{fig3,sweep,laws}``.
+    quick : bool
+        A small sweep grid and coarser steps (for tests, about 10 s).
+
+    Returns
+    -------
+    str
+        The section's Markdown (links relative to ``out_dir``).
+    """
+    t0 = time.perf_counter()
+    out_dir = Path(out_dir)
+    g = ensure_out_dir(out_dir / "guidance")
+    params = UAVParams()
+    gains = Gains()
+    f3 = run_fig3(g / "fig3", gains, params, dt=0.05 if quick else 0.02, lin_dt=0.05 if quick else 0.01)
+    sw = run_sweep(g / "sweep", params, quick=quick)
+    cm = run_compare(g / "laws", gains, params)
+    rec = sw["gains"]
+    mc = margin_check(sw["margin"], rec, params, uavs=1 if quick else 5, evaluations=1500 if quick else 5000)
+    write_csv(g / "margin_check.csv", mc)
+    lin_tab = linearization_table([("Fig. 3 direction (35.3 deg climb)", f3["linearization"]), ("level", f3["level"])])
+    write_csv(g / "linearization_table.csv", lin_tab)
+    m = f3["metrics"]
+    worst = float(max(f3["linearization"][c]["relative_difference"] for c in ("horizontal", "vertical")))
+    worst = max(worst, float(max(f3["level"][c]["relative_difference"] for c in ("horizontal", "vertical"))))
+    summ = sw["summary"]
+    r = sw["recommended"]
+    lim = sw["limits"].head(12)
+    law_tab = cm["table"]
+    paper_row = law_tab.iloc[0]
+    mc_margin = mc[mc["clearance"] > 0]
+    mc_zero = mc[mc["clearance"] == 0]
+    rel = lambda p: f"guidance/{p}"  # noqa: E731
+    st = f3["trajectory"].states if "trajectory" in f3 else None
+    at_limit = float(np.sum(st[:, 4] >= params.max_climb - 1e-3) * (f3["trajectory"].t[1] - f3["trajectory"].t[0])) if st is not None else 0.0
+    per = sw["per_case"]
+    rec_cases = per[per["set"] == r["set"]]
+    stuck = rec_cases[~rec_cases["recoverable"]]
+    stuck_txt = ", ".join(f"{row['case']}: {row['final_dev']:.1f} m" for _, row in stuck.iterrows())
+    eta_fail = int(sum(not ((grp["peak_eta"] <= params.eta_max + 1e-9) & (grp["min_eta"] >= params.eta_min - 1e-9)).all() for _, grp in per.groupby("set")))
+    bank_fail = int(
+        sum(
+            not ((grp["peak_bank"] <= math.degrees(params.max_bank) + 1e-9) | grp["case"].str.contains("120")).all()
+            for _, grp in per.groupby("set")
+        )
+    )
+    unsettled = summ[summ["settle"].isna()]
+    slowest = summ.sort_values("settle", ascending=False).iloc[0]
+    worst_case = rec_cases.sort_values("max_dev", ascending=False).iloc[0]["case"]
+    ranked = law_tab.sort_values("rms_xtrack")
+    rank_txt = ", ".join(f"{row['law']} ({row['rms_xtrack']:.2f} m)" for _, row in ranked.iterrows())
+    never = [row["law"] for _, row in law_tab.iterrows() if not math.isfinite(row["settle"])]
+    better_than_paper = [row["law"] for _, row in law_tab.iterrows() if row["rms_xtrack"] < paper_row["rms_xtrack"] and row["law"] != paper_row["law"]]
+    lines = [
+        "The guidance law is the paper's pursuit + line-of-sight law (Eqs. 5-13) on the 5-state model (Eq. 4), "
+        "flown with RK4 at a fixed step. The LOS term is read as gain x deviation from the segment "
+        "(`R1`, `R2` in 1/s^2); Eq. 12 is used in its derived form `eta = 1 + a_v / (g cos theta)`, then "
+        "`phi = atan(a_h / (eta g cos theta))`, both saturated (bank 45 deg, load factor 0.5-2.5, climb and "
+        f"descent 40 deg at 12 m/s; minimum turn radius {params.min_turn_radius:.1f} m). Gains: K1 = K2 = 10 "
+        f"(paper), R1 = R2 = {gains.R1:g}; waypoints switch inside the minimum turn radius or past the plane "
+        "at the waypoint. Code: `guidance/`; command: `uavplan guidance`.",
+        "",
+        "#### Fig. 3 reproduced",
+        "",
+        f"From [0, 0, 0] with heading and pitch 0, following [0, 0, 0] -> [200, 200, 200] at {params.V:g} m/s "
+        f"with K1 = K2 = 10: the UAV is within 1 m of the path after **{m['settling_time']:.2f} s** "
+        f"(the paper: less than 8 s); heading within 1 deg after {m['settle_heading']:.2f} s, final "
+        f"**{m['final_heading_deg']:.2f} deg** (segment {m['segment_heading_deg']:.2f}); pitch within 1 deg after "
+        f"{m['settle_pitch']:.2f} s, final **{m['final_pitch_deg']:.2f} deg** (segment {m['segment_pitch_deg']:.2f}); "
+        f"load factor within 0.01 of 1 after {m['settle_eta']:.2f} s, final **{m['final_eta']:.4f}** "
+        f"(peak {m['peak_eta']:.2f}, peak bank {m['peak_bank_deg']:.1f} deg, worst deviation {m['max_deviation']:.1f} m; "
+        f"the pitch is held at the {math.degrees(params.max_climb):.0f} deg climb limit for {at_limit:.1f} s).",
+        "",
+        f"![Fig. 3a]({rel('fig3/fig3_trajectory.png')}) ![Fig. 3b]({rel('fig3/fig3_states.png')})",
+        "",
+        f"Files: [`trajectory.csv`]({rel('fig3/trajectory.csv')}), [`linearization.json`]({rel('fig3/linearization.json')}), "
+        f"[`fig3.json`]({rel('fig3/fig3.json')}).",
+        "",
+        "#### Linearization (python-control) against the nonlinear simulation",
+        "",
+        "The closed loop (model + law) is a `control.nlsys` whose inputs shift the path sideways; "
+        "`find_operating_point` gives steady flight along the segment 2000 m before the pursued waypoint, "
+        "`linearize` the linear model, whose two channels decouple (one zero eigenvalue: the along-track drift). "
+        "Per channel `e'' = -(K/V_c) e' - (K/D + R) e`, so K sets `zeta wn = K / (2 V_c)` and R the stiffness. "
+        "Settling times (2 % band) of the step response (`step_info`) beside the nonlinear RK4 simulation "
+        "started 1 m off the path:",
+        "",
+        markdown_table(lin_tab),
+        f"Worst difference {100 * worst:.1f} % (target: within 15 %). The small remaining differences come from the "
+        "control held over each step (a `dt/2` delay), the pursuit stiffness `K/D` growing as the waypoint comes "
+        "closer, and the 2 % band: an underdamped response settles on its envelope, so a peak just inside or "
+        "outside the band moves the settling time by up to half a period.",
+        "",
+        f"![step responses]({rel('fig3/step_responses.png')})",
+        "",
+        "#### Gain tuning on the standard corner set",
+        "",
+        f"{len(summ)} gain sets (K1 x K2 x R, R1 = R2 = R) flown on level turns of 30, 60, 90 and 120 deg and on "
+        "corners into and out of climbs and descents at the 40 deg limits. Settling: time from the switch onto "
+        "the last segment until the UAV stays within 1 m of the path (the two corners *into* a limit slope never "
+        "settle: having cut the corner the UAV would need to fly steeper than the limit to regain the line, so it "
+        f"flies parallel to it, with the recommended gains {stuck_txt} off at the end; those count for the "
+        "deviation, not the settling). Within the limits: "
+        "the asked-for load factor stays in [0.5, 2.5] and the asked-for bank within 45 deg (except on the 120 deg "
+        "turn, whose heading error alone asks for more bank than 45 deg for any K1 > 4.7). "
+        f"{int(summ['meets_limits'].sum())} of {len(summ)} gain sets are within the limits; the best ones "
+        "(worst settling first):",
+        "",
+        markdown_table(lim),
+        f"**Recommended: K1 = {rec.K1:g}, K2 = {rec.K2:g}, R1 = R2 = {rec.R1:g}** (shortest worst-case corner "
+        f"settling within the limits, ties by smaller deviation): worst corner settling {float(r['settle']):.2f} s, "
+        f"peak load factor {float(r['peak_eta']):.2f}, lowest {float(r['min_eta']):.2f}, linear damping ratio "
+        f"{float(r['zeta_h']):.2f}; **deviation margin {sw['margin']:.2f} m** (the worst deviation over the corner set, "
+        f"set by the case {worst_case!r}). This is the `clearance` to give `Problem` "
+        "(`guidance.deviation_margin(gains, params)`). "
+        f"{eta_fail} gain sets ask for a load factor outside [{params.eta_min:g}, {params.eta_max:g}] (large K2 on "
+        f"the pitch-down corners), {bank_fail} for more bank than {math.degrees(params.max_bank):.0f} deg on a turn "
+        f"up to 90 deg (large K1); {len(unsettled)} gain sets never settle on some corner"
+        + (f"; the slowest that settles is K1 = {slowest['K1']:g}, K2 = {slowest['K2']:g}, R = {slowest['R1']:g} "
+           f"({slowest['settle']:.1f} s)." if len(unsettled) == 0 else
+           " (" + ", ".join(f"K1 = {u['K1']:g}/K2 = {u['K2']:g}/R = {u['R1']:g}" for _, u in unsettled.head(4).iterrows())
+           + (", ..." if len(unsettled) > 4 else "") + ")."),
+        "",
+        f"![heat map]({rel('sweep/heatmap.png')}) ![pole map]({rel('sweep/pole_map.png')})",
+        "",
+        f"![corners]({rel('sweep/corners.png')})",
+        "",
+        f"Files: [`sweep.csv`]({rel('sweep/sweep.csv')}), [`sweep_cases.csv`]({rel('sweep/sweep_cases.csv')}), "
+        f"[`limits.md`]({rel('sweep/limits.md')}), [`recommended.json`]({rel('sweep/recommended.json')}).",
+        "",
+        "#### The margin on planned paths",
+        "",
+        f"PSO paths planned on the paper scenario (seed 0) with `clearance` = {sw['margin']:.2f} m "
+        f"({'1 UAV' if quick else '5 UAVs'}, evaluation budget), flown with the recommended gains from an aligned "
+        "start and checked segment by segment against the real (un-inflated) obstacles with the exact kernel; "
+        "the same planned without clearance for contrast:",
+        "",
+        markdown_table(mc),
+        f"With the margin: {int((mc_margin['hits_real_obstacles'] > 0).sum())} of {len(mc_margin)} flown paths touch an "
+        f"obstacle; without: {int((mc_zero['hits_real_obstacles'] > 0).sum())} of {len(mc_zero)}. The margin covers "
+        "paths whose corners are no sharper than 120 deg and whose slopes stay within the climb and descent limits; "
+        "the planner does not bound either, so `guidance.path_margin(path, gains)` checks a given path exactly.",
+        "",
+        "#### The paper's law among other path-following laws",
+        "",
+        "Same model, limits, switching and corner set; pure pursuit and LOS alone use the paper law's gains, "
+        "carrot chasing the same K with a lookahead K1/R1 (the same linearization), NLGL (Park, Deyst and How "
+        "2004, ArduPilot's L1 law, `L1 = zeta T V / pi`, `a = 4 zeta^2 V^2 / L1 sin eta`) with its period matched "
+        "to the paper law's natural period and with ArduPlane's 17 s. RMS is the mean over the cases of the RMS "
+        "distance to the path; effort is `integral |a| dt` summed over the cases (m/s); settle is the worst over the "
+        "settling cases.",
+        "",
+        markdown_table(law_tab),
+        f"Ranked by RMS deviation: {rank_txt}. "
+        + (f"Never settling on some corner: {', '.join(never)}. " if never else "")
+        + "The LOS term alone has no term on the heading error and so no damping (its linearization is "
+        "`e'' = -R e`); pure pursuit alone has only the weak stiffness `K/D` toward the line, which is why the "
+        "paper combines them. Carrot chasing with lookahead K1/R1 has the same linearization as the paper's law, "
+        "so any difference between the two rows is nonlinear (large errors, saturation, corners). "
+        + (f"Tighter than the paper's law here: {', '.join(better_than_paper)}." if better_than_paper else
+           "No other law tracks tighter than the paper's here."),
+        "",
+        f"![laws]({rel('laws/laws.png')})",
+        "",
+        f"Files: [`laws.csv`]({rel('laws/laws.csv')}), [`laws_cases.csv`]({rel('laws/laws_cases.csv')}). "
+        f"Section computed in {time.perf_counter() - t0:.0f} s" + (" (quick mode)." if quick else "."),
+        "",
+    ]
+    return "\n".join(lines)
