@@ -19,13 +19,31 @@ import sys
 import time
 from pathlib import Path
 
-from .common import pos_int
+from .common import name_list, pos_int
 
 __all__ = ["add_parser", "run", "default_setup", "optional_section", "consistency_markdown"]
 
 #: Problem of the consistency study (paper scenario seed 0, UAV 0: its straight line
 #: crosses an obstacle, so the route is a real choice).
 CONSISTENCY_PROBLEM = "paper-s0-u0"
+
+
+#: Sections provided by other modules: name -> (module, function).
+SECTIONS = {
+    "guidance": ("experiments.report_guidance", "write_guidance_section"),
+    "mission": ("experiments.report_mission", "write_mission_section"),
+}
+
+
+def section_list(text: str) -> list[str]:
+    """argparse type: comma-separated section names from :data:`SECTIONS`, or ``none``."""
+    names = [p.strip() for p in text.split(",") if p.strip()]
+    if names == ["none"]:
+        return []
+    for n in names:
+        if n not in SECTIONS:
+            raise argparse.ArgumentTypeError(f"unknown section {n!r}; expected some of {', '.join(SECTIONS)} or none")
+    return names
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -39,6 +57,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     )
     p.add_argument("--out", default="results", help="output directory (default: results)")
     p.add_argument("--quick", action="store_true", help="a tiny sweep (evaluation budgets, 2 problems) for tests")
+    p.add_argument("--planners", type=name_list, default=None, help="planners (default: every registered one of the default list)")
+    p.add_argument("--sections", type=section_list, default=list(SECTIONS), help="other sections to include: guidance,mission (default) or none")
     p.add_argument("--executor", choices=["local", "dask"], default="local", help="local process pool (default) or Dask")
     p.add_argument("--workers", type=pos_int, default=None, help="worker processes (default: the number of cores)")
     p.add_argument("--scheduler", default=None, help="tcp://HOST:PORT of a Dask scheduler (with --executor dask)")
@@ -137,10 +157,18 @@ def run(args: argparse.Namespace) -> int:
     if args.scheduler and args.executor != "dask":
         raise ValueError("--scheduler: only with --executor dask")
     setup = default_setup(args.quick)
-    skipped: list[str] = []
-    planners = default_planners(skipped=skipped)
-    for msg in skipped:
-        print(f"uavplan report: skipping planner {msg}", file=sys.stderr)
+    if args.planners is not None:
+        from planners import available
+
+        planners = list(args.planners)
+        for name in planners:
+            if name not in available():
+                raise ValueError(f"--planners: unknown planner {name!r}; available: {', '.join(available())}")
+    else:
+        skipped: list[str] = []
+        planners = default_planners(skipped=skipped)
+        for msg in skipped:
+            print(f"uavplan report: skipping planner {msg}", file=sys.stderr)
     if not planners:
         raise ValueError("no planner of the default list is registered")
     problems = make_problems(["paper"], setup["scenario_seeds"])
@@ -179,8 +207,18 @@ def run(args: argparse.Namespace) -> int:
     write_csv(out / "consistency" / "consistency.csv", ctable)
     t_sweeps = time.perf_counter() - t_all
 
-    guidance_md, g_fail = optional_section("experiments.report_guidance", "write_guidance_section", out, quick=args.quick)
-    mission_md, m_fail = optional_section("experiments.report_mission", "write_mission_section", out, quick=args.quick)
+    other: list[tuple[str, str]] = []
+    failed = []
+    for name, title in (("guidance", "Guidance"), ("mission", "Mission")):
+        if name not in args.sections:
+            other.append((title, "_Not included in this run (`--sections`)._\n"))
+            continue
+        t_sec = time.perf_counter()
+        md, fail = optional_section(*SECTIONS[name], out, quick=args.quick)
+        print(f"uavplan report: {name} section {time.perf_counter() - t_sec:.0f} s", file=sys.stderr)
+        other.append((title, md))
+        if fail:
+            failed.append(name)
     t_total = time.perf_counter() - t_all
 
     sweeps = res["sweeps"]
@@ -248,13 +286,12 @@ def run(args: argparse.Namespace) -> int:
             ("Run", header),
             ("Anytime quality", sweep_md),
             ("Consistency (the paper's 48 of 50 runs)", cons_md),
-            ("Guidance", guidance_md),
-            ("Mission", mission_md),
+            *other,
             ("Reproduce", reproduce),
         ],
     )
     print(f"wrote {out}/REPORT.md ({t_total:.0f} s: sweeps {t_sweeps:.0f} s)")
-    if g_fail or m_fail:
-        print("uavplan: error: a report section failed (see REPORT.md)", file=sys.stderr)
+    if failed:
+        print(f"uavplan: error: report section(s) {', '.join(failed)} failed (see REPORT.md)", file=sys.stderr)
         return 1
     return 0

@@ -110,9 +110,10 @@ def test_help_lists_the_options():
 
 def test_report_quick(tmp_path, capsys):
     out = tmp_path / "results"
-    rc = main(["report", "--quick", "--out", str(out), "--workers", "2", "--progress", "off"])
+    rc = main(["report", "--quick", "--out", str(out), "--workers", "2", "--progress", "off",
+               "--planners", "pso,pso-paper", "--sections", "none"])
     captured = capsys.readouterr()
-    assert rc in (0, 1), captured.err  # 1 only if an optional section provider raised (reported in REPORT.md)
+    assert rc == 0, captured.err
     text = (out / "REPORT.md").read_text()
     for heading in ("## Run", "## Anytime quality", "## Consistency", "## Guidance", "## Mission", "## Reproduce"):
         assert heading in text
@@ -123,11 +124,34 @@ def test_report_quick(tmp_path, capsys):
     assert {"pso", "pso-paper"} <= set(cons["planner"])
     assert cons.loc[cons["planner"] == "pso", "runs"].item() == 10
     assert ((cons["same_rate"] >= 0) & (cons["same_rate"] <= cons[["within_rate", "route_rate"]].min(axis=1))).all()
-    for mod, heading in (("experiments.report_guidance", "## Guidance"), ("experiments.report_mission", "## Mission")):
-        import importlib.util
+    assert "Not included in this run" in text.split("## Guidance", 1)[1]
 
-        section = text.split(heading, 1)[1].split("\n## ", 1)[0]
-        if importlib.util.find_spec(mod) is None:
-            assert "Not yet available" in section
-        else:
-            assert "Not yet available" not in section
+
+def test_optional_sections(tmp_path, monkeypatch):
+    import types
+
+    from experiments.commands.report import optional_section
+
+    md, failed = optional_section("experiments.no_such_section_module", "write", tmp_path, quick=True)
+    assert "Not yet available" in md and not failed
+    good = types.ModuleType("fake_good_section")
+    good.write = lambda out, *, quick=False: f"section in {out.name}, quick={quick}"
+    bad = types.ModuleType("fake_bad_section")
+
+    def boom(out, *, quick=False):
+        raise RuntimeError("provider broke")
+
+    bad.write = boom
+    monkeypatch.setitem(sys.modules, "fake_good_section", good)
+    monkeypatch.setitem(sys.modules, "fake_bad_section", bad)
+    assert optional_section("fake_good_section", "write", tmp_path, quick=True) == (f"section in {tmp_path.name}, quick=True", False)
+    md, failed = optional_section("fake_bad_section", "write", tmp_path, quick=False)
+    assert failed and "provider broke" in md and "failed" in md
+    md, failed = optional_section("fake_good_section", "missing_function", tmp_path, quick=False)
+    assert "Not yet available" in md and not failed
+
+
+def test_report_bad_arguments(tmp_path, capsys):
+    one_line_error(capsys, ["report", "--quick", "--planners", "warp-drive", "--out", str(tmp_path / "r")], "unknown planner")
+    one_line_error(capsys, ["report", "--quick", "--sections", "poetry", "--out", str(tmp_path / "r")], "unknown section")
+    assert not (tmp_path / "r").exists()
