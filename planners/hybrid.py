@@ -46,9 +46,6 @@ from .pso import PSOPlanner, resample_path
 
 __all__ = ["HybridConfig", "HybridPlanner", "RouteArchive"]
 
-#: Points per path when comparing routes.
-_RESAMPLE = 19
-
 
 @dataclass(frozen=True)
 class HybridConfig:
@@ -65,6 +62,13 @@ class HybridConfig:
         left at its start has passed.
     routes : int
         Distinct routes kept by the archive and refined after each PSO phase.
+    route_slack : float
+        Only archived routes within this fraction of the best archived cost are
+        refined (refinement rarely gains more than a few per cent).
+    nlp_fraction : float
+        With a time budget, an NLP phase ends (after the refinement in progress,
+        whose IPOPT solves stop at that time) once this fraction of the seconds
+        left at its start has passed.
     lifted : bool
         Also refine the lifted straight line (after the first PSO phase).
     distinct : float
@@ -75,26 +79,30 @@ class HybridConfig:
     growth: float = 2.0
     pso_fraction: float = 0.25
     routes: int = 3
+    route_slack: float = 0.05
     lifted: bool = True
     distinct: float = 0.1
+    nlp_fraction: float = 0.5
 
     def __post_init__(self) -> None:
         for name in ("pso_evaluations", "routes"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise ValueError(f"HybridConfig.{name}: must be an integer >= 1, got {v!r}")
-        for name, lo, hi in (("growth", 1.0, 100.0), ("pso_fraction", 0.0, 1.0), ("distinct", 0.0, 10.0)):
+        for name, lo, hi in (
+            ("growth", 1.0, 100.0),
+            ("pso_fraction", 0.0, 1.0),
+            ("nlp_fraction", 0.0, 1.0),
+            ("distinct", 0.0, 10.0),
+            ("route_slack", 0.0, 10.0),
+        ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
                 raise ValueError(f"HybridConfig.{name}: must be a number in [{lo}, {hi}], got {v!r}")
-        if self.pso_fraction == 0.0:
-            raise ValueError("HybridConfig.pso_fraction: must be > 0")
+        if self.pso_fraction == 0.0 or self.nlp_fraction == 0.0:
+            raise ValueError("HybridConfig.pso_fraction and HybridConfig.nlp_fraction: must be > 0")
         if not isinstance(self.lifted, bool):
             raise ValueError(f"HybridConfig.lifted: expected a bool, got {self.lifted!r}")
-
-
-def _resampled(path: np.ndarray) -> np.ndarray:
-    return resample_path(np.asarray(path, dtype=float), _RESAMPLE)
 
 
 class RouteArchive:
@@ -104,8 +112,8 @@ class RouteArchive:
     ----------
     size : int
     tolerance : float, metres
-        Two paths are the same route when, resampled to 21 points by arc length,
-        every pair of corresponding points is within ``tolerance``.
+        Two paths (of the same number of points) are the same route when every
+        pair of corresponding points is within ``tolerance``.
     """
 
     def __init__(self, size: int, tolerance: float) -> None:
@@ -113,39 +121,71 @@ class RouteArchive:
         self.tolerance = float(tolerance)
         self.paths: list[np.ndarray] = []
         self.costs: list[float] = []
-        self._keys: list[np.ndarray] = []
 
-    def same_route(self, a_key: np.ndarray, b_key: np.ndarray) -> bool:
-        """Whether two resampled paths are within the tolerance everywhere."""
-        return bool(np.max(np.linalg.norm(a_key - b_key, axis=1)) <= self.tolerance)
+    def same_route(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """Whether two paths are within the tolerance at every point."""
+        return bool(np.max(np.sqrt(((np.asarray(a) - np.asarray(b)) ** 2).sum(-1))) <= self.tolerance)
+
+    def matches(self, path: np.ndarray) -> np.ndarray:
+        """Which archived paths are the same route as ``path`` (bool, one per entry)."""
+        if not self.paths:
+            return np.zeros(0, dtype=bool)
+        d = np.sqrt(((np.stack(self.paths) - path[None]) ** 2).sum(-1)).max(axis=1)
+        return d <= self.tolerance
 
     def add(self, paths: np.ndarray, costs: np.ndarray) -> None:
-        """Offer evaluated paths (N, K, 3) with their costs (``inf`` = infeasible)."""
-        costs = np.asarray(costs, dtype=float)
-        ok = np.isfinite(costs)
-        if not ok.any():
-            return
-        worst = max(self.costs) if len(self.costs) >= self.size else math.inf
-        idx = np.flatnonzero(ok & (costs < worst))
-        for i in idx[np.argsort(costs[idx], kind="stable")]:
-            self._insert(np.array(paths[i], dtype=float), float(costs[i]))
+        """Offer evaluated paths (N, K, 3) with their costs (``inf`` = infeasible).
 
-    def _insert(self, path: np.ndarray, cost: float) -> None:
-        if len(self.costs) >= self.size and cost >= max(self.costs):
+        Runs on every PSO batch, so it is vectorized: one distance matrix between
+        the batch's feasible paths that beat the worst archived one and the archive,
+        then a short greedy pass over the candidates that match no archived route.
+        """
+        costs = np.asarray(costs, dtype=float)
+        worst = max(self.costs) if len(self.costs) >= self.size else math.inf
+        idx = np.flatnonzero(np.isfinite(costs) & (costs < worst))
+        if idx.size == 0:
             return
-        key = _resampled(path)
-        for j, k in enumerate(self._keys):
-            if self.same_route(key, k):
-                if cost < self.costs[j]:
-                    self.paths[j], self.costs[j], self._keys[j] = path, cost, key
-                return
-        self.paths.append(path)
-        self.costs.append(cost)
-        self._keys.append(key)
-        if len(self.costs) > self.size:
+        idx = idx[np.argsort(costs[idx], kind="stable")]
+        cand = np.asarray(paths[idx], dtype=float)
+        cc = costs[idx]
+        if self.paths:
+            arch = np.stack(self.paths)
+            d_ca = np.sqrt(((cand[:, None] - arch[None]) ** 2).sum(-1)).max(-1) <= self.tolerance
+            for j in np.flatnonzero(d_ca.any(axis=0)):
+                i = int(np.argmax(d_ca[:, j]))  # the cheapest candidate on route j
+                if cc[i] < self.costs[j]:
+                    self.paths[j], self.costs[j] = cand[i].copy(), float(cc[i])
+            fresh = np.flatnonzero(~d_ca.any(axis=1))
+            self._merge()
+        else:
+            fresh = np.arange(cand.shape[0])
+        taken: list[int] = []
+        for i in fresh:
+            if taken:
+                d = np.sqrt(((cand[taken] - cand[i][None]) ** 2).sum(-1)).max(-1)
+                if np.any(d <= self.tolerance):
+                    continue  # a cheaper candidate of this batch is the same route
+            taken.append(int(i))
+            if len(taken) >= self.size:
+                break  # later candidates are costlier than these: they would be dropped
+        for i in taken:
+            self.paths.append(cand[i].copy())
+            self.costs.append(float(cc[i]))
+        while len(self.costs) > self.size:
             j = int(np.argmax(self.costs))
-            for lst in (self.paths, self.costs, self._keys):
-                del lst[j]
+            del self.paths[j]
+            del self.costs[j]
+
+    def _merge(self) -> None:
+        """Drop entries that drifted onto the same route as a cheaper entry."""
+        order = np.argsort(self.costs, kind="stable")
+        kept: list[int] = []
+        for j in order:
+            if not any(self.same_route(self.paths[j], self.paths[k]) for k in kept):
+                kept.append(int(j))
+        if len(kept) < len(self.costs):
+            self.paths = [self.paths[j] for j in kept]
+            self.costs = [self.costs[j] for j in kept]
 
     def best_first(self) -> list[tuple[np.ndarray, float]]:
         """The archived ``(path, cost)`` pairs, cheapest first."""
@@ -327,49 +367,63 @@ class HybridPlanner(PlannerBase):
         tol = cfg.distinct * dist
         refined_keys: list[np.ndarray] = []
         phases: list[str] = []
+        spent: list[str] = []
         n_refined = n_improved = f_evals = 0
         seed_path = None if initial is None else initial
         phase_evals = float(cfg.pso_evaluations)
         cycle = 0
+        nlp_active = True
         while not run.should_stop():
             # -- PSO phase
             archive = RouteArchive(cfg.routes, tol)
-            until = run.elapsed() + cfg.pso_fraction * run.remaining_seconds()
+            # a PSO phase after an NLP phase that had nothing new to refine runs on
+            # without a time limit of its own (restarting the swarm would only waste it)
+            until = run.elapsed() + cfg.pso_fraction * run.remaining_seconds() if nlp_active else math.inf
             phase = _Phase(run, evaluations=int(phase_evals), until_s=until, archive=archive)
             pso = _PhasePSO(phase, None, **self.pso_params)
+            t_phase, e_phase = run.elapsed(), run.evaluations
             pso.solve(problem, budget, initial=seed_path, rng=rng)
             phases.append("P")
+            spent.append(f"P:{run.evaluations - e_phase}e/{run.elapsed() - t_phase:.4f}s")
             phase_evals *= cfg.growth
             if run.should_stop():
                 break
             # -- NLP phase: the archived routes, best first (and the lifted line once)
-            candidates = [p for p, _ in archive.best_first()]
+            ranked = archive.best_first()
+            candidates = [p for p, c in ranked if c <= (1.0 + cfg.route_slack) * ranked[0][1]]
             if cycle == 0 and initial is not None:
                 candidates.append(resample_path(np.asarray(initial, dtype=float), problem.n_waypoints))
             if cycle == 0 and cfg.lifted:
                 candidates.append(lifted_line(problem))
+            nlp_active = False
+            nlp_until = run.elapsed() + cfg.nlp_fraction * run.remaining_seconds()
+            nphase = _Phase(run, evaluations=10**15, until_s=nlp_until, archive=None)
             for path in candidates:
-                if run.should_stop():
+                if nphase.should_stop():
                     break
-                key = _resampled(path)
+                key = np.array(path, dtype=float)
                 if any(archive.same_route(key, k) for k in refined_keys):
                     continue
                 path = np.array(path, dtype=float)
                 path[0], path[-1] = problem.start, problem.goal
                 cost_before = run.best_cost
-                rep = self.nlp.refine(run, problem, path)
+                t_phase, e_phase = run.elapsed(), run.evaluations
+                rep = self.nlp.refine(nphase, problem, path)
+                spent.append(f"N:{run.evaluations - e_phase}e/{run.elapsed() - t_phase:.4f}s")
                 n_refined += 1
                 f_evals += rep.nlp_f_evals
                 n_improved += run.best_cost < cost_before
                 refined_keys.append(key)
                 if rep.feasible:
-                    refined_keys.append(_resampled(rep.path))
+                    refined_keys.append(np.array(rep.path))
                 phases.append("N")
+                nlp_active = True
             seed_path = run.best_path if run.best_path is not None else seed_path
             cycle += 1
         run.extras.update(
             {
                 "phases": "".join(phases),
+                "phase_log": " ".join(spent),
                 "cycles": cycle,
                 "routes_refined": n_refined,
                 "nlp_improved": n_improved,

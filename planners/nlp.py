@@ -106,6 +106,9 @@ class NLPConfig:
         IPOPT ``tol``.
     max_wall_time : float, seconds
         IPOPT wall-clock limit per solve when the budget has no seconds.
+    min_slots : int
+        Plane slots per segment of the smallest compiled structure (unused slots
+        hold a void constraint); more near boxes use 2, 4, ... times as many.
     ipopt_options : tuple of (str, value) pairs
         Extra IPOPT options, e.g. ``(("mu_init", 1e-3),)`` (names without the
         ``ipopt.`` prefix).
@@ -119,10 +122,11 @@ class NLPConfig:
     rtol: float = 1e-7
     tol: float = 1e-8
     max_wall_time: float = 5.0
+    min_slots: int = 8
     ipopt_options: tuple = ()
 
     def __post_init__(self) -> None:
-        for name in ("max_solves", "max_iter"):
+        for name in ("max_solves", "max_iter", "min_slots"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise ValueError(f"NLPConfig.{name}: must be an integer >= 1, got {v!r}")
@@ -375,6 +379,48 @@ def lifted_line(problem: Problem, clearance: float = 1.0) -> np.ndarray:
     return out
 
 
+def _deadline_callback(nx: int, ng: int, npar: int) -> Any:
+    """A CasADi iteration callback that stops IPOPT once ``perf_counter()`` passes its
+    ``deadline`` attribute (set before each solve): the budget's wall clock without
+    recompiling the solver for every ``max_wall_time``."""
+    import casadi as ca
+
+    class _Deadline(ca.Callback):
+        def __init__(self) -> None:
+            ca.Callback.__init__(self)
+            self.deadline = math.inf
+            self.construct("deadline", {})
+
+        def get_n_in(self) -> int:
+            return ca.nlpsol_n_out()
+
+        def get_n_out(self) -> int:
+            return 1
+
+        def get_name_in(self, i: int) -> str:
+            return ca.nlpsol_out(i)
+
+        def get_name_out(self, i: int) -> str:  # noqa: ARG002
+            return "ret"
+
+        def get_sparsity_in(self, i: int) -> Any:
+            name = ca.nlpsol_out(i)
+            if name == "f":
+                return ca.Sparsity.scalar()
+            if name in ("x", "lam_x"):
+                return ca.Sparsity.dense(nx)
+            if name in ("g", "lam_g"):
+                return ca.Sparsity.dense(ng)
+            if name == "lam_p":
+                return ca.Sparsity.dense(npar)
+            return ca.Sparsity(0, 0)
+
+        def eval(self, arg: Any) -> list:  # noqa: ARG002
+            return [1 if time.perf_counter() > self.deadline else 0]
+
+    return _Deadline()
+
+
 # ----------------------------------------------------------------------------------------------
 # the planner
 
@@ -422,21 +468,36 @@ class NLPPlanner(PlannerBase):
         self._solvers: dict[tuple, Any] = {}
 
     # -- the compiled NLP --------------------------------------------------------------------------
-    def _wall_bucket(self, wall: float) -> float:
-        """IPOPT's ``max_wall_time`` for ``wall`` seconds left: the configured limit, or the
-        largest ``0.005 * 2**k`` not above ``wall`` (so a time-budgeted run compiles
-        only a few solvers and IPOPT never overruns the budget by its own limit)."""
-        cap = self.config.max_wall_time
-        if wall >= cap:
-            return cap
-        b = 0.005
-        while 2.0 * b <= wall:
-            b *= 2.0
-        return b
+    def _slots(self, count: int) -> int:
+        """Plane slots per segment for ``count`` near boxes: ``min_slots`` or the next power of two."""
+        slots = max(1, self.config.min_slots)
+        while slots < count:
+            slots *= 2
+        return slots
 
-    def _solver(self, n: int, slots: int, cm: CostModel, wall: float) -> Any:
-        """The compiled ``nlpsol`` for a structure and wall limit (cached on the instance)."""
-        key = (n, slots, cm.k_c, cm.k_d, wall)
+    def prepare(self, problem: Problem) -> float:
+        """Compile the solver for ``problem``'s structure now (``min_slots`` plane slots).
+
+        :meth:`solve` calls it before its clock starts, as :class:`~planners.base.Run`
+        loads the compiled collision kernel before its clock starts: compiling an
+        ``nlpsol`` takes 10-30 ms, once per planner instance and structure. Solvers
+        for more slots (a segment with more near boxes) are compiled when needed,
+        inside the budget.
+
+        Returns
+        -------
+        float
+            Seconds spent compiling (0 when already cached).
+        """
+        t0 = time.perf_counter()
+        if problem.n_waypoints > 0:
+            self._solver(problem.n_waypoints, self._slots(0), problem.cost)
+        return time.perf_counter() - t0
+
+    def _solver(self, n: int, slots: int, cm: CostModel) -> tuple[Any, bool, int, Any]:
+        """The compiled ``nlpsol`` of a structure (cached on the instance), with its
+        ``slack`` flag, number of plane rows and wall-clock deadline callback."""
+        key = (n, slots, cm.k_c, cm.k_d)
         if key in self._solvers:
             return self._solvers[key]
         import casadi as ca
@@ -452,31 +513,38 @@ class NLPPlanner(PlannerBase):
         Off = ca.SX.sym("C", ns * slots)
         P = ca.vertcat(ps.T, ca.reshape(X, 3, n).T, pg.T)  # (n + 2, 3)
         f = path_cost_casadi(P, cm, abs_dz=A if slack else None, eps=cfg.eps)
-        rows = []
+        # plane rows: n_(k,s) . P_j - c_(k,s) for the free end points j of segment k
+        point_of_row, plane_of_row = [], []
         for k in range(ns):
-            for s in range(slots):
-                i = k * slots + s
-                nv = Nrm[3 * i : 3 * i + 3]
+            for sl in range(slots):
                 for j in (k, k + 1):
                     if 1 <= j <= n:
-                        rows.append(ca.dot(nv, P[j, :].T) - Off[i])
+                        point_of_row.append(j)
+                        plane_of_row.append(k * slots + sl)
+        r = len(point_of_row)
+        select = ca.DM(ca.Sparsity.triplet(r, n + 2, list(range(r)), point_of_row), 1.0)
+        ends = ca.mtimes(select, P)  # (r, 3)
+        normals = ca.reshape(Nrm, 3, ns * slots).T[plane_of_row, :]
+        rows = [ca.sum2(normals * ends) - Off[plane_of_row]]
         if slack:
             dz = P[1:, 2] - P[:-1, 2]
             rows.append(A - dz)
             rows.append(A + dz)
         g = ca.vertcat(*rows)
+        w = ca.vertcat(X, A)
+        deadline = _deadline_callback(int(w.numel()), int(g.numel()), int(Nrm.numel() + Off.numel() + 6))
         opts = {
             "print_time": False,
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
             "ipopt.max_iter": cfg.max_iter,
             "ipopt.tol": cfg.tol,
-            "ipopt.max_wall_time": wall,
+            "ipopt.max_wall_time": cfg.max_wall_time,
+            "iteration_callback": deadline,
             **{f"ipopt.{k}": v for k, v in cfg.ipopt_options},
         }
-        solver = ca.nlpsol("refine", "ipopt", {"x": ca.vertcat(X, A), "p": ca.vertcat(ps, pg, Nrm, Off), "f": f, "g": g}, opts)
-        n_plane_rows = int(g.numel()) - (2 * ns if slack else 0)
-        entry = (solver, slack, n_plane_rows)
+        solver = ca.nlpsol("refine", "ipopt", {"x": w, "p": ca.vertcat(ps, pg, Nrm, Off), "f": f, "g": g}, opts)
+        entry = (solver, slack, r, deadline)
         self._solvers[key] = entry
         return entry
 
@@ -500,14 +568,22 @@ class NLPPlanner(PlannerBase):
             offsets = np.zeros((ns, 0))
             near = np.zeros((ns, 0), dtype=bool)
         count = int(near.sum(axis=1).max()) if near.size else 0
-        slots = max(1, 1 << max(0, count - 1).bit_length()) if count > 0 else 1
+        if math.isfinite(radius) and count > self.config.min_slots:
+            # a smaller trust region this solve rather than compiling a larger structure
+            while count > self.config.min_slots and radius > 1e-3:
+                radius *= 0.5
+                seg_lo = np.minimum(cur[:-1], cur[1:]) - radius
+                seg_hi = np.maximum(cur[:-1], cur[1:]) + radius
+                near = np.all((boxes[None, :, :3] <= seg_hi[:, None]) & (boxes[None, :, 3:] >= seg_lo[:, None]), axis=-1)
+                count = int(near.sum(axis=1).max())
+        slots = self._slots(count)
         N = np.zeros((ns, slots, 3))
         C = np.full((ns, slots), -1.0)  # unused slot: 0 >= -1 + margin, always true
         for k in range(ns):
             idx = np.flatnonzero(near[k])
             N[k, : idx.size] = normals[k, idx]
             C[k, : idx.size] = offsets[k, idx]
-        solver, slack, n_rows = self._solver(n, slots, problem.cost, self._wall_bucket(wall))
+        solver, slack, n_rows, deadline = self._solver(n, slots, problem.cost)
         x_cur = cur[1:-1].reshape(-1)
         lo = np.tile(lo_w, n)
         hi = np.tile(hi_w, n)
@@ -526,6 +602,7 @@ class NLPPlanner(PlannerBase):
             lbg = np.full(n_rows, cfg.margin)
         par = np.concatenate([problem.start, problem.goal, N.reshape(-1), C.reshape(-1)])
         try:
+            deadline.deadline = time.perf_counter() + wall
             sol = solver(x0=x0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=np.inf)
             stats = dict(solver.stats())
             x = np.array(sol["x"]).reshape(-1)[: 3 * n]
@@ -681,7 +758,9 @@ class NLPPlanner(PlannerBase):
         """
         if rng is not None and not isinstance(rng, np.random.Generator):
             raise ValueError(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
+        setup_s = self.prepare(problem)
         run = Run(problem, budget, planner=self.name, callback=callback)
+        run.extras["setup_s"] = setup_s
         if initial is not None:
             init = np.asarray(initial, dtype=float)
             if init.ndim != 2 or init.shape[1] != 3 or init.shape[0] < 2 or not np.all(np.isfinite(init)):
