@@ -85,7 +85,7 @@ def test_switch_by_passing_the_plane_when_the_sphere_is_missed():
         f.step(0.05)
         idx.append((f.index, np.linalg.norm(f.state[:3] - w[1])))
     first_switch = next(d for i, d in idx if i == 2)
-    assert first_switch > 10.0
+    assert first_switch > g.switch_radius  # switched by the plane rule, outside the sphere
     assert f.done
 
 
