@@ -26,8 +26,10 @@ Speed
 -----
 :func:`evaluate_batch` is compiled with numba. Per segment it first rejects boxes by
 their x-extent (boxes are sorted by ``xmin`` once per problem, so the scan stops at
-the first box starting beyond the segment), then by the full bounding-box overlap,
-and runs the slab test only on the few remaining candidates.
+the first box starting beyond the segment), then by a branch-free bounding-box
+overlap, and runs the slab clip only on the few remaining candidates, multiplying
+by the reciprocal direction computed once per segment (see :data:`T_EPS` for why
+this stays conservative).
 """
 
 from __future__ import annotations
@@ -150,11 +152,34 @@ def sort_boxes(boxes: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(b[np.argsort(b[:, 0], kind="stable")])
 
 
-@numba.njit(cache=True)
-def _evaluate(paths, boxes, lo, hi, k_c, k_d, costs, viol, raw):  # pragma: no cover - compiled
+#: Widening of the slab interval in the batch kernel (8 units in the last place of 1):
+#: the kernel multiplies by the reciprocal of the direction (one division per segment
+#: axis instead of two per box axis), which is within 2 ulp of the divided value, so a
+#: contact is never missed and a false one is reported only across a gap below 1e-15
+#: of the segment.
+T_EPS = 8.881784197001252e-16
+
+
+@numba.njit(cache=True, inline="always")
+def _clip_axis(p, r, lo, hi, t0, t1):  # pragma: no cover - compiled
+    ta = (lo - p) * r
+    tb = (hi - p) * r
+    if ta > tb:
+        ta, tb = tb, ta
+    return max(t0, ta), min(t1, tb)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _evaluate(paths, bT, lo, hi, k_c, k_d, costs, viol, raw):  # pragma: no cover - compiled
     n = paths.shape[0]
     k = paths.shape[1]
-    m = boxes.shape[0]
+    m = bT.shape[1]
+    X0 = bT[0]
+    Y0 = bT[1]
+    Z0 = bT[2]
+    X1 = bT[3]
+    Y1 = bT[4]
+    Z1 = bT[5]
     for i in range(n):
         c = 0.0
         v = 0.0
@@ -194,20 +219,29 @@ def _evaluate(paths, boxes, lo, hi, k_c, k_d, costs, viol, raw):  # pragma: no c
             yhi = max(p1, q1)
             zlo = min(p2, q2)
             zhi = max(p2, q2)
+            par0 = d0 == 0.0
+            par1 = d1 == 0.0
+            par2 = d2 == 0.0
+            r0 = 0.0 if par0 else 1.0 / d0
+            r1 = 0.0 if par1 else 1.0 / d1
+            r2 = 0.0 if par2 else 1.0 / d2
             for j in range(m):
-                if boxes[j, 0] > xhi:
+                if X0[j] > xhi:
                     break  # sorted by xmin: no later box can overlap in x
-                if (
-                    boxes[j, 3] < xlo
-                    or boxes[j, 1] > yhi
-                    or boxes[j, 4] < ylo
-                    or boxes[j, 2] > zhi
-                    or boxes[j, 5] < zlo
-                ):
-                    continue
-                t0, t1 = _slab(p0, p1, p2, q0, q1, q2, boxes[j])
-                if t0 <= t1:
-                    v += (t1 - t0) * seg + CONTACT_VIOLATION
+                # branch-free bounding-box overlap (exact); it also settles the axes
+                # along which the segment is parallel
+                f = (X1[j] >= xlo) & (Y0[j] <= yhi) & (Y1[j] >= ylo) & (Z0[j] <= zhi) & (Z1[j] >= zlo)
+                if f:
+                    t0 = 0.0
+                    t1 = 1.0
+                    if not par0:
+                        t0, t1 = _clip_axis(p0, r0, X0[j], X1[j], t0, t1)
+                    if not par1:
+                        t0, t1 = _clip_axis(p1, r1, Y0[j], Y1[j], t0, t1)
+                    if not par2:
+                        t0, t1 = _clip_axis(p2, r2, Z0[j], Z1[j], t0, t1)
+                    if t0 <= t1 + T_EPS:
+                        v += max(t1 - t0, 0.0) * seg + CONTACT_VIOLATION
         raw[i] = c
         viol[i] = v
         costs[i] = c if v == 0.0 else math.inf
@@ -247,14 +281,15 @@ def evaluate_batch(
         Eq. 1 cost regardless of feasibility.
     """
     p = np.ascontiguousarray(paths, dtype=np.float64)
-    b = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 6) if presorted else sort_boxes(boxes)
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 6) if presorted else sort_boxes(boxes)
+    bT = np.ascontiguousarray(b.T)
     n = p.shape[0]
     costs = np.empty(n)
     viol = np.empty(n)
     raw = np.empty(n)
     _evaluate(
         p,
-        b,
+        bT,
         np.ascontiguousarray(lower, dtype=np.float64),
         np.ascontiguousarray(upper, dtype=np.float64),
         float(k_c),

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from planners.collision import segment_box_interval, segments_hit_boxes
+from planners.collision import evaluate_batch, segment_box_interval, segments_hit_boxes
 from planners.reference import segment_box_interval_reference, segment_hits_box_exact
 
 # coordinates on a binary grid (multiples of 1/4 m): differences are exact in floats,
@@ -42,8 +42,15 @@ def touching_segments(draw):
     return tuple(p), tuple(q), b
 
 
+BIG = (np.full(3, -1e3), np.full(3, 1e3))
+
+
 def _check(p, q, b):
     exact = segment_hits_box_exact(p, q, b)
+    # the batch kernel (reciprocal slabs, widened by T_EPS) must never miss a contact either
+    _, v, _ = evaluate_batch(np.array([[p, q]], dtype=float), np.array([b], dtype=float), *BIG, 2.0, 0.5)
+    if exact:
+        assert v[0] > 0, (p, q, b)
     hit, t0, t1 = segment_box_interval(np.array(p), np.array(q), np.array(b))
     ref_hit, rt0, rt1 = segment_box_interval_reference(p, q, b)
     assert hit == ref_hit
