@@ -24,9 +24,12 @@ a guidance mode) and the other four split into two decoupled channels::
     horizontal:  e_h'' = a_h = -(K1 / (V cos theta_s)) e_h' - (K1 / D_h + R1) e_h
     vertical:    e_v'' = a_v = -(K2 / V) e_v'            - (K2 / D  + R2) e_v
 
-(``D_h`` the horizontal distance to ``B``). So the damping term is fixed by the
-pursuit gain and the speed (``zeta omega_n = K / (2 V)``), the stiffness by the LOS
-gain: K sets the settling time, R the damping ratio.
+(``D_h`` the horizontal distance to ``B``). So the pole sum is fixed by the pursuit
+gain and the speed (``2 zeta omega_n = K / V_c``, ``V_c = V cos theta_s`` horizontally),
+the stiffness ``omega_n^2 = K / D + R`` mostly by the LOS gain. While the loop is
+underdamped, K sets the decay rate (so the settling time) and R the damping ratio
+(more R, less damping); once ``R < (K / 2 V_c)^2`` it is overdamped and the slow pole,
+about ``-R V_c / K``, makes a larger K *slower*.
 
 :func:`operating_point` finds the equilibrium with ``control.find_operating_point``
 (inputs fixed, one coordinate fixed at ``D`` before ``B``, on the line, heading and
