@@ -17,11 +17,12 @@ import shlex
 import signal
 import sys
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Iterator
 
 from .common import name_list, pos_int
 
-__all__ = ["add_parser", "run", "seconds_list", "evaluations_list", "seed_list", "parse_params", "terminate_as_interrupt", "config_from_args", "execute", "command_line"]
+__all__ = ["add_parser", "run", "seconds_list", "evaluations_list", "seed_list", "parse_params", "terminate_as_interrupt", "config_from_args", "execute", "command_line", "fairness_warnings"]
 
 
 def seconds_list(text: str) -> list[float]:
@@ -156,8 +157,6 @@ def terminate_as_interrupt() -> Iterator[None]:
 
 def command_line() -> str:
     """The command line of this process, as ``uavplan ...`` when run through the console script."""
-    from pathlib import Path
-
     argv = list(sys.argv)
     if argv and Path(argv[0]).name in {"uavplan", "__main__.py", "cli.py"}:
         argv = ["uavplan", *argv[1:]]
@@ -214,6 +213,21 @@ def config_from_args(args: argparse.Namespace):
     return config
 
 
+def fairness_warnings(config, executor) -> list[str]:
+    """Why wall-clock budgets of ``config`` would not be fair on ``executor`` (empty if they are):
+    more local workers than cores, or Dask workers running several threads."""
+    if config.budget_kind != "seconds":
+        return []
+    out = []
+    cores = os.cpu_count() or 1
+    if executor.name == "local" and executor.workers > cores:
+        out.append(f"{executor.workers} workers on {cores} cores: wall-clock budgets are not fair (runs share cores)")
+    threads = getattr(executor, "threads_per_worker", [1])
+    if executor.name == "dask" and any(t > 1 for t in threads):
+        out.append(f"Dask workers run {max(threads)} threads: wall-clock budgets are fair with one thread per worker (--nthreads 1)")
+    return out
+
+
 def execute(config, out, *, executor: str, workers: int | None, scheduler: str | None, command: str,
             progress: bool | None, retry_errors: bool = False, figures: bool = True, desc: str = "compare",
             store_name: str = "store.sqlite", n_gallery: int = 4) -> dict:
@@ -229,16 +243,27 @@ def execute(config, out, *, executor: str, workers: int | None, scheduler: str |
     from ..report import write_compare_outputs
     from ..store import ResultsStore
 
-    with ResultsStore(out / store_name) as store:
-        ex = make_executor(executor, workers=workers, scheduler=scheduler)
-        info = ex.describe()
-        try:
-            with terminate_as_interrupt():
-                summary = run_sweep(config, store, ex, command=command, progress=progress, retry_errors=retry_errors, desc=desc)
-        finally:
-            ex.close()
-        res = write_compare_outputs(out, store, summary.keys, figures=figures, n_gallery=n_gallery)
-        res["sweeps"] = store.sweeps()
+    from ..io import ensure_out_dir
+
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out}: exists and is not a directory")
+    ex = make_executor(executor, workers=workers, scheduler=scheduler)  # before any file is written
+    info = ex.describe()
+    for msg in fairness_warnings(config, ex):
+        print(f"uavplan: warning: {msg}", file=sys.stderr)
+    try:
+        ensure_out_dir(out)
+        with ResultsStore(out / store_name) as store:
+            try:
+                with terminate_as_interrupt():
+                    summary = run_sweep(config, store, ex, command=command, progress=progress, retry_errors=retry_errors, desc=desc)
+            finally:
+                ex.close()
+            res = write_compare_outputs(out, store, summary.keys, figures=figures, n_gallery=n_gallery)
+            res["sweeps"] = store.sweeps()
+    finally:
+        ex.close()
     res["summary"] = summary
     res["executor"] = info
     return res
@@ -246,10 +271,8 @@ def execute(config, out, *, executor: str, workers: int | None, scheduler: str |
 
 def run(args: argparse.Namespace) -> int:
     """Run ``uavplan compare``."""
-    from ..io import ensure_out_dir
-
     config = config_from_args(args)
-    out = ensure_out_dir(args.out)
+    out = Path(args.out)
     progress = {"auto": None, "on": True, "off": False}[args.progress]
     command = command_line()
     res = execute(

@@ -150,7 +150,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``uavplan report``."""
     from ..consistency import consistency_table
     from ..harness import ExperimentConfig, build_tasks, default_planners, make_problems
-    from ..io import ensure_out_dir, write_csv
+    from ..io import write_csv
     from ..report import FIGURES, assemble_report
     from .compare import command_line, execute
 
@@ -192,7 +192,9 @@ def run(args: argparse.Namespace) -> int:
         root_seed=1,
     )
     build_tasks(config)  # every planner can be made: fail before writing anything
-    out = ensure_out_dir(args.out)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out}: exists and is not a directory")
     progress = {"auto": None, "on": True, "off": False}[args.progress]
     command = command_line()
     t_all = time.perf_counter()

@@ -48,3 +48,25 @@ def test_dask_localcluster_equals_local_executor(tmp_path):
 def test_unreachable_scheduler_is_a_clear_error():
     with pytest.raises(ValueError, match="cannot connect"):
         DaskExecutor(1, scheduler="tcp://127.0.0.1:9", connect_timeout=1.0)
+
+
+def test_compare_joins_an_existing_scheduler(tmp_path, capsys):
+    import pandas as pd
+    from distributed import LocalCluster
+
+    from experiments.cli import main
+
+    args = ["compare", "--scenario-seeds", "0", "--planners", "pso,pso-paper", "--evaluation-budgets", "300",
+            "--seeds", "2", "--no-figures"]
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None) as cluster:
+        rc = main([*args, "--executor", "dask", "--scheduler", cluster.scheduler_address, "--out", str(tmp_path / "d")])
+        assert rc == 0, capsys.readouterr().err
+    assert main([*args, "--workers", "2", "--out", str(tmp_path / "l")]) == 0
+    capsys.readouterr()
+    d = pd.read_csv(tmp_path / "d" / "runs.csv").sort_values("key").reset_index(drop=True)
+    loc = pd.read_csv(tmp_path / "l" / "runs.csv").sort_values("key").reset_index(drop=True)
+    assert len(d) == 5 * 2 * 2
+    assert d[SAME].equals(loc[SAME])
+    with ResultsStore(tmp_path / "d" / "store.sqlite") as st:
+        sw = st.sweeps()
+    assert sw.loc[0, "executor"] == "dask" and sw.loc[0, "scheduler"] == cluster.scheduler_address
