@@ -219,3 +219,22 @@ def test_bad_options_raise_clear_errors():
         MissionSim(sc, "pso", evaluation_rate=-1.0)
     with pytest.raises(ValueError, match="dt"):
         MissionSim(sc, "pso", dt=0.0)
+
+
+def test_report_mission_section_quick(tmp_path):
+    from experiments.report_mission import scaled_scenario, write_mission_section
+
+    text = write_mission_section(tmp_path, quick=True)
+    root = tmp_path / "mission"
+    for name in ("default/summary.json", "default/events.csv", "default/trajectories.csv", "default/scenario.toml",
+                 "default/mission.png", "default/mission.gif", "consistency.csv", "consistency.png", "scale.csv", "scale.png"):
+        assert (root / name).stat().st_size > 0, name
+    assert "### Consistency over 1 seeds" in text and "](mission/default/mission.png)" in text
+    scale = pd.read_csv(root / "scale.csv")
+    assert list(scale["n_uavs"]) == [5] and scale["sim_s"].iloc[0] == pytest.approx(20.0)
+    big = scaled_scenario(50, 0)
+    assert len(big.uavs) == 50 and len(big.world.obstacles) == 150 and len(big.world.popups) == 50
+    for u in big.uavs:
+        assert big.world.contains(u.start) and big.world.contains(u.goal)
+    with pytest.raises(ValueError, match="n_uavs"):
+        scaled_scenario(0)

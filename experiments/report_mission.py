@@ -1,0 +1,425 @@
+"""The mission section of ``uavplan report``: default mission, consistency study, scale table.
+
+:func:`write_mission_section` runs
+
+1. the default mission (the paper's scenario, seed 0, 5 UAVs) with the reproducible
+   evaluation clock, writing its contract files and figures, plus (unless
+   ``quick``) the same mission once on the wall clock, for its timing;
+2. the consistency study: the default mission over ``n_seeds`` seeds (scenario and
+   planner seed together, evaluation clock): how many runs bring every UAV to its
+   goal with no collision and no loss of separation, and the spread of arrival times
+   and path lengths (the paper's 50 runs);
+3. the scale table: the same kind of mission with 10, 20 and 50 UAVs in larger worlds
+   (:func:`scaled_scenario`), flown for a fixed simulated time, to show how the cost
+   of a simulated second grows with the number of UAVs and obstacles;
+
+and returns the Markdown text (links relative to ``out_dir``). Everything is written
+under ``out_dir / "mission"`` through :mod:`experiments.io`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+
+from planners import Box, World
+
+from .io import ensure_out_dir, save_figure, write_csv, write_json, write_text
+from .scenarios import Scenario, UAVSpec, paper, to_toml
+
+__all__ = ["write_mission_section", "scaled_scenario", "consistency_study", "scale_study", "DEFAULT_RATE"]
+
+#: Evaluations per simulated second of budget for the reproducible clock. The PSO
+#: evaluates about 5e5 paths per second on one core of the reference machine, so 5000
+#: per simulated second is a conservative one-hundredth of the wall clock's budget.
+DEFAULT_RATE = 5000.0
+#: Initial plan budget at the base (simulated seconds; the paper gives 60 s of wall
+#: time; at DEFAULT_RATE 3 s is 15000 evaluations, where the PSO has converged on the
+#: paper's problems: its cost changes by < 1 % from 15000 to 60000 evaluations).
+DEFAULT_INITIAL_S = 3.0
+
+
+def scaled_scenario(n_uavs: int, seed: int = 0) -> Scenario:
+    """The paper's mission scaled to ``n_uavs`` UAVs: the same density of UAVs, static
+    and pop-up obstacles per square kilometre as the 5-UAV, 1 km^2 default.
+
+    The world is ``1000 sqrt(n/5)`` m wide with ``3 n`` static boxes and ``n`` pop-ups;
+    UAVs start evenly spread along the west edge and fly to goals spread along the east
+    edge (a random permutation), pop-ups appear on their straight routes 12-25 s before
+    the UAV would get there.
+
+    Parameters
+    ----------
+    n_uavs : int, >= 1
+    seed : int, >= 0
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ValueError
+        If ``n_uavs`` < 1 or ``seed`` < 0.
+    """
+    if isinstance(n_uavs, bool) or not isinstance(n_uavs, (int, np.integer)) or n_uavs < 1:
+        raise ValueError(f"n_uavs: expected an integer >= 1, got {n_uavs!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed: expected an integer >= 0, got {seed!r}")
+    rng = np.random.default_rng(np.random.SeedSequence([20260101, int(n_uavs), int(seed)]))
+    f = n_uavs / 5.0
+    size = 1000.0 * math.sqrt(f)
+    n_static, n_popups = int(round(15 * f)), int(round(5 * f))
+    bounds = ((0.0, size), (0.0, size), (0.0, 600.0))
+    slots = (np.arange(n_uavs) + 0.5) / n_uavs * 0.9 * size + 0.05 * size
+    jit = 0.2 * 0.9 * size / n_uavs
+    ys = slots + rng.uniform(-jit, jit, n_uavs)
+    yg = rng.permutation(slots + rng.uniform(-jit, jit, n_uavs))
+    starts = [(float(rng.uniform(20, 60)), float(y), float(rng.uniform(40, 100))) for y in ys]
+    goals = [(float(size - rng.uniform(20, 60)), float(y), float(rng.uniform(40, 100))) for y in yg]
+    keep = [np.array(p) for p in starts + goals]
+
+    def clear(b: Box) -> bool:
+        return all(not b.inflated(30.0).contains(p) for p in keep)
+
+    statics: list[Box] = []
+    while len(statics) < n_static:
+        x, y = rng.uniform(0.12, 0.88, size=2) * size
+        w, l = rng.uniform(50.0, 150.0, size=2)
+        b = Box.from_footprint(float(x), float(y), float(w), float(l), float(rng.uniform(80.0, 500.0)))
+        if clear(b):
+            statics.append(b)
+    popups: list[tuple[float, Box]] = []
+    while len(popups) < n_popups:
+        i = int(rng.integers(n_uavs))
+        frac = rng.uniform(0.25, 0.75)
+        s, g = np.array(starts[i]), np.array(goals[i])
+        c = s + frac * (g - s) + np.array([*rng.normal(0.0, 25.0, size=2), 0.0])
+        w, l = rng.uniform(40.0, 90.0, size=2)
+        b = Box.from_footprint(float(c[0]), float(c[1]), float(w), float(l), float(rng.uniform(250.0, 450.0)))
+        t = float(max(5.0, frac * float(np.linalg.norm(g - s)) / 12.0 - rng.uniform(12.0, 25.0)))
+        if clear(b):
+            popups.append((round(t, 2), b))
+    world = World(bounds, statics, popups=sorted(popups, key=lambda p: p[0]))
+    return Scenario(name=f"scaled-{n_uavs}", world=world, uavs=tuple(UAVSpec(s, g) for s, g in zip(starts, goals)),
+                    seed=int(seed), source=f"scaled ({n_uavs} UAVs, seed {seed})")
+
+
+def _clearance() -> float:
+    """The planning clearance MissionSim would choose (computed once per study)."""
+    from .mission import _guidance
+
+    g = _guidance()
+    params = g.UAVParams(V=12.0)
+    margin = float(params.min_turn_radius)
+    if g.deviation_margin is not None:
+        margin = max(margin, float(g.deviation_margin(g.Gains(), params)))
+    return min(margin, 15.0)
+
+
+def consistency_study(
+    seeds: Sequence[int], *, planner: str = "pso", rate: float = DEFAULT_RATE, initial_budget_s: float = DEFAULT_INITIAL_S,
+    clearance: float | None = None,
+) -> pd.DataFrame:
+    """The default mission over several seeds (evaluation clock).
+
+    Parameters
+    ----------
+    seeds : sequence of int
+        Each seed generates the scenario (``paper(seed)``) and seeds the planner.
+    planner : str
+    rate : float
+        Evaluations per simulated second of budget.
+    initial_budget_s : float, s
+    clearance : float, metres, optional
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (seed, UAV): ``seed, uav, status, reached_goal, arrival_time_s,
+        path_length_m, replans, unavoidable, min_clearance_m, min_separation_m``, plus
+        the mission columns ``mission_status, mission_ok, collisions,
+        separation_losses, mission_replans, wall_s``.
+    """
+    from .mission import run_mission
+
+    clr = _clearance() if clearance is None else clearance
+    rows = []
+    for seed in seeds:
+        log = run_mission(paper(int(seed)), planner, seed=int(seed), evaluation_rate=rate,
+                          initial_budget_s=initial_budget_s, clearance=clr)
+        s = log.summary
+        ok = bool(s["all_reached_goal"] and s["collisions"] == 0 and s["separation_losses"] == 0)
+        for u in s["uavs"]:
+            rows.append({
+                "seed": int(seed), "uav": u["uav"], "status": u["status"], "reached_goal": u["reached_goal"],
+                "arrival_time_s": u["arrival_time_s"], "path_length_m": u["path_length_m"], "replans": u["replans"],
+                "unavoidable": u["unavoidable"], "min_clearance_m": u["min_clearance_m"],
+                "min_separation_m": u["min_separation_m"], "mission_status": s["status"], "mission_ok": ok,
+                "collisions": s["collisions"], "separation_losses": s["separation_losses"],
+                "mission_replans": s["replans"], "wall_s": s["wall_s"],
+            })
+    return pd.DataFrame(rows)
+
+
+def scale_study(
+    sizes: Sequence[int], *, planner: str = "pso", rate: float = DEFAULT_RATE, initial_budget_s: float = DEFAULT_INITIAL_S,
+    sim_seconds: float = 60.0, seed: int = 0, clearance: float | None = None,
+) -> pd.DataFrame:
+    """Cost of a simulated second against the number of UAVs (evaluation clock).
+
+    Each mission is flown for ``sim_seconds`` of simulated time (the time limit) in
+    :func:`scaled_scenario`; the wall time is split into the simulation itself
+    (guidance steps, sensing, conflict checks, exact collision checks) and the planner.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per size: ``n_uavs, world_m, static, popups, sim_s, steps, sim_wall_s,
+        planner_wall_s, wall_per_sim_s, sim_ms_per_uav_step, replans, collisions,
+        separation_losses, initial_plans_wall_s``.
+    """
+    from .mission import run_mission
+
+    clr = _clearance() if clearance is None else clearance
+    rows = []
+    for n in sizes:
+        sc = scaled_scenario(int(n), seed)
+        log = run_mission(sc, planner, seed=seed, evaluation_rate=rate, initial_budget_s=initial_budget_s,
+                          clearance=clr, time_limit=sim_seconds)
+        s = log.summary
+        ev = log.events
+        init = float(ev.loc[ev["kind"] == "plan", "planner_s"].sum())
+        rows.append({
+            "n_uavs": int(n), "world_m": sc.world.bounds[0][1], "static": len(sc.world.obstacles),
+            "popups": len(sc.world.popups), "sim_s": s["sim_time_s"], "steps": s["steps"],
+            "sim_wall_s": s["sim_wall_s"], "planner_wall_s": s["planner_wall_s"],
+            "wall_per_sim_s": (s["sim_wall_s"] + s["planner_wall_s"] - init) / max(s["sim_time_s"], 1e-9),
+            "sim_ms_per_uav_step": 1e3 * s["sim_wall_s"] / max(s["steps"] * int(n), 1),
+            "replans": s["replans"], "collisions": s["collisions"], "separation_losses": s["separation_losses"],
+            "initial_plans_wall_s": init,
+        })
+    return pd.DataFrame(rows)
+
+
+def _consistency_figure(df: pd.DataFrame):
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    per_uav = df.dropna(subset=["arrival_time_s"])
+    uavs = sorted(df["uav"].unique())
+    axes[0].boxplot([per_uav.loc[per_uav.uav == u, "arrival_time_s"] for u in uavs], tick_labels=[f"A{u + 1}" for u in uavs])
+    axes[0].set_ylabel("arrival time (s)")
+    axes[0].set_title("arrival times over the seeds")
+    axes[1].boxplot([per_uav.loc[per_uav.uav == u, "path_length_m"] for u in uavs], tick_labels=[f"A{u + 1}" for u in uavs])
+    axes[1].set_ylabel("flown path length (m)")
+    axes[1].set_title("path lengths over the seeds")
+    m = df.groupby("seed").agg(ok=("mission_ok", "first"), replans=("mission_replans", "first"))
+    colors = ["tab:green" if ok else "tab:red" for ok in m["ok"]]
+    axes[2].bar(m.index.astype(str), m["replans"], color=colors)
+    axes[2].set_xlabel("seed (green: every UAV at its goal, no collision, no loss of separation)")
+    axes[2].set_ylabel("replans in the mission")
+    axes[2].tick_params(axis="x", labelsize=6, rotation=90)
+    fig.tight_layout()
+    return fig
+
+
+def _scale_figure(df: pd.DataFrame):
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    ax.plot(df["n_uavs"], df["wall_per_sim_s"], "o-", label="wall s per simulated s (sim + replans)")
+    ax.plot(df["n_uavs"], df["sim_wall_s"] / df["sim_s"], "s--", label="simulation only")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("UAVs (world grows to keep the density)")
+    ax.set_ylabel("wall-clock seconds per simulated second")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def _md_table(df: pd.DataFrame, floatfmt: str = ".2f") -> str:
+    cols = list(df.columns)
+    lines = ["| " + " | ".join(cols) + " |", "| " + " | ".join("---" for _ in cols) + " |"]
+    for r in df.astype(object).itertuples(index=False):
+        cells = []
+        for v in r:
+            if v is None:
+                cells.append("-")
+            elif isinstance(v, (float, np.floating)):
+                cells.append("-" if not math.isfinite(v) else format(v, floatfmt))
+            else:
+                cells.append(str(v))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_mission_section(
+    out_dir: Path, *, quick: bool = False, n_seeds: int | None = None, scale_sizes: Sequence[int] | None = None,
+    wall_clock: bool | None = None, planner: str = "pso",
+) -> str:
+    """Run the mission studies, write their files under ``out_dir/"mission"``, return Markdown.
+
+    Parameters
+    ----------
+    out_dir : pathlib.Path
+        The report directory; links in the returned text are relative to it.
+    quick : bool
+        A short version for tests (under ~15 s): 1 seed, a 5-UAV scale point, no
+        wall-clock run, a short animation.
+    n_seeds : int, optional
+        Seeds of the consistency study (default 50, quick 1).
+    scale_sizes : sequence of int, optional
+        UAV counts of the scale table (default 5, 10, 20, 50; quick 5).
+    wall_clock : bool, optional
+        Also fly the default mission on the wall clock (each replan gets T_m real
+        seconds; about a minute); default: not quick.
+    planner : str
+
+    Returns
+    -------
+    str
+        The Markdown section.
+    """
+    from .mission import run_mission
+    from .mission_plots import mission_animation, mission_figure, replan_figure
+
+    out_dir = Path(out_dir)
+    root = ensure_out_dir(out_dir / "mission")
+    n_seeds = (1 if quick else 50) if n_seeds is None else int(n_seeds)
+    if n_seeds < 1:
+        raise ValueError(f"n_seeds: must be >= 1, got {n_seeds}")
+    scale_sizes = ((5,) if quick else (5, 10, 20, 50)) if scale_sizes is None else tuple(scale_sizes)
+    wall_clock = (not quick) if wall_clock is None else bool(wall_clock)
+    clr = _clearance()
+    rel = lambda p: Path(p).relative_to(out_dir).as_posix()  # noqa: E731
+
+    # 1. the default mission ---------------------------------------------------------------
+    sc = paper(0)
+    log = run_mission(sc, planner, seed=0, evaluation_rate=DEFAULT_RATE, initial_budget_s=DEFAULT_INITIAL_S, clearance=clr)
+    d = ensure_out_dir(root / "default")
+    write_text(d / "scenario.toml", to_toml(sc))
+    write_csv(d / "trajectories.csv", log.trajectories)
+    write_csv(d / "events.csv", log.events)
+    write_json(d / "summary.json", log.summary)
+    save_figure(d / "mission.png", mission_figure(log))
+    n_rep = len([p for p in log.plans if p["kind"] != "plan"])
+    replan_pngs = []
+    for k in range(min(3, n_rep)):
+        replan_pngs.append(save_figure(d / f"replan_{k}.png", replan_figure(log, k)))
+    gif = mission_animation(log, d / "mission.gif", frames=6 if quick else 60)
+    s = log.summary
+    wall_line = ""
+    wall_summary = None
+    if wall_clock:
+        w0 = time.perf_counter()
+        wlog = run_mission(sc, planner, seed=0, evaluation_rate=None, initial_budget_s=DEFAULT_INITIAL_S, clearance=clr)
+        wall_summary = wlog.summary
+        write_json(root / "default_wall_clock_summary.json", wall_summary)
+        write_csv(root / "default_wall_clock_events.csv", wlog.events)
+        wall_line = (
+            f"On the wall clock (each replan given T_m real seconds) the same mission took "
+            f"{time.perf_counter() - w0:.1f} s of wall time for {wall_summary['sim_time_s']:.1f} s simulated "
+            f"({wall_summary['planner_wall_s']:.1f} s of it planning): status {wall_summary['status']}, "
+            f"{wall_summary['replans']} replans, {wall_summary['collisions']} collisions, min clearance "
+            f"{wall_summary['min_clearance_m']:.1f} m. The wall-clock run is not reproducible bit for bit (the "
+            f"planner's work per replan depends on the machine's load)."
+        )
+    per = pd.DataFrame(s["uavs"])[["uav", "status", "arrival_time_s", "path_length_m", "replans", "unavoidable", "min_clearance_m", "min_separation_m"]]
+    ev = log.events
+    rep = ev[ev["kind"].isin(["replan", "replan_failed"])][["t", "uav", "kind", "t_collide", "t_maneuver", "budget_s", "planner_s", "cost"]]
+
+    # 2. consistency ----------------------------------------------------------------------
+    w0 = time.perf_counter()
+    cons = consistency_study(range(n_seeds), planner=planner, clearance=clr)
+    cons_wall = time.perf_counter() - w0
+    write_csv(root / "consistency.csv", cons)
+    save_figure(root / "consistency.png", _consistency_figure(cons))
+    missions = cons.groupby("seed").first()
+    n_ok = int(missions["mission_ok"].sum())
+    arr = cons["arrival_time_s"].dropna()
+    length = cons["path_length_m"]
+    bad = missions[~missions["mission_ok"]]
+    bad_txt = ", ".join(f"seed {i}: {r['mission_status']} ({r['collisions']} collisions, {r['separation_losses']} separation losses)"
+                        for i, r in bad.iterrows()) or "none"
+    spread = cons.groupby("uav").agg(
+        arrival_mean_s=("arrival_time_s", "mean"), arrival_std_s=("arrival_time_s", "std"),
+        length_mean_m=("path_length_m", "mean"), length_std_m=("path_length_m", "std"),
+        replans_mean=("replans", "mean"), min_clearance_m=("min_clearance_m", "min"),
+    ).reset_index()
+    write_csv(root / "consistency_spread.csv", spread)
+
+    # 3. scale ---------------------------------------------------------------------------
+    w0 = time.perf_counter()
+    scale = scale_study(scale_sizes, planner=planner, clearance=clr, sim_seconds=20.0 if quick else 30.0)
+    scale_wall = time.perf_counter() - w0
+    write_csv(root / "scale.csv", scale)
+    save_figure(root / "scale.png", _scale_figure(scale))
+
+    # markdown ---------------------------------------------------------------------------
+    lines = [
+        "The multi-UAV mission of the paper (Sections II.B, II.C and V): 5 UAVs at 12 m/s in the 1000 m x 1000 m "
+        "world with 15 static boxes and 5 pop-ups, sensor range 100 m, communication range 250 m, separation 20 m, "
+        f"guidance K1 = K2 = 10, planner `{planner}`, clearance {clr:.1f} m. Reproducible clock: "
+        f"{DEFAULT_RATE:g} evaluations per simulated second of budget, initial plans {DEFAULT_INITIAL_S:g} s at the "
+        "base (the paper: 60 s). Replans get T_m (capped at sensor range / V = 8.3 s).",
+        "",
+        f"### Default mission (seed 0): {s['status']}",
+        "",
+        f"Every UAV reached its goal: **{s['all_reached_goal']}**; collisions {s['collisions']}, losses of separation "
+        f"{s['separation_losses']}, minimum clearance to any obstacle {s['min_clearance_m']:.1f} m, minimum separation "
+        f"{s['min_separation_m']:.1f} m, {s['replans']} replans ({s['unavoidable']} unavoidable situations), "
+        f"simulated {s['sim_time_s']:.1f} s in {s['wall_s']:.1f} s of wall time ({s['planner_wall_s']:.1f} s planning).",
+        "",
+        f"![mission]({rel(d / 'mission.png')})",
+        "",
+        *[f"![replan {k}]({rel(p)})" for k, p in enumerate(replan_pngs)],
+        "",
+        f"Animation: [{rel(gif)}]({rel(gif)}); files: [{rel(d / 'summary.json')}]({rel(d / 'summary.json')}), "
+        f"[{rel(d / 'events.csv')}]({rel(d / 'events.csv')}), [{rel(d / 'trajectories.csv')}]({rel(d / 'trajectories.csv')}), "
+        f"[{rel(d / 'scenario.toml')}]({rel(d / 'scenario.toml')}).",
+        "",
+        _md_table(per, ".1f"),
+        "",
+        "Replans (T_c = time to collide, T_m = time to maneuver = budget unless capped or unavoidable, planner_s = the "
+        "planner's own wall time):",
+        "",
+        _md_table(rep, ".2f"),
+        "",
+        wall_line,
+        "",
+        f"### Consistency over {n_seeds} seeds",
+        "",
+        f"**{n_ok} of {n_seeds}** missions brought every UAV to its goal with no collision and no loss of separation "
+        f"(the paper: 48 of 50 gave the same result). Failures: {bad_txt}. Arrival times {arr.min():.1f}-{arr.max():.1f} s "
+        f"(mean {arr.mean():.1f}), flown path lengths {length.min():.0f}-{length.max():.0f} m; "
+        f"{cons_wall:.0f} s of wall time for the study. Each seed is a different scenario (obstacles, pop-ups, starts "
+        "and goals) and planner seed: this is a stronger test than the paper's repeated runs of one scenario.",
+        "",
+        f"![consistency]({rel(root / 'consistency.png')})",
+        "",
+        _md_table(spread, ".1f"),
+        "",
+        "### Scale",
+        "",
+        "The same mission with more UAVs in a larger world at the same density of UAVs and obstacles "
+        f"(`experiments.report_mission.scaled_scenario`), flown for {scale['sim_s'].max():.0f} simulated seconds each "
+        f"({scale_wall:.0f} s of wall time for the table). `wall_per_sim_s` is the wall time per simulated second "
+        "after the initial plans (simulation + replans); `sim_ms_per_uav_step` the simulation's own cost per UAV per "
+        "0.1 s step (guidance, sensing, plan sharing and conflict checks, which are pairwise within communication "
+        "range, and the exact collision check).",
+        "",
+        _md_table(scale, ".2f"),
+        "",
+        f"![scale]({rel(root / 'scale.png')})",
+        "",
+    ]
+    text = "\n".join(lines)
+    write_text(root / "mission.md", text)
+    return text
