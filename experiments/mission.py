@@ -25,9 +25,11 @@ What happens in simulated time
   UAVs (below). A contact is a ``conflict`` event with its time to collide ``T_c``
   and time to maneuver ``T_m``.
 * Replanning (event ``replan``): the anytime planner gets ``T_m`` (wall seconds, or
-  ``evaluation_rate * T_m`` evaluations under the evaluation clock). The UAV keeps
-  flying meanwhile, so the new path starts at the point ``P`` where its current plan
-  puts it ``T_m`` seconds from now and goes to its goal through ``n`` free waypoints,
+  ``evaluation_rate * T_m`` evaluations under the evaluation clock), capped at
+  ``max_replan_s``. The UAV keeps flying meanwhile, so the new path starts at the
+  point ``P`` where it will be when the planning ends (predicted by flying a copy of
+  its guidance follower on its current path for the budget; the simulation is
+  deterministic, so the prediction is exact) and goes to its goal through ``n`` free waypoints,
   ``n`` = the free waypoints remaining on the current plan, clipped to
   ``[min_replan_waypoints, scenario.n_waypoints]`` (the paper: "the number of
   way-points that the new path may consist of depends on the remaining number of
