@@ -6,9 +6,9 @@ count, the incumbent and the anytime trace are shared by all phases):
 1. **PSO** (:class:`planners.pso.PSOPlanner`) for ``pso_evaluations`` evaluations,
    or, with a time budget, until ``pso_fraction`` of the seconds left have passed,
    whichever comes first. While it runs, an archive keeps the ``routes`` cheapest
-   *distinct* feasible paths it evaluated (distinct: after resampling both paths
-   to 21 points by arc length, some pair of points is more than ``distinct`` times
-   the start-goal distance apart).
+   *distinct* feasible paths it evaluated: the cheapest path of each of the
+   ``routes`` cheapest routes, a route being which side of each box the path
+   passes (:func:`route_signatures`).
 2. **NLP** (:class:`planners.nlp.NLPPlanner`) refines the archived routes, best
    first, then (first cycle only, ``lifted=True``) the straight line lifted over
    the obstacles, a route over the top that the swarm rarely keeps. Refining
@@ -44,7 +44,7 @@ from .nlp import NLPPlanner, lifted_line
 from .problem import Problem
 from .pso import PSOPlanner, resample_path
 
-__all__ = ["HybridConfig", "HybridPlanner", "RouteArchive"]
+__all__ = ["HybridConfig", "HybridPlanner", "RouteArchive", "route_signatures"]
 
 
 @dataclass(frozen=True)
@@ -71,8 +71,6 @@ class HybridConfig:
         left at its start has passed.
     lifted : bool
         Also refine the lifted straight line (after the first PSO phase).
-    distinct : float
-        Distinctness threshold of two routes, as a fraction of the start-goal distance.
     """
 
     pso_evaluations: int = 3000
@@ -81,7 +79,6 @@ class HybridConfig:
     routes: int = 3
     route_slack: float = 0.05
     lifted: bool = True
-    distinct: float = 0.1
     nlp_fraction: float = 0.5
 
     def __post_init__(self) -> None:
@@ -93,7 +90,6 @@ class HybridConfig:
             ("growth", 1.0, 100.0),
             ("pso_fraction", 0.0, 1.0),
             ("nlp_fraction", 0.0, 1.0),
-            ("distinct", 0.0, 10.0),
             ("route_slack", 0.0, 10.0),
         ):
             v = getattr(self, name)
@@ -105,92 +101,146 @@ class HybridConfig:
             raise ValueError(f"HybridConfig.lifted: expected a bool, got {self.lifted!r}")
 
 
+def route_signatures(
+    paths: np.ndarray, boxes: np.ndarray, start: np.ndarray, goal: np.ndarray, near: float | None = None
+) -> np.ndarray:
+    """Which way each path passes each box: a cheap route label for ground-standing boxes.
+
+    In the ground frame of the start-goal line (``u`` along it, ``v`` to its left),
+    each box's footprint is reduced to its ``u``-centre and its ``v``-interval; where
+    a path's ground track first crosses the box's ``u``-centre, its ``v`` is compared
+    with the interval: left of it (1), right of it (2), or within it, i.e. over the
+    box (0). A box whose ``u``-centre the path never crosses gets 3, and so does,
+    with ``near`` given, a box the path passes more than ``near`` metres beside or
+    above (it does not shape the route).
+
+    Parameters
+    ----------
+    paths : ndarray, shape (N, K, 3)
+    boxes : ndarray, shape (M, 6)
+    start, goal : ndarray, shape (3,)
+    near : float, optional, metres
+
+    Returns
+    -------
+    ndarray of int8, shape (N, M)
+        Two paths with equal rows pass every box the same way ("the same route").
+    """
+    P = np.asarray(paths, dtype=float)
+    frame = _box_frame(boxes, start, goal)
+    return _signatures(P, frame, near)
+
+
+def _box_frame(boxes: np.ndarray, start: np.ndarray, goal: np.ndarray) -> tuple:
+    """The per-problem part of :func:`route_signatures` (computed once per archive)."""
+    B = np.asarray(boxes, dtype=float).reshape(-1, 6)
+    start = np.asarray(start, dtype=float)
+    axis = np.asarray(goal, float)[:2] - start[:2]
+    length = float(np.linalg.norm(axis))
+    axis = axis / length if length > 0 else np.array([1.0, 0.0])
+    left = np.array([-axis[1], axis[0]])
+    cx = np.stack([B[:, 0], B[:, 3], B[:, 3], B[:, 0]], axis=1) - start[0]  # footprint corners (M, 4)
+    cy = np.stack([B[:, 1], B[:, 1], B[:, 4], B[:, 4]], axis=1) - start[1]
+    cu = cx * axis[0] + cy * axis[1]
+    cv = cx * left[0] + cy * left[1]
+    uc = 0.5 * (cu.min(1) + cu.max(1))
+    return start[:2], np.stack([axis, left], axis=1), uc, cv.min(1), cv.max(1), B[:, 5]
+
+
+def _signatures(P: np.ndarray, frame: tuple, near: float | None) -> np.ndarray:
+    start2, rot, uc, vlo, vhi, top = frame
+    n, m = P.shape[0], uc.shape[0]
+    if m == 0:
+        return np.zeros((n, 0), dtype=np.int8)
+    uv = (P[..., :2] - start2) @ rot  # (N, K, 2)
+    U, V = uv[..., 0], uv[..., 1]
+    s1 = U[:, :-1, None] - uc[None, None, :]  # (N, K-1, M)
+    s2 = U[:, 1:, None] - uc[None, None, :]
+    spans = s1 * s2 <= 0.0
+    has = spans.any(axis=1)  # (N, M)
+    k = np.argmax(spans, axis=1)  # first crossing segment, (N, M)
+    ii = np.arange(n)[:, None]
+    u0, u1 = U[ii, k], U[ii, k + 1]
+    v0, v1 = V[ii, k], V[ii, k + 1]
+    du = u1 - u0
+    t = np.where(du != 0.0, (uc[None, :] - u0) / np.where(du != 0.0, du, 1.0), 0.0)
+    v = v0 + np.clip(t, 0.0, 1.0) * (v1 - v0)
+    out = np.where(v > vhi[None, :], 1, np.where(v < vlo[None, :], 2, 0)).astype(np.int8)
+    if near is not None:
+        # a box the path passes far from (beside or above) does not shape the route
+        z = P[ii, k, 2] + np.clip(t, 0.0, 1.0) * (P[ii, k + 1, 2] - P[ii, k, 2])
+        gap = np.where(out == 1, v - vhi[None, :], np.where(out == 2, vlo[None, :] - v, z - top[None, :]))
+        out[gap > near] = 3
+    out[~has] = 3
+    return out
+
+
 class RouteArchive:
-    """The cheapest distinct feasible paths seen, at most ``size`` of them.
+    """The cheapest feasible path of each route seen, for the ``size`` cheapest routes.
+
+    Routes are told apart by :func:`route_signatures` (which side of each box).
 
     Parameters
     ----------
     size : int
-    tolerance : float, metres
-        Two paths (of the same number of points) are the same route when every
-        pair of corresponding points is within ``tolerance``.
+    problem : Problem
+        Gives the (inflated) boxes and the start-goal frame of the signatures.
     """
 
-    def __init__(self, size: int, tolerance: float) -> None:
+    #: Paths labelled per offered batch (the batch's cheapest feasible ones).
+    per_batch = 8
+    #: Offer only every ``every``-th batch (the archive runs beside every PSO batch).
+    every = 5
+
+    def __init__(self, size: int, problem: Problem) -> None:
         self.size = int(size)
-        self.tolerance = float(tolerance)
-        self.paths: list[np.ndarray] = []
-        self.costs: list[float] = []
+        self._frame = _box_frame(problem.inflated_boxes, problem.start, problem.goal)
+        self._near = 0.05 * (float(np.linalg.norm(problem.goal - problem.start)) or 1.0)
+        self._routes: dict[bytes, tuple[np.ndarray, float]] = {}
+        self._batches = 0
 
-    def same_route(self, a: np.ndarray, b: np.ndarray) -> bool:
-        """Whether two paths are within the tolerance at every point."""
-        return bool(np.max(np.sqrt(((np.asarray(a) - np.asarray(b)) ** 2).sum(-1))) <= self.tolerance)
+    @property
+    def costs(self) -> list[float]:
+        """Costs of the archived paths (one per route)."""
+        return [c for _, c in self._routes.values()]
 
-    def matches(self, path: np.ndarray) -> np.ndarray:
-        """Which archived paths are the same route as ``path`` (bool, one per entry)."""
-        if not self.paths:
-            return np.zeros(0, dtype=bool)
-        d = np.sqrt(((np.stack(self.paths) - path[None]) ** 2).sum(-1)).max(axis=1)
-        return d <= self.tolerance
+    def signature(self, path: np.ndarray) -> bytes:
+        """The route key of one path."""
+        sig = _signatures(np.asarray(path, dtype=float)[None], self._frame, self._near)
+        return sig[0].tobytes()
 
     def add(self, paths: np.ndarray, costs: np.ndarray) -> None:
         """Offer evaluated paths (N, K, 3) with their costs (``inf`` = infeasible).
 
-        Runs on every PSO batch, so it is vectorized: one distance matrix between
-        the batch's feasible paths that beat the worst archived one and the archive,
-        then a short greedy pass over the candidates that match no archived route.
+        It runs beside every PSO batch, so it is throttled: every ``every``-th
+        batch, its ``per_batch`` cheapest feasible paths that beat the worst
+        archived route are labelled (vectorized) and kept if cheapest on their route.
         """
+        self._batches += 1
+        if (self._batches - 1) % self.every:
+            return
         costs = np.asarray(costs, dtype=float)
-        worst = max(self.costs) if len(self.costs) >= self.size else math.inf
+        worst = max(self.costs) if len(self._routes) >= self.size else math.inf
         idx = np.flatnonzero(np.isfinite(costs) & (costs < worst))
         if idx.size == 0:
             return
+        if idx.size > self.per_batch:
+            idx = idx[np.argpartition(costs[idx], self.per_batch - 1)[: self.per_batch]]
         idx = idx[np.argsort(costs[idx], kind="stable")]
-        cand = np.asarray(paths[idx], dtype=float)
-        cc = costs[idx]
-        if self.paths:
-            arch = np.stack(self.paths)
-            d_ca = np.sqrt(((cand[:, None] - arch[None]) ** 2).sum(-1)).max(-1) <= self.tolerance
-            for j in np.flatnonzero(d_ca.any(axis=0)):
-                i = int(np.argmax(d_ca[:, j]))  # the cheapest candidate on route j
-                if cc[i] < self.costs[j]:
-                    self.paths[j], self.costs[j] = cand[i].copy(), float(cc[i])
-            fresh = np.flatnonzero(~d_ca.any(axis=1))
-            self._merge()
-        else:
-            fresh = np.arange(cand.shape[0])
-        taken: list[int] = []
-        for i in fresh:
-            if taken:
-                d = np.sqrt(((cand[taken] - cand[i][None]) ** 2).sum(-1)).max(-1)
-                if np.any(d <= self.tolerance):
-                    continue  # a cheaper candidate of this batch is the same route
-            taken.append(int(i))
-            if len(taken) >= self.size:
-                break  # later candidates are costlier than these: they would be dropped
-        for i in taken:
-            self.paths.append(cand[i].copy())
-            self.costs.append(float(cc[i]))
-        while len(self.costs) > self.size:
-            j = int(np.argmax(self.costs))
-            del self.paths[j]
-            del self.costs[j]
-
-    def _merge(self) -> None:
-        """Drop entries that drifted onto the same route as a cheaper entry."""
-        order = np.argsort(self.costs, kind="stable")
-        kept: list[int] = []
-        for j in order:
-            if not any(self.same_route(self.paths[j], self.paths[k]) for k in kept):
-                kept.append(int(j))
-        if len(kept) < len(self.costs):
-            self.paths = [self.paths[j] for j in kept]
-            self.costs = [self.costs[j] for j in kept]
+        sig = _signatures(np.asarray(paths, dtype=float)[idx], self._frame, self._near)
+        for i in range(idx.size):
+            key = sig[i].tobytes()
+            c = float(costs[idx[i]])
+            old = self._routes.get(key)
+            if old is None or c < old[1]:
+                self._routes[key] = (np.array(paths[idx[i]], dtype=float), c)
+        if len(self._routes) > self.size:
+            keep = sorted(self._routes.items(), key=lambda kv: kv[1][1])[: self.size]
+            self._routes = dict(keep)
 
     def best_first(self) -> list[tuple[np.ndarray, float]]:
         """The archived ``(path, cost)`` pairs, cheapest first."""
-        order = np.argsort(self.costs, kind="stable")
-        return [(self.paths[i], self.costs[i]) for i in order]
+        return sorted(self._routes.values(), key=lambda pc: pc[1])
 
 
 class _Phase:
@@ -354,7 +404,10 @@ class HybridPlanner(PlannerBase):
         """
         rng = self.make_rng(rng)
         cfg = self.config
+        # compile the NLP structure before the clock starts (see NLPPlanner.prepare)
+        setup_s = self.nlp.prepare(problem)
         run = Run(problem, budget, planner=self.name, callback=callback)
+        run.extras["setup_s"] = setup_s
         if initial is not None:
             init = np.asarray(initial, dtype=float)
             if init.ndim != 2 or init.shape[1] != 3 or init.shape[0] < 2 or not np.all(np.isfinite(init)):
@@ -364,8 +417,7 @@ class HybridPlanner(PlannerBase):
             run.iterations = 1
             return run.result(PlanStatus.CONVERGED, "no free waypoints: the straight line")
         dist = float(np.linalg.norm(problem.goal - problem.start)) or 1.0
-        tol = cfg.distinct * dist
-        refined_keys: list[np.ndarray] = []
+        refined: set[bytes] = set()
         phases: list[str] = []
         spent: list[str] = []
         n_refined = n_improved = f_evals = 0
@@ -373,13 +425,18 @@ class HybridPlanner(PlannerBase):
         phase_evals = float(cfg.pso_evaluations)
         cycle = 0
         nlp_active = True
+        timed = budget.seconds is not None
         while not run.should_stop():
             # -- PSO phase
-            archive = RouteArchive(cfg.routes, tol)
+            archive = RouteArchive(cfg.routes, problem)
             # a PSO phase after an NLP phase that had nothing new to refine runs on
             # without a time limit of its own (restarting the swarm would only waste it)
-            until = run.elapsed() + cfg.pso_fraction * run.remaining_seconds() if nlp_active else math.inf
-            phase = _Phase(run, evaluations=int(phase_evals), until_s=until, archive=archive)
+            if timed:
+                until = run.elapsed() + cfg.pso_fraction * run.remaining_seconds() if nlp_active else math.inf
+                limit = 10**15
+            else:
+                until, limit = math.inf, int(phase_evals)
+            phase = _Phase(run, evaluations=limit, until_s=until, archive=archive)
             pso = _PhasePSO(phase, None, **self.pso_params)
             t_phase, e_phase = run.elapsed(), run.evaluations
             pso.solve(problem, budget, initial=seed_path, rng=rng)
@@ -401,8 +458,8 @@ class HybridPlanner(PlannerBase):
             for path in candidates:
                 if nphase.should_stop():
                     break
-                key = np.array(path, dtype=float)
-                if any(archive.same_route(key, k) for k in refined_keys):
+                key = archive.signature(path)
+                if key in refined:
                     continue
                 path = np.array(path, dtype=float)
                 path[0], path[-1] = problem.start, problem.goal
@@ -413,9 +470,9 @@ class HybridPlanner(PlannerBase):
                 n_refined += 1
                 f_evals += rep.nlp_f_evals
                 n_improved += run.best_cost < cost_before
-                refined_keys.append(key)
+                refined.add(key)
                 if rep.feasible:
-                    refined_keys.append(np.array(rep.path))
+                    refined.add(archive.signature(rep.path))
                 phases.append("N")
                 nlp_active = True
             seed_path = run.best_path if run.best_path is not None else seed_path

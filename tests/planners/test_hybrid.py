@@ -7,7 +7,7 @@ import pytest
 
 from experiments.scenarios import paper
 from planners import Box, Budget, PlanStatus, Problem, World, make
-from planners.hybrid import HybridConfig, RouteArchive
+from planners.hybrid import HybridConfig, RouteArchive, route_signatures
 
 BOUNDS = ((0, 1000), (0, 1000), (0, 600))
 
@@ -86,16 +86,34 @@ def test_time_budget_and_initial_and_no_waypoints():
     assert z.feasible and z.path.shape == (2, 3)
 
 
-def test_route_archive_keeps_distinct_cheapest():
-    a = RouteArchive(2, tolerance=10.0)
-    base = np.zeros((4, 3))
-    other = base + np.array([0.0, 50.0, 0.0])
-    third = base + np.array([0.0, -80.0, 0.0])
-    a.add(np.stack([base, base + 1.0, other]), np.array([10.0, 9.0, 12.0]))
-    assert sorted(a.costs) == [9.0, 12.0]  # base and base+1 are one route: the cheaper kept
-    a.add(np.stack([third]), np.array([11.0]))
-    assert sorted(a.costs) == [9.0, 11.0]  # the worst route dropped
-    a.add(np.stack([third]), np.array([np.inf]))  # infeasible: ignored
+def test_route_signatures_tell_sides_apart():
+    box = np.array([[400.0, 450.0, 0.0, 600.0, 550.0, 300.0]])
+    start, goal = np.array([0.0, 500.0, 50.0]), np.array([1000.0, 500.0, 50.0])
+    left = np.array([start, [500.0, 700.0, 50.0], goal])  # +y is left of the +x direction
+    right = np.array([start, [500.0, 300.0, 50.0], goal])
+    over = np.array([start, [500.0, 500.0, 320.0], goal])
+    sig = route_signatures(np.stack([left, right, over]), box, start, goal)
+    assert sig[:, 0].tolist() == [1, 2, 0]
+    # far beside or high above: the box does not shape the route
+    far = np.array([start, [500.0, 950.0, 50.0], goal])
+    assert route_signatures(far[None], box, start, goal, near=100.0)[0, 0] == 3
+
+
+def test_route_archive_keeps_the_cheapest_path_per_route():
+    world = World(BOUNDS, [Box(400, 450, 0, 600, 550, 300)])
+    p = Problem(world, (0, 500, 50), (1000, 500, 50), n_waypoints=1)
+    a = RouteArchive(2, p)
+    a.every = 1
+    s, g = p.start, p.goal
+    left = np.array([s, [500.0, 600.0, 50.0], g])
+    left2 = np.array([s, [500.0, 580.0, 50.0], g])
+    right = np.array([s, [500.0, 400.0, 50.0], g])
+    over = np.array([s, [500.0, 500.0, 320.0], g])
+    a.add(np.stack([left, left2, right]), np.array([10.0, 9.0, 12.0]))
+    assert sorted(a.costs) == [9.0, 12.0]  # left and left2 are one route: the cheaper kept
+    a.add(over[None], np.array([11.0]))
+    assert [c for _, c in a.best_first()] == [9.0, 11.0]  # the worst route dropped
+    a.add(right[None], np.array([np.inf]))  # infeasible: ignored
     assert [c for _, c in a.best_first()] == [9.0, 11.0]
 
 
