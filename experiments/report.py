@@ -51,14 +51,16 @@ __all__ = [
     "profile_figure",
     "boxplot_figure",
     "gallery_figure",
+    "consistency_figure",
     "write_compare_outputs",
+    "order_runs",
     "assemble_report",
     "FIGURES",
 ]
 
 #: Figure files written by :func:`write_compare_outputs`, with captions.
 FIGURES = {
-    "anytime.png": "Anytime quality: median cost ratio to the best-known cost against computation time (log), IQR bands.",
+    "anytime.png": "Anytime quality: median ratio of the best cost so far to the best-known cost against computation time (log), IQR bands, from the traces of each planner's runs at its largest budget.",
     "anytime_evaluations.png": "The same against path evaluations.",
     "profiles.png": "Performance profiles (Dolan-Moré): fraction of runs within a factor tau of the best-known cost.",
     "boxplots.png": "Cost ratio to the best-known cost per planner and budget (feasible runs; success rate in brackets).",
@@ -207,7 +209,7 @@ def profile_figure(frame: pd.DataFrame, best: pd.Series | None = None):
 
 
 def boxplot_figure(frame: pd.DataFrame, best: pd.Series | None = None):
-    """Box plots of the cost ratio per planner, one panel per budget.
+    """Box plots of the cost ratio per planner, one panel (row) per budget.
 
     Returns
     -------
@@ -218,8 +220,8 @@ def boxplot_figure(frame: pd.DataFrame, best: pd.Series | None = None):
     n = max(1, len(budgets))
     planners = list(dict.fromkeys(df["planner"]))
     colors = _planner_colors(planners)
-    fig, axes = plt.subplots(1, n, figsize=(max(4.0, 0.9 * len(planners) + 1.5) * n, 4.2), squeeze=False, sharey=True)
-    for ax, (kind, b) in zip(axes[0], budgets):
+    fig, axes = plt.subplots(n, 1, figsize=(max(5.0, 0.9 * len(planners) + 2.0), 3.4 * n), squeeze=False, sharey=True)
+    for ax, (kind, b) in zip(axes[:, 0], budgets):
         g = df[(df["budget_kind"] == kind) & (df["budget"] == b)]
         data, labels, cols = [], [], []
         for p in planners:
@@ -240,7 +242,8 @@ def boxplot_figure(frame: pd.DataFrame, best: pd.Series | None = None):
         ax.axhline(1.0, color="k", lw=0.6, ls=":")
         ax.set_title(f"budget {_budget_label(kind, b)}")
         ax.grid(True, axis="y", alpha=0.3)
-    axes[0][0].set_ylabel("cost / best-known cost")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("cost / best-known cost")
     fig.tight_layout()
     return fig
 
@@ -293,6 +296,66 @@ def gallery_figure(frame: pd.DataFrame, problems: pd.DataFrame, *, n_problems: i
     return fig
 
 
+def consistency_figure(frame: pd.DataFrame, boxes: np.ndarray, *, rel: float = 0.01):
+    """Final costs of the repeated runs of each planner on one problem, coloured by route.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        Runs of one problem (``planner, feasible, cost, path``).
+    boxes : ndarray, shape (M, 6)
+        The problem's obstacles (for :func:`experiments.consistency.route_signature`).
+    rel : float
+        Half-width of the band drawn around each planner's modal cost.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One column per planner: a dot per run (jittered), filled when the run takes
+        the planner's most common route, hollow otherwise; the grey band is the modal
+        cost +- ``rel``.
+    """
+    from collections import Counter
+
+    from .consistency import modal_cost, route_signature
+
+    planners = list(dict.fromkeys(frame["planner"]))
+    colors = _planner_colors(planners)
+    fig, ax = plt.subplots(figsize=(max(5.0, 1.1 * len(planners) + 2), 4.2))
+    rng = np.random.default_rng(0)  # jitter only
+    for i, p in enumerate(planners):
+        g = frame[(frame["planner"] == p) & frame["feasible"].astype(bool)]
+        if len(g) == 0:
+            continue
+        cost = g["cost"].to_numpy(dtype=float)
+        sigs = [route_signature(parse_path(t), boxes) for t in g["path"]]
+        modal_sig = Counter(sigs).most_common(1)[0][0]
+        mc, _ = modal_cost(cost, rel)
+        ax.fill_between([i - 0.35, i + 0.35], mc * (1 - rel), mc * (1 + rel), color="0.85", lw=0)
+        x = i + rng.uniform(-0.25, 0.25, size=cost.size)
+        same = np.array([s == modal_sig for s in sigs])
+        ax.scatter(x[same], cost[same], s=16, color=colors[p], label=None)
+        ax.scatter(x[~same], cost[~same], s=16, facecolors="none", edgecolors=colors[p])
+    ax.set_xticks(range(len(planners)), planners, rotation=30, fontsize=8)
+    ax.set_ylabel("final Eq. 1 cost")
+    ax.set_title("repeated runs on one problem (filled: most common route; band: modal cost +- 1 %)", fontsize=9)
+    ax.grid(True, axis="y", alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def order_runs(frame: pd.DataFrame, planners: Sequence[str] | None = None) -> pd.DataFrame:
+    """Runs sorted by planner (in the order of ``planners``, others after them
+    alphabetically), then problem, budget and repetition, so that tables and figures
+    do not depend on the order in which tasks finished."""
+    if len(frame) == 0:
+        return frame
+    names = list(dict.fromkeys(list(planners or []) + sorted(set(frame["planner"]) - set(planners or []))))
+    rank = frame["planner"].map({p: i for i, p in enumerate(names)})
+    cols = [c for c in ("problem", "budget_kind", "budget", "repetition") if c in frame.columns]
+    return frame.assign(_rank=rank).sort_values(["_rank", *cols], kind="stable").drop(columns="_rank").reset_index(drop=True)
+
+
 def write_compare_outputs(
     out: str | os.PathLike[str],
     store: Any,
@@ -300,6 +363,7 @@ def write_compare_outputs(
     *,
     figures: bool = True,
     n_gallery: int = 4,
+    planners: Sequence[str] | None = None,
 ) -> dict[str, Any]:
     """Write ``runs.csv``, ``table.csv``, ``table.md`` and the figures into ``out``.
 
@@ -315,6 +379,8 @@ def write_compare_outputs(
     figures : bool
     n_gallery : int
         Problems in the gallery.
+    planners : sequence of str, optional
+        Order of the planners in tables and figures (default: alphabetical).
 
     Returns
     -------
@@ -326,6 +392,7 @@ def write_compare_outputs(
     everything = store.frame()
     best = best_known(everything) if len(everything) else pd.Series(dtype=float)
     frame = everything if keys is None else everything[everything["key"].isin(set(keys))].reset_index(drop=True)
+    frame = order_runs(frame, planners)
     files = []
     write_csv(out / "runs.csv", everything)
     files.append("runs.csv")

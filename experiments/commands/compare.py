@@ -260,7 +260,9 @@ def execute(config, out, *, executor: str, workers: int | None, scheduler: str |
                     summary = run_sweep(config, store, ex, command=command, progress=progress, retry_errors=retry_errors, desc=desc)
             finally:
                 ex.close()
-            res = write_compare_outputs(out, store, summary.keys, figures=figures, n_gallery=n_gallery)
+            res = write_compare_outputs(
+                out, store, summary.keys, figures=figures, n_gallery=n_gallery, planners=config.planners
+            )
             res["sweeps"] = store.sweeps()
     finally:
         ex.close()

@@ -151,12 +151,14 @@ def run(args: argparse.Namespace) -> int:
     from ..consistency import consistency_table
     from ..harness import ExperimentConfig, build_tasks, default_planners, make_problems
     from ..io import write_csv
-    from ..report import FIGURES, assemble_report
+    from ..io import save_figure
+    from ..report import FIGURES, assemble_report, consistency_figure
     from .compare import command_line, execute
 
     if args.scheduler and args.executor != "dask":
         raise ValueError("--scheduler: only with --executor dask")
     setup = default_setup(args.quick)
+    skipped: list[str] = []
     if args.planners is not None:
         from planners import available
 
@@ -165,7 +167,6 @@ def run(args: argparse.Namespace) -> int:
             if name not in available():
                 raise ValueError(f"--planners: unknown planner {name!r}; available: {', '.join(available())}")
     else:
-        skipped: list[str] = []
         planners = default_planners(skipped=skipped)
         for msg in skipped:
             print(f"uavplan report: skipping planner {msg}", file=sys.stderr)
@@ -203,10 +204,11 @@ def run(args: argparse.Namespace) -> int:
     res = execute(config, out / "compare", desc="report: sweep", **kw)
     s = res["summary"]
     cons = execute(cons_config, out / "consistency", desc="report: consistency", figures=False, **kw)
-    cons_frame = cons["frame"]
+    cons_frame = cons["frame"]  # ordered like `planners`
     boxes = cons_problem[0].build().inflated_boxes
     ctable = consistency_table(cons_frame, boxes)
     write_csv(out / "consistency" / "consistency.csv", ctable)
+    save_figure(out / "consistency" / "consistency.png", consistency_figure(cons_frame, boxes))
     t_sweeps = time.perf_counter() - t_all
 
     other: list[tuple[str, str]] = []
@@ -239,6 +241,7 @@ def run(args: argparse.Namespace) -> int:
             f"{ex['executor']} with {ex['workers']} workers (one planner run per worker at a time)",
             f"- versions: {_versions_md(sweeps)}",
         ]
+        + ([f"- registered but not loadable, left out: {'; '.join(skipped)}"] if skipped else [])
     )
     sweep_md = "\n".join(
         [
@@ -261,7 +264,11 @@ def run(args: argparse.Namespace) -> int:
     )
     cons_label = f"{setup['consistency_budget']:g} {'s' if unit == 's' else 'evaluations'}"
     cons_md = consistency_markdown(ctable, problem=cons_problem[0].problem_id, budget_label=cons_label)
-    cons_md += "\nRuns: `consistency/store.sqlite`, table: [consistency/consistency.csv](consistency/consistency.csv).\n"
+    cons_md += (
+        "\n![consistency](consistency/consistency.png)\n\n_Final cost of every run, filled when the run takes the "
+        "planner's most common route; the grey band is the modal cost +- 1 %._\n\n"
+        "Runs: `consistency/store.sqlite`, table: [consistency/consistency.csv](consistency/consistency.csv).\n"
+    )
     reproduce = "\n".join(
         [
             "```bash",
