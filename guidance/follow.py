@@ -119,6 +119,84 @@ def _controls(law: Law, state: np.ndarray, index: np.ndarray, wps: np.ndarray, p
     return np.stack([phi, eta], axis=1), np.stack([a_h, a_v], axis=1)
 
 
+# -- scalar fast path for one UAV flown by the paper's law (same arithmetic as the vectorized
+#    functions of guidance.law / guidance.model, without numpy's per-call overhead; the tests
+#    check that both paths give the same trajectory) ------------------------------------------
+_TWO_PI = 2.0 * math.pi
+
+
+def _wrap(a: float) -> float:
+    return math.pi - math.fmod(math.fmod(math.pi - a, _TWO_PI) + _TWO_PI, _TWO_PI)
+
+
+def _frame_scalar(s, a, b):
+    abx, aby, abz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    hor = math.hypot(abx, aby)
+    psi_s = math.atan2(aby, abx) if hor > 1e-9 else s[3]
+    theta_s = math.atan2(abz, hor)
+    cps, sps, cts, sts = math.cos(psi_s), math.sin(psi_s), math.cos(theta_s), math.sin(theta_s)
+    rx, ry, rz = s[0] - a[0], s[1] - a[1], s[2] - a[2]
+    along = (rx * cps + ry * sps) * cts + rz * sts
+    e_h = -rx * sps + ry * cps
+    e_v = -(rx * cps + ry * sps) * sts + rz * cts
+    return along, math.sqrt(hor * hor + abz * abz), e_h, e_v, psi_s
+
+
+def _bounded_scalar(k_gain: float, chi: float, r: float, e: float) -> float:
+    k = k_gain * chi
+    return k * math.tanh(r * e / k) if k > 0 else r * e
+
+
+def _pursuit_los_scalar(s, a, b, g: Gains) -> tuple[float, float]:
+    _, _, e_h, e_v, psi_s = _frame_scalar(s, a, b)
+    bpx, bpy, bpz = b[0] - s[0], b[1] - s[1], b[2] - s[2]
+    bh = math.hypot(bpx, bpy)
+    lam_h = math.atan2(bpy, bpx) if bh > 1e-9 else psi_s
+    lam_v = math.atan2(bpz, bh)
+    a_h = -g.K1 * _wrap(s[3] - lam_h) - _bounded_scalar(g.K1, g.los_limit, g.R1, e_h)
+    a_v = -g.K2 * (s[4] - lam_v) - _bounded_scalar(g.K2, g.los_limit, g.R2, e_v)
+    return a_h, a_v
+
+
+def _to_controls_scalar(a_h: float, a_v: float, theta: float, p: UAVParams) -> tuple[float, float]:
+    hi = p.V * (p.max_climb - theta) / p.pitch_limit_tau
+    lo = p.V * (-p.max_descent - theta) / p.pitch_limit_tau
+    a_v = min(max(a_v, lo), hi)
+    gc = p.g * math.cos(theta)
+    eta = min(max(1.0 + a_v / gc, p.eta_min), p.eta_max)
+    phi = min(max(math.atan2(a_h, eta * gc), -p.max_bank), p.max_bank)
+    return phi, eta
+
+
+def _rk4_scalar(s, phi: float, eta: float, dt: float, p: UAVParams):
+    V, g = p.V, p.g
+    rate = (g / V) * math.tan(phi) * eta
+
+    def f(x):
+        ct = math.cos(x[4])
+        return (V * math.cos(x[3]) * ct, V * math.sin(x[3]) * ct, V * math.sin(x[4]), rate, (g * ct / V) * (eta - 1.0))
+
+    k1 = f(s)
+    k2 = f([s[i] + 0.5 * dt * k1[i] for i in range(5)])
+    k3 = f([s[i] + 0.5 * dt * k2[i] for i in range(5)])
+    k4 = f([s[i] + dt * k3[i] for i in range(5)])
+    return [s[i] + (dt / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(5)]
+
+
+def _switch_scalar(s, index: int, wps, radius: float) -> tuple[int, bool]:
+    k = len(wps)
+    for _ in range(k):
+        a, b = wps[index - 1], wps[index]
+        along, length, _, _, _ = _frame_scalar(s, a, b)
+        dist = math.sqrt((s[0] - b[0]) ** 2 + (s[1] - b[1]) ** 2 + (s[2] - b[2]) ** 2)
+        if not (dist <= radius or along >= length):
+            return index, False
+        if index >= k - 1:
+            return index, True
+        index += 1
+    return index, False
+
+
 @dataclass(frozen=True, eq=False)
 class Trajectory:
     """A flown trajectory sampled every ``dt``.
@@ -266,6 +344,7 @@ class PathFollower:
         """
         w = as_waypoints(new_waypoints, "new_waypoints")
         self._wps = w[None]
+        self._wpl = w.tolist()
         self._index = np.array([1])
         self._done = np.array([False])
         _switch(self.state[None], self._index, self._done, self._wps, np.array([self.radius]))
@@ -302,6 +381,22 @@ class PathFollower:
         """
         dt = _check_dt(dt)
         if self.done:
+            return self.state.copy(), self.controls.copy()
+        if type(self.law) is PursuitLOS:  # the common case, in plain floats (about 20x faster)
+            s = self.state.tolist()
+            i = int(self._index[0])
+            w = self._wpl
+            law = self.law
+            a_h, a_v = _pursuit_los_scalar(s, w[i - 1], w[i], law.gains)
+            phi, eta = _to_controls_scalar(a_h, a_v, s[4], self.params)
+            s = _rk4_scalar(s, phi, eta, dt, self.params)
+            self.state = np.array(s)
+            self.t += dt
+            self.controls = np.array([phi, eta])
+            self.accelerations = np.array([a_h, a_v])
+            i, done = _switch_scalar(s, i, w, self.radius)
+            self._index[0] = i
+            self._done[0] = done
             return self.state.copy(), self.controls.copy()
         u, acc = _controls(self.law, self.state[None], self._index, self._wps, self.params)
         self.state = rk4_step(self.state, u[0], dt, self.params)

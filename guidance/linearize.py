@@ -220,10 +220,11 @@ def measured_settling(
     steps = int(round(t_end / dt))
     e = np.empty(steps + 1)
     e[0] = -offset
+    nx, ny, nz = (float(c) for c in n)
+    ax_, ay_, az_ = (float(c) for c in a)
     for k in range(steps):
-        f.step(dt)
-        err = segment_errors(f.state, a, b)
-        e[k + 1] = float(err.e_h if channel == "horizontal" else err.e_v)
+        st, _ = f.step(dt)
+        e[k + 1] = nx * (st[0] - ax_) + ny * (st[1] - ay_) + nz * (st[2] - az_)
         if f.done:
             e = e[: k + 2]
             break
