@@ -1,0 +1,119 @@
+"""Planner plugins: an outside package registers a planner through the entry-point group.
+
+The example package ``tests/plugin_example`` is pip-installed into a temporary
+``--target`` directory (so the test environment itself is not changed); a fresh
+Python process with that directory on its path must then find ``straight-lift``
+through ``planners.available()`` and ``planners.make()`` and solve a problem with it,
+and the planner contract suite must pass for it. (The registry reads entry points
+once per process, hence the subprocesses.)
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+PLUGIN = ROOT / "tests" / "plugin_example"
+
+
+def _pip_install(target: Path) -> None:
+    base = [sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(target)]
+    attempts = [base + ["--no-build-isolation", str(PLUGIN)], base + [str(PLUGIN)]]
+    errors = []
+    for cmd in attempts:
+        # without build isolation the environment's setuptools must be able to build a
+        # wheel (setuptools >= 70.1, or the wheel package); otherwise pip gets setuptools
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        if proc.returncode == 0:
+            return
+        errors.append((proc.stderr or proc.stdout).strip().splitlines()[-3:])
+    pytest.fail(f"could not pip-install {PLUGIN}: {errors}")
+
+
+@pytest.fixture(scope="module")
+def plugin_path(tmp_path_factory) -> Path:
+    target = tmp_path_factory.mktemp("plugin_site")
+    _pip_install(target)
+    return target
+
+
+def _env(path: Path) -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(path), str(ROOT)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    return env
+
+
+def test_entry_point_is_declared(plugin_path):
+    eps = [
+        ep
+        for dist in importlib.metadata.distributions(path=[str(plugin_path)])
+        for ep in dist.entry_points
+        if ep.group == "uavplan.planners"
+    ]
+    assert [(ep.name, ep.value) for ep in eps] == [("straight-lift", "uavplan_example_plugin:StraightLiftPlanner")]
+
+
+SCRIPT = r"""
+import json
+from planners import Box, Budget, Problem, World, available, make, spec
+world = World(((0, 1000), (0, 1000), (0, 600)), [Box.from_footprint(500, 500, 200, 200, 400)])
+problem = Problem(world, (50, 500, 60), (950, 500, 60))
+result = make("straight-lift", batch=4).solve(problem, Budget(evaluations=32))
+print(json.dumps({
+    "available": available(),
+    "source": spec("straight-lift").source,
+    "feasible": result.feasible,
+    "exact": problem.is_feasible(result.path),
+    "cost": result.cost,
+    "evaluations": result.evaluations,
+    "iterations": result.iterations,
+    "planner": result.planner,
+}))
+"""
+
+
+def test_found_by_available_and_make(plugin_path):
+    proc = subprocess.run(
+        [sys.executable, "-c", SCRIPT], capture_output=True, text=True, env=_env(plugin_path), timeout=300, cwd=ROOT
+    )
+    assert proc.returncode == 0, proc.stderr
+    info = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert "straight-lift" in info["available"]
+    assert "pso" in info["available"]
+    assert info["source"] == "entry-point"
+    assert info["feasible"] and info["exact"]
+    assert info["evaluations"] == 32 and info["iterations"] == 8
+    assert info["planner"] == "straight-lift"
+
+
+def test_not_available_without_the_plugin():
+    """Without the plugin on the path the name is unknown (and make says so clearly)."""
+    from planners import available, make
+
+    if "straight-lift" in available():  # pragma: no cover - the plugin is installed for real
+        pytest.skip("uavplan-example-plugin is installed in this environment")
+    with pytest.raises(ValueError, match="unknown planner 'straight-lift'"):
+        make("straight-lift")
+
+
+def test_plugin_passes_the_contract_suite(plugin_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(ROOT / "tests" / "planners" / "test_contract.py"), "-k", "straight-lift"],
+        capture_output=True,
+        text=True,
+        env=_env(plugin_path),
+        timeout=600,
+        cwd=ROOT,
+    )
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
+    summary = proc.stdout.strip().splitlines()[-1]
+    # every contract test ran for the plugin (it declares itself anytime: nothing skipped)
+    n_tests = sum(1 for line in (ROOT / "tests" / "planners" / "test_contract.py").read_text().splitlines() if line.startswith("def test_"))
+    assert summary.startswith(f"{n_tests} passed"), summary
