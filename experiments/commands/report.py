@@ -1,9 +1,12 @@
 """``uavplan report``: the project's main job, the default comparison written up.
 
 Runs the default sweep (the 20 paper problems of scenario seeds 0-3, every registered
-planner of the default list, wall-clock budgets 0.1, 0.5 and 2 s, 2 seeds each; sized
-for about 10 minutes on 2 cores with the other sections), then the consistency study
-(50 seeds per planner at 0.25 s on one problem), then the guidance and mission
+planner of the default list, wall-clock budgets 0.1, 0.4 and 1.6 s, 2 seeds each for
+stochastic planners, one run for deterministic ones), then the consistency study (50
+seeds per planner at 0.2 s on one problem). With the nine planners of the default list
+that is 20 x (8 x 2 + 1) x 2.1 s + 8 x 50 x 0.2 s, about 790 CPU seconds, 400 s of wall
+time on 2 workers (plus about 25 % of process overhead), leaving room for the guidance
+and mission sections in about 10 minutes on 2 cores, then the guidance and mission
 sections when their modules exist, and writes ``OUT/REPORT.md`` with the tables,
 figures, the exact command, versions, git commit, machine, cores, workers and wall
 times. Sweep results live in ``OUT/compare/`` and ``OUT/consistency/`` (each with its
@@ -15,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 import time
 from pathlib import Path
@@ -51,8 +55,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "report",
         help="run the default comparison and write REPORT.md",
-        description="Run the default sweep (20 paper problems x the registered planners x budgets 0.1, 0.5, 2 s "
-        "x 2 seeds), the consistency study (50 seeds per planner at 0.25 s on one problem), the guidance and "
+        description="Run the default sweep (20 paper problems x the registered planners x budgets 0.1, 0.4, 1.6 s "
+        "x 2 seeds), the consistency study (50 seeds per planner at 0.2 s on one problem), the guidance and "
         "mission sections, and write OUT/REPORT.md with tables, figures, command, versions and machine.",
     )
     p.add_argument("--out", default="results", help="output directory (default: results)")
@@ -83,10 +87,10 @@ def default_setup(quick: bool) -> dict:
         "scenario_seeds": [0, 1, 2, 3],
         "n_problems": None,
         "budget_kind": "seconds",
-        "budgets": [0.1, 0.5, 2.0],
+        "budgets": [0.1, 0.4, 1.6],
         "seeds": 2,
         "consistency_runs": 50,
-        "consistency_budget": 0.25,
+        "consistency_budget": 0.2,
     }
 
 
@@ -198,6 +202,14 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {out}: exists and is not a directory")
     progress = {"auto": None, "on": True, "off": False}[args.progress]
     command = command_line()
+    if config.budget_kind == "seconds":
+        n_workers = args.workers or (os.cpu_count() or 1)
+        busy = sum(t.budget for c in (config, cons_config) for t in build_tasks(c))
+        print(
+            f"uavplan report: {busy:.0f} s of planner budgets on {n_workers} workers: about "
+            f"{1.25 * busy / n_workers / 60:.0f} min for the sweeps (less for runs already in the store)",
+            file=sys.stderr,
+        )
     t_all = time.perf_counter()
     kw = dict(executor=args.executor, workers=args.workers, scheduler=args.scheduler, command=command, progress=progress)
 
