@@ -18,8 +18,6 @@ import numpy as np
 import pandas as pd
 
 from guidance import Gains, UAVParams
-from guidance.follow import follow
-from guidance.law import segment_errors
 from guidance.linearize import analyze
 from guidance.laws import comparison_laws
 from guidance.tuning import (
@@ -200,16 +198,15 @@ def run_compare(out: Path, gains: Gains = Gains(), params: UAVParams = UAVParams
 
     out = ensure_out_dir(out)
     laws = comparison_laws(gains, params)
-    table, per = compare_laws(laws, params, dt=dt, switch_radius=gains.acceptance(params))
+    cases = corner_set(params)
+    batches: dict[str, Any] = {}
+    table, per = compare_laws(laws, params, cases=cases, dt=dt, switch_radius=gains.acceptance(params), batches=batches)
     write_csv(out / "laws.csv", table)
     write_csv(out / "laws_cases.csv", per)
     write_text(out / "laws.md", markdown_table(table))
-    case = [c for c in corner_set(params) if c.name == "turn 90 deg"][0]
-    e = segment_errors(case.start_state, case.waypoints[0], case.waypoints[1])
-    trajs = [
-        follow(case.waypoints, params.V, gains, dt, float(e.psi_s), float(e.theta_s), params=params, law=law, t_max=60.0)
-        for law in laws
-    ]
+    c90 = next(i for i, c in enumerate(cases) if c.name == "turn 90 deg")
+    case = cases[c90]
+    trajs = [batches[law.name].trajectory(c90, law=law.name) for law in laws]
     save_figure(out / "laws.png", laws_figure(trajs, case.waypoints, title="the laws on the 90 degree turn"))
     return {"table": table, "per_case": per, "files": ["laws.csv", "laws_cases.csv", "laws.md", "laws.png"]}
 

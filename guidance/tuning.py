@@ -461,8 +461,12 @@ def compare_laws(
     dt: float = 0.05,
     band: float = 1.0,
     switch_radius: float | None = None,
+    batches: dict[str, BatchResult] | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Fly the corner set with each law (same model, limits and switching).
+
+    ``batches``, if given, receives each law's :class:`BatchResult` under its name (UAV
+    ``c`` of a batch flew case ``c``).
 
     Returns
     -------
@@ -477,6 +481,8 @@ def compare_laws(
     rows = []
     for law in laws:
         res = fly_corners(law, params, cases, 1, dt=dt, switch_radius=switch_radius)
+        if batches is not None:
+            batches[law.name] = res
         for c, case in enumerate(cases):
             m = corner_metrics(res, c, case.channel, params, band=band)
             rows.append({"law": law.name, "case": case.name, "recoverable": case.recoverable, **m})
