@@ -3,9 +3,9 @@
 The schedule (one :class:`~planners.base.Run` for the whole solve, so the evaluation
 count, the incumbent and the anytime trace are shared by all phases):
 
-1. **PSO** (:class:`planners.pso.PSOPlanner`) for ``pso_evaluations`` evaluations,
-   or, with a time budget, until ``pso_fraction`` of the seconds left have passed,
-   whichever comes first. While it runs, an archive keeps the ``routes`` cheapest
+1. **PSO** (:class:`planners.pso.PSOPlanner`): with an evaluation budget only, for
+   ``pso_evaluations`` evaluations; with a time budget, until ``pso_fraction`` of
+   the seconds left have passed. While it runs, an archive keeps the ``routes`` cheapest
    *distinct* feasible paths it evaluated: the cheapest path of each of the
    ``routes`` cheapest routes, a route being which side of each box the path
    passes (:func:`route_signatures`).
@@ -13,15 +13,20 @@ count, the incumbent and the anytime trace are shared by all phases):
    first, then (first cycle only, ``lifted=True``) the straight line lifted over
    the obstacles, a route over the top that the swarm rarely keeps. Refining
    several routes is what keeps the refinement from polishing the wrong way around
-   an obstacle. Routes close to one refined before are skipped.
+   an obstacle. Only routes within ``route_slack`` of the best archived cost are
+   refined, and routes refined before (by signature, before or after refinement)
+   are skipped. With a time budget the NLP phase ends after ``nlp_fraction`` of
+   the seconds left.
 3. **PSO again**, seeded with the best path so far (``initial=``: half the swarm
-   around it), for ``growth`` times the previous phase's evaluations; then NLP on
-   its new routes; and so on until the budget is spent.
+   around it), for ``growth`` times the previous phase's evaluations (or
+   ``pso_fraction`` of the seconds left; without a limit of its own when the last
+   NLP phase found nothing new to refine); then NLP on its new routes; and so on
+   until the budget is spent.
 
-Phase lengths are keyed to evaluation counts (and, with a time budget, to elapsed
-time), never to the size of an evaluation budget, so with evaluation budgets a
-larger budget replays the smaller one's run as a prefix: more budget is never
-worse (``anytime = True``). Evaluations are counted as in the phases: one per
+With evaluation budgets, phase lengths are keyed to evaluation counts, never to
+the size of the budget, so a larger budget replays the smaller one's run as a
+prefix: more budget is never worse (``anytime = True``). With a time budget they
+are keyed to elapsed time (wall-clock runs are not reproducible anyway). Evaluations are counted as in the phases: one per
 path the PSO evaluates and one per exact check of an NLP iterate; IPOPT's own
 objective evaluations are summed in ``extras["nlp_f_evals"]``.
 
@@ -54,12 +59,12 @@ class HybridConfig:
     Parameters
     ----------
     pso_evaluations : int
-        Evaluations of the first PSO phase.
+        Evaluations of the first PSO phase (evaluation budgets).
     growth : float
         Each later PSO phase runs ``growth`` times the previous phase's evaluations.
     pso_fraction : float
-        With a time budget, a PSO phase also ends once this fraction of the seconds
-        left at its start has passed.
+        With a time budget, a PSO phase ends once this fraction of the seconds left
+        at its start has passed.
     routes : int
         Distinct routes kept by the archive and refined after each PSO phase.
     route_slack : float
@@ -75,7 +80,7 @@ class HybridConfig:
 
     pso_evaluations: int = 3000
     growth: float = 2.0
-    pso_fraction: float = 0.25
+    pso_fraction: float = 0.5
     routes: int = 3
     route_slack: float = 0.05
     lifted: bool = True

@@ -207,3 +207,30 @@ def test_cli_plan_with_nlp(tmp_path):
     out = tmp_path / "nlp"
     assert main(["plan", "--planner", "nlp", "--budget", "2", "--evaluations", "60", "--out", str(out)]) == 0
     assert (out / "path.csv").exists() and (out / "result.json").exists()
+
+
+@pytest.mark.slow
+def test_refinement_study_on_the_20_paper_problems():
+    """The study of the README/report: refine the PSO path (4000 evaluations, seed 0)
+    of each of the 20 paper problems; print how often and by how much it improves."""
+    import time
+
+    nlp = make("nlp")
+    gains, times = [], []
+    for seed in range(4):
+        for uav in range(5):
+            p = paper(seed).problem(uav)
+            pso = make("pso", seed=0).solve(p, Budget(evaluations=4000))
+            nlp.prepare(p)
+            t0 = time.perf_counter()
+            r = nlp.solve(p, Budget(seconds=5.0), initial=pso.path)
+            times.append(time.perf_counter() - t0)
+            assert r.feasible and p.is_feasible(r.path) and r.cost <= pso.cost
+            gains.append((pso.cost - r.cost) / pso.cost)
+    gains = np.array(gains)
+    print(
+        f"\nNLP refinement of PSO(4000 evals) paths, 20 paper problems: improved {int((gains > 1e-9).sum())}/20, "
+        f"median {100 * np.median(gains):.3f} %, max {100 * gains.max():.3f} %, "
+        f"median time {1e3 * np.median(times):.1f} ms, max {1e3 * max(times):.1f} ms"
+    )
+    assert (gains > 1e-9).sum() >= 16
