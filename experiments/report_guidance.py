@@ -24,7 +24,7 @@ from guidance.law import segment_errors
 from .guidance_tuning import linearization_table, markdown_table, run_compare, run_fig3, run_sweep
 from .io import ensure_out_dir, write_csv
 
-__all__ = ["write_guidance_section", "margin_check"]
+__all__ = ["write_guidance_section", "margin_check", "wall_check"]
 
 
 def margin_check(margin: float, gains: Gains, params: UAVParams, *, uavs: int = 5, evaluations: int = 5000, seed: int = 0) -> pd.DataFrame:
@@ -73,6 +73,54 @@ def margin_check(margin: float, gains: Gains, params: UAVParams, *, uavs: int = 
     return pd.DataFrame(rows)
 
 
+#: The wall world of the margin demonstration: the straight line is blocked, the detour passes
+#: close to the wall's end with two sharp corners.
+WALL_BOUNDS = ((0.0, 600.0), (0.0, 600.0), (0.0, 300.0))
+WALL_BOX = (250.0, 0.0, 0.0, 350.0, 420.0, 300.0)
+WALL_START, WALL_GOAL = (60.0, 120.0, 100.0), (540.0, 120.0, 100.0)
+
+
+def wall_check(margin: float, gains: Gains, params: UAVParams, *, seeds=(1, 2, 3), evaluations: int = 20000) -> pd.DataFrame:
+    """Plan around a wall with clearance 0 and ``margin``, fly, measure the gap to the real wall.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``seed, clearance, feasible, cost, flown_deviation, min_gap_m, hits_real_obstacles``.
+    """
+    from planners import Box, Budget, Problem, World, make
+    from planners.collision import segments_hit_boxes
+
+    box = Box(*WALL_BOX)
+    world = World(WALL_BOUNDS, [box])
+    rows = []
+    for clearance in (0.0, margin):
+        pr = Problem(world, WALL_START, WALL_GOAL, n_waypoints=4, clearance=clearance)
+        for seed in seeds:
+            res = make("pso", seed=seed).solve(pr, Budget(evaluations=evaluations))
+            w = res.path
+            e = segment_errors(np.r_[w[0], 0.0, 0.0], w[0], w[1])
+            tr = follow(w, params.V, gains, 0.05, float(e.psi_s), float(e.theta_s), params=params)
+            p = tr.positions
+            gap = np.maximum.reduce(
+                [box.xmin - p[:, 0], p[:, 0] - box.xmax, box.ymin - p[:, 1], p[:, 1] - box.ymax,
+                 box.zmin - p[:, 2], p[:, 2] - box.zmax, np.zeros(len(p))]
+            )
+            hits = int(segments_hit_boxes(p[:-1], p[1:], world.box_array).any(axis=1).sum())
+            rows.append(
+                {
+                    "seed": seed,
+                    "clearance": clearance,
+                    "feasible": bool(res.feasible),
+                    "cost": float(res.cost),
+                    "flown_deviation": path_deviation(w, tr),
+                    "min_gap_m": float(gap.min()),
+                    "hits_real_obstacles": hits,
+                }
+            )
+    return pd.DataFrame(rows)
+
+
 def write_guidance_section(out_dir: Path, *, quick: bool = False) -> str:
     """Compute the guidance results, write them under ``out_dir/guidance``, return the Markdown.
 
@@ -99,6 +147,9 @@ def write_guidance_section(out_dir: Path, *, quick: bool = False) -> str:
     rec = sw["gains"]
     mc = margin_check(sw["margin"], rec, params, uavs=1 if quick else 5, evaluations=1500 if quick else 5000)
     write_csv(g / "margin_check.csv", mc)
+    wc = wall_check(sw["margin"], rec, params, seeds=(1,) if quick else (1, 2, 3))
+    write_csv(g / "wall_check.csv", wc)
+    wc_m, wc_0 = wc[wc["clearance"] > 0], wc[wc["clearance"] == 0]
     lin_tab = linearization_table([("Fig. 3 direction (35.3 deg climb)", f3["linearization"]), ("level", f3["level"])])
     write_csv(g / "linearization_table.csv", lin_tab)
     m = f3["metrics"]
@@ -221,6 +272,16 @@ def write_guidance_section(out_dir: Path, *, quick: bool = False) -> str:
         f"obstacle; without: {int((mc_zero['hits_real_obstacles'] > 0).sum())} of {len(mc_zero)}. The margin covers "
         "paths whose corners are no sharper than 120 deg and whose slopes stay within the climb and descent limits; "
         "the planner does not bound either, so `guidance.path_margin(path, gains)` checks a given path exactly.",
+        "",
+        "The paper scenario's paths are nearly straight, so the margin hardly matters there. A harder case: a wall "
+        f"{WALL_BOX} blocks the straight line from {list(WALL_START)} to {list(WALL_GOAL)}, and the detour passes its "
+        "end with two sharp corners (PSO, 4 waypoints, 20000 evaluations per seed):",
+        "",
+        markdown_table(wc),
+        f"Planned without clearance, {int((wc_0['hits_real_obstacles'] > 0).sum())} of {len(wc_0)} flown paths cut into "
+        f"the wall (the planned polylines themselves are clear: the UAV cuts the corners); planned with the "
+        f"{sw['margin']:.2f} m margin, {int((wc_m['hits_real_obstacles'] > 0).sum())} of {len(wc_m)} do, the closest "
+        f"flown approach being {wc_m['min_gap_m'].min():.1f} m. The test `tests/guidance/test_margin.py` checks both.",
         "",
         "#### The paper's law among other path-following laws",
         "",
