@@ -155,3 +155,23 @@ def test_report_bad_arguments(tmp_path, capsys):
     one_line_error(capsys, ["report", "--quick", "--planners", "warp-drive", "--out", str(tmp_path / "r")], "unknown planner")
     one_line_error(capsys, ["report", "--quick", "--sections", "poetry", "--out", str(tmp_path / "r")], "unknown section")
     assert not (tmp_path / "r").exists()
+
+
+def test_fairness_warnings_and_run_order():
+    from experiments.commands.compare import fairness_warnings
+    from experiments.harness import ExperimentConfig, LocalExecutor, paper_problems
+    from experiments.report import order_runs
+
+    probs = tuple(paper_problems([0])[:1])
+    secs = ExperimentConfig(probs, ("pso",), (0.1,), "seconds")
+    evals = ExperimentConfig(probs, ("pso",), (100,), "evaluations")
+    import os
+
+    many = LocalExecutor((os.cpu_count() or 1) + 1)
+    assert any("not fair" in w for w in fairness_warnings(secs, many))
+    assert fairness_warnings(evals, many) == []  # evaluation budgets do not depend on the machine
+    assert fairness_warnings(secs, LocalExecutor(1)) == []
+    frame = pd.DataFrame({"planner": ["b", "a", "c", "a"], "problem": ["p", "q", "p", "p"],
+                          "budget_kind": ["seconds"] * 4, "budget": [1.0] * 4, "repetition": [0, 0, 0, 1]})
+    got = order_runs(frame, ["c", "a"])
+    assert got["planner"].tolist() == ["c", "a", "a", "b"] and got["problem"].tolist() == ["p", "p", "q", "p"]
