@@ -117,3 +117,36 @@ def test_plugin_passes_the_contract_suite(plugin_path):
     # every contract test ran for the plugin (it declares itself anytime: nothing skipped)
     n_tests = sum(1 for line in (ROOT / "tests" / "planners" / "test_contract.py").read_text().splitlines() if line.startswith("def test_"))
     assert summary.startswith(f"{n_tests} passed"), summary
+
+
+def test_readme_example_planner_runs():
+    """The smallest planner of README.md ("Writing a planner") works as printed."""
+    from planners import available
+
+    text = (ROOT / "README.md").read_text()
+    section = text.split("## Writing a planner", 1)[1]
+    code = section.split("```python", 1)[1].split("```", 1)[0]
+    namespace: dict = {}
+    from planners import registry
+
+    try:
+        exec(compile(code, "README.md", "exec"), namespace)
+        assert "random-search" in available()
+        _check_random_search(namespace["planner"])
+    finally:  # leave the process registry as it was for the other tests
+        registry._REGISTRY._specs.pop("random-search", None)
+
+
+def _check_random_search(planner) -> None:
+    import numpy as np
+
+    from planners import Box, Budget, PlanStatus, Problem, World
+
+    world = World(((0, 1000), (0, 1000), (0, 600)), [Box.from_footprint(500, 500, 200, 200, 400)])
+    problem = Problem(world, (50, 500, 60), (950, 500, 60), n_waypoints=2)
+    result = planner.solve(problem, Budget(evaluations=2000))
+    assert result.evaluations == 2000 and result.feasible and problem.is_feasible(result.path)
+    again = planner.solve(problem, Budget(evaluations=2000))
+    np.testing.assert_array_equal(result.path, again.path)
+    stopped = planner.solve(problem, Budget(evaluations=2000), callback=lambda partial: True)
+    assert stopped.status is PlanStatus.STOPPED_BY_CALLBACK and stopped.iterations == 1
