@@ -24,7 +24,6 @@ from guidance.tuning import (
     compare_laws,
     corner_set,
     deviation_margin,
-    evaluate_gains,
     fig3,
     fly_corners,
     recommend,
@@ -147,10 +146,14 @@ def run_sweep(out: Path, params: UAVParams = UAVParams(), *, quick: bool = False
     Writes ``sweep.csv`` (one row per gain set), ``sweep_cases.csv`` (per case),
     ``limits.csv``/``limits.md`` (the gain sets that meet the limits), ``recommended.json``
     (recommended gains, their deviation margin and per-case metrics), ``heatmap.png``
-    (worst settling time and peak load factor over (K1, K2)), ``pole_map.png`` and
+    (worst settling time and peak load factor over (K1, K2)), ``pole_map.png``,
+    ``step_responses.png`` (linear step responses around the recommended gains) and
     ``corners.png`` (the recommended gains on the corner set).
     """
-    from guidance.plots import corners_figure, heatmap_figure, pole_map_figure
+    import control
+
+    from guidance.linearize import linear_channels
+    from guidance.plots import corners_figure, gain_step_figure, heatmap_figure, pole_map_figure
 
     out = ensure_out_dir(out)
     k1s, k2s, rs = QUICK_GRID if quick else SWEEP_GRID
@@ -185,10 +188,18 @@ def run_sweep(out: Path, params: UAVParams = UAVParams(), *, quick: bool = False
     save_figure(out / "heatmap.png", heatmap_figure(summary, r_mid, title=f"corner set at R1 = R2 = {r_mid:g} 1/s^2 (n/s: a corner never settles)"))
     kk = np.array([2.0, 5.0, 10.0, 20.0, 40.0]) if quick else np.geomspace(1.0, 60.0, 14)
     save_figure(out / "pole_map.png", pole_map_figure(_pole_rows(params, kk, rs)))
+    curves = []
+    T = np.linspace(0.0, 40.0, 801)
+    for label, gs in [
+        (f"K1 = {k:g}, R1 = {g.R1:g}", Gains(K1=k, K2=g.K2, R1=g.R1, R2=g.R2)) for k in (5.0, g.K1, 2 * g.K1)
+    ] + [(f"K1 = {g.K1:g}, R1 = {r:g}", Gains(K1=g.K1, K2=g.K2, R1=r, R2=g.R2)) for r in (g.R1 / 2, 2 * g.R1)]:
+        resp = control.step_response(linear_channels(gs, params)["horizontal"], T=T)
+        curves.append((label, np.asarray(resp.time), np.asarray(resp.outputs).reshape(-1)))
+    save_figure(out / "step_responses.png", gain_step_figure(curves, title="linearized horizontal channel, level flight: K sets the decay, R the damping"))
     law = PursuitLOSBatch(g.K1, g.K2, g.R1, g.R2, g.los_limit)
     batch = fly_corners(law, params, cases, 1, dt=dt, switch_radius=g.acceptance(params))
     save_figure(out / "corners.png", corners_figure(batch, cases, title=f"recommended gains K1 = {g.K1:g}, K2 = {g.K2:g}, R = {g.R1:g}: margin {margin:.1f} m"))
-    files = ["sweep.csv", "sweep_cases.csv", "limits.csv", "limits.md", "recommended.json", "heatmap.png", "pole_map.png", "corners.png"]
+    files = ["sweep.csv", "sweep_cases.csv", "limits.csv", "limits.md", "recommended.json", "heatmap.png", "pole_map.png", "step_responses.png", "corners.png"]
     return {"summary": summary, "per_case": per, "limits": ok, "recommended": rec, "gains": g, "margin": margin, "files": files}
 
 

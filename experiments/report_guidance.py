@@ -253,7 +253,8 @@ def write_guidance_section(out_dir: Path, *, quick: bool = False) -> str:
            " (" + ", ".join(f"K1 = {u['K1']:g}/K2 = {u['K2']:g}/R = {u['R1']:g}" for _, u in unsettled.head(4).iterrows())
            + (", ..." if len(unsettled) > 4 else "") + ")."),
         "",
-        f"![heat map]({rel('sweep/heatmap.png')}) ![pole map]({rel('sweep/pole_map.png')})",
+        f"![heat map]({rel('sweep/heatmap.png')}) ![pole map]({rel('sweep/pole_map.png')}) "
+        f"![step responses over gains]({rel('sweep/step_responses.png')})",
         "",
         f"![corners]({rel('sweep/corners.png')})",
         "",

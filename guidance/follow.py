@@ -30,8 +30,8 @@ The control is computed at the start of each step and held for the step
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any, Protocol, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 import pandas as pd
@@ -273,7 +273,7 @@ class PathFollower:
     Attributes
     ----------
     state : ndarray (5,)
-        Current state.
+        Current state (assignable, validated).
     index : int
         Index of the waypoint being flown to.
     done : bool
@@ -314,14 +314,27 @@ class PathFollower:
             err = segment_errors(np.r_[w[0], 0.0, 0.0], w[0], w[1])
             th = float(np.clip(err.theta_s, -params.max_descent, params.max_climb))
             state = np.r_[w[0], float(err.psi_s), th]
-        s = np.array(state, dtype=float).reshape(-1)
-        if s.shape != (5,) or not np.all(np.isfinite(s)):
-            raise ValueError(f"PathFollower: state must be 5 finite numbers [x, y, z, psi, theta], got {state!r}")
-        self.state = s
+        self.state = state
         self.t = float(t0)
         self.controls = np.array([0.0, 1.0])
         self.accelerations = np.zeros(2)
         self.set_path(w)
+
+    @property
+    def state(self) -> np.ndarray:
+        """Current state ``[x, y, z, psi, theta]``, shape (5,).
+
+        May be assigned (e.g. to re-synchronize with an outside simulation); the value
+        is validated and copied.
+        """
+        return self._state
+
+    @state.setter
+    def state(self, value: Any) -> None:
+        s = np.array(value, dtype=float).reshape(-1)
+        if s.shape != (5,) or not np.all(np.isfinite(s)):
+            raise ValueError(f"PathFollower: state must be 5 finite numbers [x, y, z, psi, theta], got {value!r}")
+        self._state = s
 
     @property
     def waypoints(self) -> np.ndarray:
@@ -390,7 +403,7 @@ class PathFollower:
             a_h, a_v = _pursuit_los_scalar(s, w[i - 1], w[i], law.gains)
             phi, eta = _to_controls_scalar(a_h, a_v, s[4], self.params)
             s = _rk4_scalar(s, phi, eta, dt, self.params)
-            self.state = np.array(s)
+            self._state = np.array(s)
             self.t += dt
             self.controls = np.array([phi, eta])
             self.accelerations = np.array([a_h, a_v])

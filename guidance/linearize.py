@@ -59,7 +59,15 @@ from .follow import PathFollower
 from .law import Gains, pursuit_los_accelerations, segment_errors, to_controls
 from .model import STATE_NAMES, UAVParams, dynamics
 
-__all__ = ["closed_loop_system", "operating_point", "channel_systems", "analyze", "measured_settling", "segment_frame"]
+__all__ = [
+    "closed_loop_system",
+    "operating_point",
+    "channel_systems",
+    "linear_channels",
+    "analyze",
+    "measured_settling",
+    "segment_frame",
+]
 
 
 def segment_frame(a: Any, b: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
@@ -181,6 +189,21 @@ def channel_systems(lin: control.StateSpace, a: Any, b: Any) -> dict[str, Any]:
     hs = control.ss(A[np.ix_(h, h)], B[np.ix_(h, [0])], C[np.ix_([0], h)], 0.0)
     vs = control.ss(A[np.ix_(v, v)], B[np.ix_(v, [1])], C[np.ix_([1], v)], 0.0)
     return {"horizontal": hs, "vertical": vs, "coupling": coupling, "A": A}
+
+
+def linear_channels(gains: Gains, params: UAVParams, *, direction: Any = (1.0, 0.0, 0.0), distance: float = 2000.0) -> dict[str, Any]:
+    """The linearized horizontal and vertical channels (``control.StateSpace``) about steady flight.
+
+    Same construction as :func:`analyze` (segment along ``direction``, operating point
+    ``distance`` before its end), without the metrics.
+    """
+    d = np.asarray(direction, dtype=float).reshape(3)
+    d = d / np.linalg.norm(d)
+    a = np.zeros(3)
+    b = a + (distance + 1000.0) * d
+    sys = closed_loop_system(gains, params, a, b)
+    op = operating_point(sys, a, b, distance)
+    return channel_systems(control.linearize(sys, op.states, op.inputs), a, b)
 
 
 def measured_settling(

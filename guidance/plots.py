@@ -24,6 +24,7 @@ __all__ = [
     "heatmap_figure",
     "corners_figure",
     "laws_figure",
+    "gain_step_figure",
 ]
 
 
@@ -88,20 +89,23 @@ def step_response_figure(analysis: dict[str, Any], *, title: str = ""):
 
 
 def pole_map_figure(poles: pd.DataFrame, *, title: str = ""):
-    """Pole map of the horizontal channel: columns ``K1, R1, re, im`` (one line per R1 over K1)."""
-    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    """Pole map of the horizontal channel: columns ``K1, R1, re, im``; colour = K1 (log), marker = R1."""
+    fig, ax = plt.subplots(figsize=(7.0, 4.6))
+    markers = "osD^v<>"
+    norm = matplotlib.colors.LogNorm(vmin=poles["K1"].min(), vmax=poles["K1"].max())
+    sc = None
     for i, (r, grp) in enumerate(poles.groupby("R1")):
-        g = grp.sort_values("K1")
-        ax.plot(g["re"], g["im"], "o", ms=3, color=f"C{i}", label=f"R1 = {r:g}")
-        ax.plot(g["re"], -g["im"], "o", ms=3, color=f"C{i}")
-        top = g.iloc[-1]
-        ax.annotate(f"K1={top['K1']:g}", (top["re"], abs(top["im"])), fontsize=7)
+        for sign in (1.0, -1.0):
+            sc = ax.scatter(grp["re"], sign * grp["im"], c=grp["K1"], cmap="plasma", norm=norm, s=18,
+                            marker=markers[i % len(markers)], label=f"R1 = {r:g}" if sign > 0 else None)
+    if sc is not None:
+        fig.colorbar(sc, ax=ax, label="K1 (m/s^2/rad)")
     ax.axvline(0, color="k", lw=0.6)
     ax.set_xlabel("Re (1/s)")
     ax.set_ylabel("Im (rad/s)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title(title or "closed-loop poles (horizontal channel) as K1 grows")
+    ax.set_title(title or "closed-loop poles of the horizontal channel over K1 (level flight)")
     return fig
 
 
@@ -178,4 +182,18 @@ def laws_figure(trajs: Sequence[Any], waypoints: np.ndarray, *, title: str = "")
         ax.legend(fontsize=7)
     fig.suptitle(title)
     fig.tight_layout()
+    return fig
+
+
+def gain_step_figure(curves: Sequence[tuple[str, np.ndarray, np.ndarray]], *, title: str = ""):
+    """Linear step responses (horizontal channel) for several gain sets: ``(label, t, y)``."""
+    fig, ax = plt.subplots(figsize=(7.0, 4.0))
+    for label, t, y in curves:
+        ax.plot(t, y, lw=1.3, label=label)
+    ax.axhspan(0.98, 1.02, color="0.85", zorder=0)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("e_h / path offset")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title or "step responses of the linearized horizontal channel")
     return fig
