@@ -3,6 +3,9 @@
 The schedule (one :class:`~planners.base.Run` for the whole solve, so the evaluation
 count, the incumbent and the anytime trace are shared by all phases):
 
+0. **NLP** on :func:`planners.nlp.planar_route`, the shortest way around the
+   obstacles in the plane (``planar=True``): a few milliseconds to a feasible,
+   locally optimal path that is often on the best route; it seeds the PSO.
 1. **PSO** (:class:`planners.pso.PSOPlanner`): with an evaluation budget only, for
    ``pso_evaluations`` evaluations; with a time budget, until ``pso_fraction`` of
    the seconds left have passed. While it runs, an archive keeps the ``routes`` cheapest
@@ -45,7 +48,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .base import Budget, Callback, PlannerBase, PlanResult, PlanStatus, Run
-from .nlp import NLPPlanner, lifted_line
+from .nlp import NLPPlanner, lifted_line, planar_route
 from .problem import Problem
 from .pso import PSOPlanner, resample_path
 
@@ -76,6 +79,9 @@ class HybridConfig:
         left at its start has passed.
     lifted : bool
         Also refine the lifted straight line (after the first PSO phase).
+    planar : bool
+        Before the first PSO phase, refine :func:`planners.nlp.planar_route` (the
+        shortest way around the obstacles in the plane) and seed the PSO with it.
     """
 
     pso_evaluations: int = 3000
@@ -84,6 +90,7 @@ class HybridConfig:
     routes: int = 3
     route_slack: float = 0.05
     lifted: bool = True
+    planar: bool = True
     nlp_fraction: float = 0.5
 
     def __post_init__(self) -> None:
@@ -102,8 +109,9 @@ class HybridConfig:
                 raise ValueError(f"HybridConfig.{name}: must be a number in [{lo}, {hi}], got {v!r}")
         if self.pso_fraction == 0.0 or self.nlp_fraction == 0.0:
             raise ValueError("HybridConfig.pso_fraction and HybridConfig.nlp_fraction: must be > 0")
-        if not isinstance(self.lifted, bool):
-            raise ValueError(f"HybridConfig.lifted: expected a bool, got {self.lifted!r}")
+        for name in ("lifted", "planar"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"HybridConfig.{name}: expected a bool, got {getattr(self, name)!r}")
 
 
 def route_signatures(
@@ -431,6 +439,23 @@ class HybridPlanner(PlannerBase):
         cycle = 0
         nlp_active = True
         timed = budget.seconds is not None
+        route = planar_route(problem) if cfg.planar else None
+        if route is not None and not run.should_stop():
+            # phase 0: refine the planar route around the obstacles (cheap, often the best route)
+            nphase = _Phase(run, evaluations=10**15, until_s=run.elapsed() + cfg.nlp_fraction * run.remaining_seconds(), archive=None)
+            t_phase, e_phase = run.elapsed(), run.evaluations
+            rep = self.nlp.refine(nphase, problem, route)
+            spent.append(f"N:{run.evaluations - e_phase}e/{run.elapsed() - t_phase:.4f}s")
+            phases.append("N")
+            n_refined += 1
+            f_evals += rep.nlp_f_evals
+            signer = RouteArchive(1, problem)
+            refined.add(signer.signature(route))
+            if rep.feasible:
+                refined.add(signer.signature(rep.path))
+                n_improved += 1
+                if seed_path is None:
+                    seed_path = rep.path
         while not run.should_stop():
             # -- PSO phase
             archive = RouteArchive(cfg.routes, problem)

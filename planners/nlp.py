@@ -82,12 +82,22 @@ from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
 
 from .base import Budget, Callback, PlannerBase, PlanResult, PlanStatus, Run
 from .cost import CostModel, path_cost_casadi
 from .problem import Problem
 
-__all__ = ["NLPConfig", "NLPPlanner", "RefineReport", "separating_planes", "lifted_line"]
+__all__ = [
+    "NLPConfig",
+    "NLPPlanner",
+    "RefineReport",
+    "separating_planes",
+    "lifted_line",
+    "planar_route",
+    "default_starts",
+]
 
 #: Golden-section steps of the closest-point search along a segment.
 _GOLDEN_STEPS = 40
@@ -389,6 +399,108 @@ def lifted_line(problem: Problem, clearance: float = 1.0) -> np.ndarray:
         out[1:-1, :2] = problem.start[None, :2] * (1 - s[:, None]) + problem.goal[None, :2] * s[:, None]
     out[1:-1, 2] = np.maximum(out[1:-1, 2], h)
     return out
+
+
+def _segments_clear_2d(a: np.ndarray, b: np.ndarray, rects: np.ndarray) -> np.ndarray:
+    """Whether each 2D segment ``a[i] -> b[i]`` misses every open rectangle (closed
+    rectangles shrunk by nothing: touching an edge counts as clear). Shape (N,)."""
+    d = b - a  # (N, 2)
+    t0 = np.zeros((a.shape[0], rects.shape[0]))
+    t1 = np.ones((a.shape[0], rects.shape[0]))
+    inside_all = np.ones_like(t0, dtype=bool)
+    for ax in range(2):
+        lo = rects[None, :, ax] - a[:, ax, None]
+        hi = rects[None, :, ax + 2] - a[:, ax, None]
+        dd = d[:, ax, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ta = np.where(dd != 0, lo / dd, np.where(lo < 0, -np.inf, np.inf))
+            tb = np.where(dd != 0, hi / dd, np.where(hi > 0, np.inf, -np.inf))
+        tmin = np.minimum(ta, tb)
+        tmax = np.maximum(ta, tb)
+        inside_all &= ~((dd == 0) & ((lo >= 0) | (hi <= 0)))
+        t0 = np.maximum(t0, tmin)
+        t1 = np.minimum(t1, tmax)
+    hit = inside_all & (t0 < t1)  # a proper overlap with the open rectangle
+    return ~hit.any(axis=1)
+
+
+def planar_route(problem: Problem, clearance: float = 1.0) -> np.ndarray | None:
+    """A second default start: the shortest way *around* the obstacles in the plane.
+
+    The (inflated) boxes reaching above the lower of the start and goal altitudes
+    are taken as 2D rectangles grown by ``clearance``; the shortest ground path from
+    start to goal through their corners (a visibility graph, Dijkstra) is lifted to
+    an altitude going linearly from start to goal along it and turned into
+    ``n_waypoints`` free waypoints (its corners, the longest legs split when there
+    are fewer corners than waypoints, or an arc-length resampling when there are
+    more, which may cut a corner: the NLP then repairs it).
+
+    Returns
+    -------
+    ndarray, shape (n_waypoints + 2, 3), or None
+        None when there are no free waypoints or no planar route exists.
+    """
+    n = problem.n_waypoints
+    if n == 0:
+        return None
+    s, g = problem.start, problem.goal
+    boxes = problem.inflated_boxes
+    low = min(s[2], g[2])
+    rects = boxes[boxes[:, 5] >= low][:, [0, 1, 3, 4]].astype(float)
+    rects = rects + np.array([-clearance, -clearance, clearance, clearance])
+    lo_w, hi_w = problem.world.lower[:2], problem.world.upper[:2]
+    corners = np.concatenate(
+        [rects[:, [0, 1]], rects[:, [2, 1]], rects[:, [2, 3]], rects[:, [0, 3]]], axis=0
+    ).reshape(-1, 2)
+    ok = np.all((corners >= lo_w) & (corners <= hi_w), axis=1)
+    if rects.shape[0]:
+        inside = np.any(
+            (corners[:, None, 0] > rects[None, :, 0]) & (corners[:, None, 0] < rects[None, :, 2])
+            & (corners[:, None, 1] > rects[None, :, 1]) & (corners[:, None, 1] < rects[None, :, 3]),
+            axis=1,
+        )
+        ok &= ~inside
+    nodes = np.concatenate([s[None, :2], g[None, :2], corners[ok]], axis=0)
+    m = nodes.shape[0]
+    ii, jj = np.triu_indices(m, 1)
+    clear = _segments_clear_2d(nodes[ii], nodes[jj], rects) if rects.shape[0] else np.ones(ii.size, bool)
+    w = np.linalg.norm(nodes[jj] - nodes[ii], axis=1)
+    ii, jj, w = ii[clear], jj[clear], w[clear]
+    graph = csr_matrix((np.concatenate([w, w]), (np.concatenate([ii, jj]), np.concatenate([jj, ii]))), shape=(m, m))
+    dist, pred = dijkstra(graph, directed=False, indices=0, return_predecessors=True)
+    if not np.isfinite(dist[1]):
+        return None
+    order = [1]
+    while order[-1] != 0:
+        order.append(int(pred[order[-1]]))
+    poly = nodes[order[::-1]]  # start ... goal, (V, 2)
+    leg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(leg)]) / max(float(leg.sum()), 1e-12)
+    pts = list(zip(poly.tolist(), arc.tolist()))
+    while len(pts) - 2 < n:  # split the longest leg
+        k = int(np.argmax([np.hypot(pts[i + 1][0][0] - pts[i][0][0], pts[i + 1][0][1] - pts[i][0][1]) for i in range(len(pts) - 1)]))
+        (a, ta), (b, tb) = pts[k], pts[k + 1]
+        pts.insert(k + 1, ([(a[0] + b[0]) / 2, (a[1] + b[1]) / 2], (ta + tb) / 2))
+    if len(pts) - 2 > n:
+        from .pso import resample_path
+
+        flat = np.array([[x, y, t] for (x, y), t in pts])
+        flat = resample_path(flat, n)
+        pts = [([x, y], t) for x, y, t in flat]
+    out = np.array([[x, y, s[2] + t * (g[2] - s[2])] for (x, y), t in pts])
+    out[0], out[-1] = s, g
+    return np.clip(out, problem.world.lower, problem.world.upper)
+
+
+def default_starts(problem: Problem) -> list[tuple[str, np.ndarray]]:
+    """The NLP's starts without ``initial=``: ``[("planar route", ...), ("lifted
+    straight line", ...)]`` (the planar route only when one exists)."""
+    starts = []
+    planar = planar_route(problem)
+    if planar is not None:
+        starts.append(("planar route", planar))
+    starts.append(("lifted straight line", lifted_line(problem)))
+    return starts
 
 
 def _deadline_callback(nx: int, ng: int, npar: int) -> Any:
@@ -754,14 +866,16 @@ class NLPPlanner(PlannerBase):
         callback: Callback | None = None,
         rng: np.random.Generator | None = None,
     ) -> PlanResult:
-        """Refine ``initial`` (default: :func:`lifted_line`) within ``budget``.
+        """Refine ``initial`` within ``budget``; without one, refine :func:`default_starts`
+        (the planar route around the obstacles, then the line lifted over them) and
+        return the better.
 
         See :meth:`planners.base.Planner.solve` for the parameters; ``rng`` is
         accepted and unused (the planner is deterministic). The result's ``status``
-        is the refinement's (``SOLVER_FAILED`` when IPOPT failed and the initial path
-        is returned); ``extras`` holds :meth:`RefineReport.as_extras`. An infeasible
-        ``initial`` that the refinement cannot repair is followed, budget permitting,
-        by a refinement of :func:`lifted_line` (``extras["start_from"]`` says so).
+        is the winning refinement's (``SOLVER_FAILED`` when IPOPT failed and the
+        initial path is returned); ``extras`` holds its :meth:`RefineReport.as_extras`
+        and ``start_from``. An infeasible ``initial`` that the refinement cannot
+        repair is followed, budget permitting, by refinements of the default starts.
 
         Raises
         ------
@@ -781,17 +895,26 @@ class NLPPlanner(PlannerBase):
 
             path = resample_path(init, problem.n_waypoints)
             path[0], path[-1] = problem.start, problem.goal
-            source = "initial"
+            starts = [("initial", path)]
         else:
-            path = lifted_line(problem)
-            source = "lifted straight line"
+            starts = default_starts(problem)
         if run.should_stop():
             return run.result()
-        rep = self.refine(run, problem, path)
-        if not rep.feasible and initial is not None and not run.should_stop():
-            # an infeasible warm start that could not be repaired: try the default start
-            rep = self.refine(run, problem, lifted_line(problem))
-            source = "lifted straight line (the initial path could not be repaired)"
+        reps: list[tuple[str, RefineReport]] = []
+        for source, path in starts:
+            if reps and run.should_stop():
+                break
+            reps.append((source, self.refine(run, problem, path)))
+        if initial is not None and not reps[0][1].feasible:
+            # an infeasible warm start that could not be repaired: try the default starts
+            for source, path in default_starts(problem):
+                if run.should_stop():
+                    break
+                reps.append((f"{source} (the initial path could not be repaired)", self.refine(run, problem, path)))
+        feasible = [sr for sr in reps if sr[1].feasible]
+        source, rep = min(feasible, key=lambda sr: sr[1].final_cost) if feasible else reps[-1]
         run.extras.update(rep.as_extras())
         run.extras["start_from"] = source
-        return run.result(rep.status, rep.message)
+        run.extras["starts_refined"] = len(reps)
+        status = PlanStatus.STOPPED_BY_CALLBACK if run.stopped_by_callback else rep.status
+        return run.result(status, rep.message)

@@ -30,18 +30,30 @@ def test_one_box_and_empty_world():
 
 
 def test_never_worse_than_its_pso_phase_and_refinement_helps():
-    """The first phase is exactly make("pso", seed).solve with pso_evaluations, so the
-    hybrid can only be better; on these paper problems the NLP makes it better."""
+    """Without the planar start the first phase is exactly make("pso", seed).solve with
+    pso_evaluations, so the hybrid can only be better; on these paper problems the
+    NLP makes it better."""
     better = 0
     for uav in (0, 2, 4):
         p = paper(1).problem(uav)
         pso = make("pso", seed=3).solve(p, Budget(evaluations=2000))
-        hyb = make("pso+nlp", seed=3, pso_evaluations=2000).solve(p, Budget(evaluations=2600))
+        hyb = make("pso+nlp", seed=3, pso_evaluations=2000, planar=False).solve(p, Budget(evaluations=2600))
         assert hyb.feasible and p.is_feasible(hyb.path)
         assert hyb.cost <= pso.cost
         better += hyb.cost < pso.cost - 1e-6
         assert "N" in hyb.extras["phases"] and hyb.extras["routes_refined"] >= 1
     assert better >= 2
+
+
+def test_planar_start_finds_the_better_route():
+    """Paper seed 1, UAV 2: the swarm keeps a route about 7 % worse than the one the
+    refined planar route gives."""
+    p = paper(1).problem(2)
+    pso = make("pso", seed=0).solve(p, Budget(evaluations=20000))
+    hyb = make("pso+nlp", seed=0).solve(p, Budget(evaluations=20000))
+    assert hyb.feasible and p.is_feasible(hyb.path)
+    assert hyb.cost < 0.97 * pso.cost
+    assert hyb.extras["phases"].startswith("NP")
 
 
 def test_more_evaluations_never_worse_and_replays_the_prefix():

@@ -10,7 +10,7 @@ import pytest
 from experiments.scenarios import paper
 from planners import Box, Budget, PlanStatus, Problem, World, make
 from planners.collision import segments_hit_boxes
-from planners.nlp import NLPConfig, NLPPlanner, lifted_line, separating_planes
+from planners.nlp import NLPConfig, NLPPlanner, lifted_line, planar_route, separating_planes
 
 BOUNDS = ((0, 1000), (0, 1000), (0, 600))
 
@@ -86,14 +86,32 @@ def test_refines_default_start_and_checks_exactly():
     assert r.status is PlanStatus.CONVERGED
     assert r.path.shape == (p.n_waypoints + 2, 3)
     assert r.cost == pytest.approx(float(p.evaluate(r.path[None])[0][0]))
-    assert r.cost < r.extras["initial_cost"]
-    # over the box: at least the climb above 300 m and back down
-    assert r.cost > 900 + 2.0 * 250 - 0.5 * 250
+    # around the side of the box (from the planar route): the exact shortest detour
+    # passes the two corners at y = 550 (or 450): 2 * sqrt(400^2 + 50^2) + 100
+    assert r.extras["start_from"] == "planar route"
+    assert r.cost == pytest.approx(2 * np.hypot(400.0, 50.0) + 100.0, rel=1e-4)
     assert r.evaluations <= 50
     assert r.extras["nlp_solves"] >= 1 and r.extras["nlp_f_evals"] >= 1
     # the trace is monotone and ends at the result
     assert np.all(np.diff(r.trace[:, 2]) <= 0)
     assert r.trace[-1, 2] == r.cost
+
+
+def test_lifted_start_goes_over_the_box():
+    p = one_box()
+    r = make("nlp").solve(p, Budget(evaluations=50), initial=lifted_line(p))
+    assert r.feasible and r.cost < r.extras["initial_cost"]
+    # over the box: at least the climb above 300 m and back down
+    assert r.cost > 900 + 2.0 * 250 - 0.5 * 250
+
+
+def test_planar_route_goes_around():
+    p = one_box()
+    route = planar_route(p)
+    assert route.shape == (p.n_waypoints + 2, 3)
+    assert p.is_feasible(route)
+    assert np.all(np.abs(route[:, 1] - 500) <= 51 + 1e-9) and np.any(np.abs(route[:, 1] - 500) > 50)
+    assert planar_route(Problem(p.world, p.start, p.goal, n_waypoints=0)) is None
 
 
 def test_empty_world_gives_the_straight_line():
@@ -139,8 +157,8 @@ def test_evaluation_budget_is_respected_and_more_is_never_worse(evals):
     more = make("nlp").solve(p, Budget(evaluations=evals + 3))
     assert r.evaluations <= evals
     assert more.cost <= r.cost
-    if evals == 1:
-        np.testing.assert_allclose(r.path, lifted_line(p))
+    if evals == 1:  # only the first default start was evaluated
+        np.testing.assert_allclose(r.path, planar_route(p))
 
 
 def test_callback_stops_and_determinism():
