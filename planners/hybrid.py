@@ -5,7 +5,11 @@ count, the incumbent and the anytime trace are shared by all phases):
 
 0. **NLP** on :func:`planners.nlp.planar_route`, the shortest way around the
    obstacles in the plane (``planar=True``): a few milliseconds to a feasible,
-   locally optimal path that is often on the best route; it seeds the PSO.
+   locally optimal path that is often on the best route; it seeds the PSO. This
+   phase runs first with a time budget; with an evaluation budget only, the planar
+   route is instead the first candidate of the first NLP phase, so that up to
+   ``pso_evaluations`` the hybrid *is* the PSO with the same seed (and is never
+   worse than it at any evaluation budget).
 1. **PSO** (:class:`planners.pso.PSOPlanner`): with an evaluation budget only, for
    ``pso_evaluations`` evaluations; with a time budget, until ``pso_fraction`` of
    the seconds left have passed. While it runs, an archive keeps the ``routes`` cheapest
@@ -80,8 +84,9 @@ class HybridConfig:
     lifted : bool
         Also refine the lifted straight line (after the first PSO phase).
     planar : bool
-        Before the first PSO phase, refine :func:`planners.nlp.planar_route` (the
-        shortest way around the obstacles in the plane) and seed the PSO with it.
+        Refine :func:`planners.nlp.planar_route` (the shortest way around the
+        obstacles in the plane): before the first PSO phase with a time budget,
+        first in the first NLP phase with an evaluation budget.
     """
 
     pso_evaluations: int = 3000
@@ -440,7 +445,7 @@ class HybridPlanner(PlannerBase):
         nlp_active = True
         timed = budget.seconds is not None
         route = planar_route(problem) if cfg.planar else None
-        if route is not None and not run.should_stop():
+        if route is not None and timed and not run.should_stop():
             # phase 0: refine the planar route around the obstacles (cheap, often the best route)
             nphase = _Phase(run, evaluations=10**15, until_s=run.elapsed() + cfg.nlp_fraction * run.remaining_seconds(), archive=None)
             t_phase, e_phase = run.elapsed(), run.evaluations
@@ -478,6 +483,8 @@ class HybridPlanner(PlannerBase):
             # -- NLP phase: the archived routes, best first (and the lifted line once)
             ranked = archive.best_first()
             candidates = [p for p, c in ranked if c <= (1.0 + cfg.route_slack) * ranked[0][1]]
+            if cycle == 0 and route is not None and not timed:
+                candidates.insert(0, route)
             if cycle == 0 and initial is not None:
                 candidates.append(resample_path(np.asarray(initial, dtype=float), problem.n_waypoints))
             if cycle == 0 and cfg.lifted:

@@ -30,14 +30,14 @@ def test_one_box_and_empty_world():
 
 
 def test_never_worse_than_its_pso_phase_and_refinement_helps():
-    """Without the planar start the first phase is exactly make("pso", seed).solve with
+    """With evaluation budgets the first phase is exactly make("pso", seed).solve with
     pso_evaluations, so the hybrid can only be better; on these paper problems the
     NLP makes it better."""
     better = 0
     for uav in (0, 2, 4):
         p = paper(1).problem(uav)
         pso = make("pso", seed=3).solve(p, Budget(evaluations=2000))
-        hyb = make("pso+nlp", seed=3, pso_evaluations=2000, planar=False).solve(p, Budget(evaluations=2600))
+        hyb = make("pso+nlp", seed=3, pso_evaluations=2000).solve(p, Budget(evaluations=2600))
         assert hyb.feasible and p.is_feasible(hyb.path)
         assert hyb.cost <= pso.cost
         better += hyb.cost < pso.cost - 1e-6
@@ -53,7 +53,10 @@ def test_planar_start_finds_the_better_route():
     hyb = make("pso+nlp", seed=0).solve(p, Budget(evaluations=20000))
     assert hyb.feasible and p.is_feasible(hyb.path)
     assert hyb.cost < 0.97 * pso.cost
-    assert hyb.extras["phases"].startswith("NP")
+    assert hyb.extras["phases"].startswith("PN")
+    # with a time budget the planar route is refined first
+    timed = make("pso+nlp", seed=0).solve(p, Budget(seconds=0.3))
+    assert timed.extras["phases"].startswith("NP") and timed.cost < 0.97 * pso.cost
 
 
 def test_more_evaluations_never_worse_and_replays_the_prefix():
