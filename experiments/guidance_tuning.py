@@ -33,7 +33,17 @@ from guidance.laws import PursuitLOSBatch
 
 from .io import ensure_out_dir, save_figure, write_csv, write_json, write_text
 
-__all__ = ["run_fig3", "run_sweep", "run_compare", "markdown_table", "main", "SWEEP_GRID", "QUICK_GRID"]
+__all__ = [
+    "run_fig3",
+    "run_sweep",
+    "run_compare",
+    "linearization_table",
+    "linearization_grid",
+    "markdown_table",
+    "main",
+    "SWEEP_GRID",
+    "QUICK_GRID",
+]
 
 #: Full sweep grid: K1 values, K2 values, R values (R1 = R2 = R).
 SWEEP_GRID = ((2.5, 5.0, 10.0, 20.0, 40.0), (2.5, 5.0, 10.0, 20.0, 40.0), (0.1, 0.25, 0.5, 1.0))
@@ -125,6 +135,59 @@ def linearization_table(analyses: Sequence[tuple[str, dict[str, Any]]]) -> pd.Da
                     "Ts nonlinear (s)": r.get("settling_time_nonlinear", math.nan),
                     "difference": f"{100 * r.get('relative_difference', math.nan):.1f} %",
                     "overshoot lin/nonlin (%)": f"{r['overshoot_linear']:.1f} / {r.get('overshoot_nonlinear', math.nan):.1f}",
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def linearization_grid(
+    params: UAVParams = UAVParams(),
+    K_values: Sequence[float] = (2.5, 5.0, 10.0, 20.0, 40.0),
+    R_values: Sequence[float] = (0.1, 0.25, 0.5, 1.0),
+    *,
+    dt: float = 0.02,
+    distance: float = 2000.0,
+) -> pd.DataFrame:
+    """Linear against nonlinear settling time over a grid of gains (level segment, K1 = K2, R1 = R2).
+
+    Each row also names the likely cause when the two differ by more than 3 %: a
+    lightly damped loop (``zeta < 0.3``: the 2 % band is left on a response peak, so the
+    settling time moves in steps of half a damped period) or a slow one (the pursued waypoint comes ``V Ts`` metres closer
+    while it settles, so the pursuit stiffness ``K / D`` grows).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``K, R, zeta, wn, ts_linear, ts_nonlinear, difference, cause`` (horizontal channel;
+        in level flight with equal gains the vertical channel is the same system).
+    """
+    rows = []
+    for k in K_values:
+        for r in R_values:
+            a = analyze(Gains(K1=float(k), K2=float(k), R1=float(r), R2=float(r)), params, dt=dt, distance=distance, t_end=240.0)
+            h = a["horizontal"]
+            diff = h["relative_difference"]
+            cause = ""
+            if diff > 0.03:
+                travelled = params.V * h["settling_time_linear"]
+                z, wn = h["damping_ratio"], h["natural_frequency"]
+                if z < 0.3:
+                    half = math.pi / (wn * math.sqrt(1.0 - z * z))
+                    cause = f"lightly damped (zeta {z:.2f}): the band is left on a peak, settling moves in steps of {half:.1f} s"
+                elif travelled > 0.2 * distance:
+                    cause = f"slow: D shrinks by {travelled:.0f} of {distance:.0f} m while settling, K/D grows"
+                else:
+                    cause = "discretization and band edge"
+            rows.append(
+                {
+                    "K": float(k),
+                    "R": float(r),
+                    "zeta": h["damping_ratio"],
+                    "wn": h["natural_frequency"],
+                    "ts_linear": h["settling_time_linear"],
+                    "ts_nonlinear": h["settling_time_nonlinear"],
+                    "difference": diff,
+                    "cause": cause,
                 }
             )
     return pd.DataFrame(rows)

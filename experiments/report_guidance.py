@@ -21,7 +21,7 @@ from guidance import Gains, UAVParams
 from guidance.follow import follow, path_deviation
 from guidance.law import segment_errors
 
-from .guidance_tuning import linearization_table, markdown_table, run_compare, run_fig3, run_sweep
+from .guidance_tuning import linearization_grid, linearization_table, markdown_table, run_compare, run_fig3, run_sweep
 from .io import ensure_out_dir, write_csv
 
 __all__ = ["write_guidance_section", "margin_check", "wall_check"]
@@ -152,6 +152,10 @@ def write_guidance_section(out_dir: Path, *, quick: bool = False) -> str:
     wc_m, wc_0 = wc[wc["clearance"] > 0], wc[wc["clearance"] == 0]
     lin_tab = linearization_table([("Fig. 3 direction (35.3 deg climb)", f3["linearization"]), ("level", f3["level"])])
     write_csv(g / "linearization_table.csv", lin_tab)
+    grid = linearization_grid(params, (5.0, 10.0) if quick else (2.5, 5.0, 10.0, 20.0, 40.0), (0.25, 1.0) if quick else (0.1, 0.25, 0.5, 1.0), dt=0.02)
+    write_csv(g / "linearization_grid.csv", grid)
+    grid_show = grid.assign(difference=[f"{100 * v:.1f} %" for v in grid["difference"]])
+    worst_row = grid.sort_values("difference", ascending=False).iloc[0]
     m = f3["metrics"]
     worst = float(max(f3["linearization"][c]["relative_difference"] for c in ("horizontal", "vertical")))
     worst = max(worst, float(max(f3["level"][c]["relative_difference"] for c in ("horizontal", "vertical"))))
@@ -224,6 +228,15 @@ def write_guidance_section(out_dir: Path, *, quick: bool = False) -> str:
         "outside the band moves the settling time by up to half a period.",
         "",
         f"![step responses]({rel('fig3/step_responses.png')})",
+        "",
+        f"The same comparison over a grid of gains (level segment, K1 = K2 = K, R1 = R2 = R, nonlinear step "
+        "0.02 s; horizontal channel, the vertical one is the same system here):",
+        "",
+        markdown_table(grid_show),
+        f"Largest difference {100 * worst_row['difference']:.1f} % at K = {worst_row['K']:g}, R = {worst_row['R']:g}"
+        + (f" ({worst_row['cause']})." if worst_row["cause"] else ".")
+        + (" Every gain set agrees within 15 %." if (grid["difference"] < 0.15).all() else
+           f" {int((grid['difference'] >= 0.15).sum())} gain sets differ by 15 % or more."),
         "",
         "#### Gain tuning on the standard corner set",
         "",
