@@ -32,7 +32,11 @@ check beyond it and terminates the planner. Seconds are kept by OMPL's C++ timed
 termination condition (no Python call per planner iteration). Planning gets
 ``1 - simplify_share`` of the budget; OMPL's path simplifier
 (``PathSimplifier.simplify``, shortcutting, vertex reduction and smoothing) then
-works on the best path within the rest, so simplification is *inside* the budget.
+works on the best path within the rest, so simplification is *inside* the budget
+(with ``simplify_each``, as registered for BIT*, every intermediate solution is
+also simplified briefly inside the planning budget). Under an evaluation budget the
+simplifier is stopped by segment checks only, never by the clock, so the run stays
+reproducible.
 
 The planner runs in slices (repeated ``solve`` calls continue the same tree or
 roadmap): a slice ends every ``slice_checks`` segment checks, and for BIT* at every
@@ -126,6 +130,19 @@ class OMPLConfig:
         Segment checks per slice (one slice = one iteration: trace point, callback).
     range_m : float or None
         Maximum edge length for RRT-type planners (metres); OMPL's default when None.
+    simplify_each : bool
+        Also simplify every new intermediate solution (for at most ``simplify_each_s``
+        seconds and ``simplify_each_checks`` checks, inside the planning budget), so the
+        trace shows what a simplified path costs at each moment, not only at the end.
+        Measured on the 20 paper problems (median Eq. 1 cost, time budgets, shared
+        machine): BIT* 1058.4 -> 1037.0 at 0.1 s and 1052.5 -> 1036.1 at 0.5 s; RRT*
+        1066.2 -> 1070.4 and 1039.7 -> 1040.3 (no gain); PRM* 1069.8 -> 1097.9 at
+        0.1 s. So it is on only in the registered ``ompl:BITstar`` (whose few, long
+        slices gain most from it).
+    simplify_each_s : float
+        Seconds allowed for each intermediate simplification under a time budget (> 0).
+    simplify_each_checks : int
+        Segment checks allowed for each intermediate simplification (>= 1).
     """
 
     algorithm: str = "RRTstar"
@@ -133,6 +150,9 @@ class OMPLConfig:
     simplify_share: float = 0.1
     slice_checks: int = 600
     range_m: float | None = None
+    simplify_each: bool = False
+    simplify_each_s: float = 0.01
+    simplify_each_checks: int = 300
 
     def __post_init__(self) -> None:
         if self.algorithm not in ALGORITHMS:
@@ -145,6 +165,14 @@ class OMPLConfig:
         c = self.slice_checks
         if isinstance(c, bool) or not isinstance(c, (int, np.integer)) or c < 1:
             raise ValueError(f"OMPLConfig.slice_checks: must be an integer >= 1, got {c!r}")
+        if not isinstance(self.simplify_each, bool):
+            raise ValueError(f"OMPLConfig.simplify_each: expected a bool, got {self.simplify_each!r}")
+        q = self.simplify_each_s
+        if isinstance(q, bool) or not isinstance(q, (int, float)) or not math.isfinite(q) or q <= 0:
+            raise ValueError(f"OMPLConfig.simplify_each_s: must be a number > 0, got {q!r}")
+        c = self.simplify_each_checks
+        if isinstance(c, bool) or not isinstance(c, (int, np.integer)) or c < 1:
+            raise ValueError(f"OMPLConfig.simplify_each_checks: must be an integer >= 1, got {c!r}")
         r = self.range_m
         if r is not None and (isinstance(r, bool) or not isinstance(r, (int, float)) or not math.isfinite(r) or r <= 0):
             raise ValueError(f"OMPLConfig.range_m: must be a number > 0 or None, got {r!r}")
@@ -277,6 +305,31 @@ class OMPLPlanner(PlannerBase):
         run.offer(pts, float(costs[0]), float(viol[0]), float(raw[0]))
         return float(costs[0])
 
+    def _simplify(
+        self, ob, og, keep: dict, checks: _Checks, pts: np.ndarray, seconds: float, max_checks: float
+    ) -> np.ndarray:
+        """OMPL's ``PathSimplifier.simplify`` on a copy of ``pts`` for at most ``seconds``,
+        ``max_checks`` segment checks and the checks left; returns the simplified polyline."""
+        si = keep["si"]
+        states = []
+        for p in pts:
+            s = si.allocState()
+            for a in range(3):
+                s[a] = float(p[a])
+            states.append(s)
+        keep.setdefault("path_states", []).append(states)  # alive as long as OMPL may read them
+        path = og.PathGeometric(si, states)
+        ptc = ob.timedPlannerTerminationCondition(min(seconds, 1e6))
+        end = checks.slice_end
+        checks.slice_end = checks.count + max_checks
+        checks.ptc = ptc
+        try:
+            og.PathSimplifier(si, keep["pdef"].getGoal(), keep["objective"]).simplify(path, ptc)
+        finally:
+            checks.ptc = None
+            checks.slice_end = end
+        return self._points(path)
+
     # -- solve -----------------------------------------------------------------------------
     def solve(
         self,
@@ -316,6 +369,7 @@ class OMPLPlanner(PlannerBase):
             plan_seconds = math.inf if budget.seconds is None else budget.seconds * (1.0 - share)
             status_text = ""
             slices = 0
+            last_pts = np.empty((0, 3))
             solved = False
             while True:
                 remaining = plan_seconds - run.elapsed()
@@ -331,7 +385,18 @@ class OMPLPlanner(PlannerBase):
                 sync()
                 if pdef.hasExactSolution():
                     solved = True
-                    self._offer(run, problem, self._points(pdef.getSolutionPath()))
+                    pts = self._points(pdef.getSolutionPath())
+                    self._offer(run, problem, pts)
+                    if cfg.simplify and cfg.simplify_each and not np.array_equal(pts, last_pts):
+                        # a quick simplification of each new solution, inside the planning budget
+                        # (capped in segment checks, and in seconds only under a time budget,
+                        # so evaluation-budget runs stay reproducible)
+                        last_pts = pts
+                        quick = 1e6 if budget.seconds is None else min(cfg.simplify_each_s, plan_seconds - run.elapsed())
+                        if quick > 0 and checks.count < checks.limit:
+                            simple = self._simplify(ob, og, keep, checks, pts, quick, cfg.simplify_each_checks)
+                            self._offer(run, problem, simple)
+                            sync()
                 elif status_text in ("Invalid start", "Invalid goal", "Unrecognized goal type", "Crash"):
                     run.extras.update({"algorithm": cfg.algorithm, "ompl_status": status_text})
                     return run.result(PlanStatus.SOLVER_FAILED, f"OMPL: {status_text}")
@@ -344,21 +409,8 @@ class OMPLPlanner(PlannerBase):
                 checks.slice_end = math.inf
                 left = math.inf if budget.seconds is None else budget.seconds - run.elapsed()
                 if left > 0 and checks.count < checks.limit:
-                    states = []
-                    for p in run.best_path:
-                        s = si.allocState()
-                        for a in range(3):
-                            s[a] = float(p[a])
-                        states.append(s)
-                    keep["path_states"] = states  # alive as long as OMPL may read them
-                    path = og.PathGeometric(si, states)
-                    ptc = ob.timedPlannerTerminationCondition(min(left, 1e6))
-                    checks.ptc = ptc
-                    simplifier = og.PathSimplifier(si, pdef.getGoal(), keep["objective"])
-                    simplifier.simplify(path, ptc)
-                    checks.ptc = None
+                    self._offer(run, problem, self._simplify(ob, og, keep, checks, run.best_path, left, math.inf))
                     sync()
-                    self._offer(run, problem, self._points(path))
                     simplified = True
             sync()
         finally:

@@ -39,7 +39,10 @@ BUILTIN: Mapping[str, tuple[str, Mapping[str, Any]]] = MappingProxyType(
         # OMPL adapters, listed only where the optional extra is installed (uavplan[ompl])
         **(
             {
-                f"ompl:{algorithm}": ("planners.ompl_adapter:OMPLPlanner", {"algorithm": algorithm})
+                f"ompl:{algorithm}": (
+                    "planners.ompl_adapter:OMPLPlanner",
+                    {"algorithm": algorithm, **({"simplify_each": True} if algorithm == "BITstar" else {})},
+                )
                 for algorithm in ("RRTstar", "InformedRRTstar", "BITstar", "PRMstar")
             }
             if importlib.util.find_spec("ompl") is not None
