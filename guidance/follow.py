@@ -63,6 +63,7 @@ class Law(Protocol):
     name: str
 
     def accelerations(self, state: np.ndarray, a: np.ndarray, b: np.ndarray, params: UAVParams) -> tuple[np.ndarray, np.ndarray]:
+        """Horizontal and vertical accelerations (m/s^2), arrays of shape (N,)."""
         ...
 
 
