@@ -424,7 +424,7 @@ def _segments_clear_2d(a: np.ndarray, b: np.ndarray, rects: np.ndarray) -> np.nd
     return ~hit.any(axis=1)
 
 
-def planar_route(problem: Problem, clearance: float = 1.0) -> np.ndarray | None:
+def planar_route(problem: Problem, clearance: float = 1.0, max_boxes: int = 40) -> np.ndarray | None:
     """A second default start: the shortest way *around* the obstacles in the plane.
 
     The (inflated) boxes reaching above the lower of the start and goal altitudes
@@ -433,7 +433,9 @@ def planar_route(problem: Problem, clearance: float = 1.0) -> np.ndarray | None:
     an altitude going linearly from start to goal along it and turned into
     ``n_waypoints`` free waypoints (its corners, the longest legs split when there
     are fewer corners than waypoints, or an arc-length resampling when there are
-    more, which may cut a corner: the NLP then repairs it).
+    more, which may cut a corner: the NLP then repairs it). With more than
+    ``max_boxes`` such boxes only the ``max_boxes`` nearest the start-goal line are
+    used (the graph grows with the square of the corners).
 
     Returns
     -------
@@ -448,6 +450,14 @@ def planar_route(problem: Problem, clearance: float = 1.0) -> np.ndarray | None:
     low = min(s[2], g[2])
     rects = boxes[boxes[:, 5] >= low][:, [0, 1, 3, 4]].astype(float)
     rects = rects + np.array([-clearance, -clearance, clearance, clearance])
+    if rects.shape[0] > max_boxes:
+        # large worlds: only the boxes nearest the start-goal ground line (the graph is
+        # quadratic in the corners); the NLP repairs what the others cut
+        centre = 0.5 * (rects[:, :2] + rects[:, 2:])
+        d = g[:2] - s[:2]
+        t = np.clip(((centre - s[:2]) @ d) / max(float(d @ d), 1e-12), 0.0, 1.0)
+        gap = np.linalg.norm(centre - (s[:2] + t[:, None] * d), axis=1)
+        rects = rects[np.argsort(gap, kind="stable")[:max_boxes]]
     lo_w, hi_w = problem.world.lower[:2], problem.world.upper[:2]
     corners = np.concatenate(
         [rects[:, [0, 1]], rects[:, [2, 1]], rects[:, [2, 3]], rects[:, [0, 3]]], axis=0
