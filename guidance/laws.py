@@ -23,8 +23,11 @@ waypoint switching), so only the law differs. Gains may be arrays of shape (N,).
   ``eta`` the angle between the velocity and the line of sight to the reference
   point, the acceleration ``4 damping^2 V^2 / L1 * sin(eta)`` acts perpendicular to
   the velocity, toward the reference point, in the plane they span; its horizontal
-  and vertical components are ``a_h`` and ``a_v``. ``period`` is the natural period of
-  the linearized loop (ArduPlane's defaults are a 17 s period and 0.75 damping).
+  and vertical components are ``a_h`` and ``a_v``; with the reference point behind
+  (``eta`` beyond 90 degrees) the full ``4 damping^2 V^2 / L1`` is used, as ArduPilot
+  limits ``eta`` to 90 degrees. ``period`` is the natural period of the linearized
+  loop (ArduPlane's current defaults are a 17 s period and 0.75 damping; older
+  releases used 20 or 25 s).
 """
 
 from __future__ import annotations
@@ -193,7 +196,13 @@ class NLGL:
         ln = np.linalg.norm(los, axis=-1, keepdims=True)
         los = los / np.where(ln > 0, ln, 1.0)
         v, h, u = _frame(s)
-        perp = los - np.einsum("...i,...i->...", los, v)[..., None] * v  # |perp| = sin(eta)
+        along_v = np.einsum("...i,...i->...", los, v)
+        perp = los - along_v[..., None] * v  # |perp| = sin(eta)
+        # reference point behind (eta beyond 90 deg): full acceleration, as ArduPilot's
+        # constraint of eta to +-90 deg; straight behind, turn left
+        pn = np.linalg.norm(perp, axis=-1, keepdims=True)
+        unit = np.where(pn > 1e-12, perp / np.where(pn > 1e-12, pn, 1.0), h)
+        perp = np.where((along_v < 0)[..., None], unit, perp)
         k = 4.0 * np.asarray(self.damping) ** 2 * params.V**2 / L1
         acc = np.asarray(k)[..., None] * perp
         return np.einsum("...i,...i->...", acc, h), np.einsum("...i,...i->...", acc, u)
