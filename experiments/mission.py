@@ -99,6 +99,7 @@ import numpy as np
 import pandas as pd
 
 from planners import Box, Budget, MovingBox, Problem, World, make
+from planners.collision import segments_hit_boxes
 from planners.timed import (
     TimedBox,
     first_contact_time,
@@ -640,29 +641,105 @@ class MissionSim:
             labels.append(f"moving {k}")
         return items, labels
 
+    def _flight_check(self, u: _UAV, follower_for: Any, path: np.ndarray) -> float:
+        """Fly ``follower_for(path)`` (a fresh follower set up as it will really fly
+        ``path``) to the end of ``path`` and return the smallest
+        distance (m) of the flown trajectory to the obstacles ``u`` knows (static and
+        sensed pop-ups, not inflated); 0 when it would touch one.
+
+        A planned path is feasible with the clearance, but the guidance law flies a
+        sharp corner (or the turn from the current heading into a new path) wider than
+        the clearance; this check catches it before the path is used."""
+        f = follower_for(path)
+        boxes = self._known_world(u).box_array
+        if boxes.shape[0] == 0:
+            return math.inf
+        length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+        n_max = int(1.5 * length / (self.scenario.speed * self.dt)) + 200
+        pts = [np.asarray(f.state, dtype=float)[:3].copy()]
+        for _ in range(n_max):
+            if f.done:
+                break
+            f.step(self.dt)
+            pts.append(np.asarray(f.state, dtype=float)[:3].copy())
+        p = np.array(pts)
+        if len(p) >= 2 and segments_hit_boxes(p[:-1], p[1:], boxes).any():
+            return 0.0
+        d = np.maximum(0.0, np.maximum(boxes[None, :, :3] - p[:, None, :], p[:, None, :] - boxes[None, :, 3:]))
+        return float(np.sqrt((d * d).sum(axis=2)).min())
+
+    def _solve_checked(
+        self, u: _UAV, follower_for: Any, make_problem: Any, budget_s: float, *, initial: np.ndarray | None,
+        retry: bool | str,
+    ) -> tuple[Any, Any, float, str]:
+        """Plan, then check the path by flying it with the guidance (:meth:`_flight_check`);
+        if the flown path would come closer than half the clearance to an obstacle,
+        plan once more with 1.5 x the clearance (``retry=True``; ``retry="initial"``: up
+        to three more times, 1.5x, 2x, 2x with new seeds) and keep the best flight.
+        The extra planning is counted in the planner time of the event.
+
+        Returns (result, problem, planner wall seconds, detail text)."""
+        note = ""
+        problem = make_problem(self.clearance)
+        planner = make(self.planner_name, seed=self._rng_seed(u))
+        w0 = time.perf_counter()
+        res = planner.solve(problem, self._budget(budget_s), initial=initial)
+        wall = time.perf_counter() - w0
+        if problem is None or not res.feasible:
+            return res, problem, wall, note
+        margin = self._flight_check(u, follower_for, np.array(res.path, dtype=float))
+        if margin >= 0.5 * self.clearance or not retry:
+            if margin < 0.5 * self.clearance:
+                note = f"; flight check: the guidance would pass {margin:.1f} m from an obstacle"
+            return res, problem, wall, note
+        best = (margin, res, problem)
+        wider = (1.5, 2.0, 2.0) if retry == "initial" else (1.5,)
+        for factor in wider:
+            try:
+                problem2 = make_problem(factor * self.clearance)
+            except ValueError:
+                continue
+            w0 = time.perf_counter()
+            res2 = make(self.planner_name, seed=self._rng_seed(u)).solve(problem2, self._budget(budget_s), initial=initial)
+            wall += time.perf_counter() - w0
+            margin2 = self._flight_check(u, follower_for, np.array(res2.path, dtype=float)) if res2.feasible else -1.0
+            if margin2 > best[0]:
+                best = (margin2, res2, problem2)
+            if best[0] >= 0.5 * self.clearance:
+                break
+        if best[1] is res:
+            return res, problem, wall, f"; flight check: the guidance would pass {margin:.1f} m from an obstacle (a wider clearance did not help)"
+        return best[1], best[2], wall, (f"; flight check: {margin:.1f} m from an obstacle with the first path, "
+                                        f"replanned with clearance {best[2].clearance:.1f} m ({best[0]:.1f} m)")
+
     def _initial_plan(self, u: _UAV) -> list[Event]:
         sc = self.scenario
         others, _ = self._others_moving(u, 0.0, initial=True)
-        problem = Problem(
-            self._known_world(u), u.start, u.goal, n_waypoints=sc.n_waypoints, cost=sc.cost, clearance=self.clearance,
-            moving=tuple(others), t_start=0.0, speed=sc.speed,
-        )
-        planner = make(self.planner_name, seed=self._rng_seed(u))
-        w0 = time.perf_counter()
-        res = planner.solve(problem, self._budget(self.initial_budget_s))
-        self._planner_wall += time.perf_counter() - w0
         guidance = _guidance()
 
+        def make_problem(clr: float) -> Problem:
+            return Problem(
+                self._known_world(u), u.start, u.goal, n_waypoints=sc.n_waypoints, cost=sc.cost, clearance=clr,
+                moving=tuple(others), t_start=0.0, speed=sc.speed,
+            )
+
+        def follower_for(path: np.ndarray) -> Any:
+            # at the base the UAV is lined up with the first segment of its path
+            d = path[1] - path[0]
+            theta = math.atan2(d[2], math.hypot(d[0], d[1]))
+            theta = min(max(theta, -self.params.max_descent), self.params.max_climb)
+            state = np.array([*path[0], math.atan2(d[1], d[0]), theta])
+            return guidance.PathFollower(path, gains=self.gains, params=self.params, state=state)
+
+        res, _, wall, note = self._solve_checked(u, follower_for, make_problem, self.initial_budget_s, initial=None, retry="initial")
+        self._planner_wall += wall
         u.path = np.array(res.path, dtype=float)
-        d = u.path[1] - u.path[0]
-        psi = math.atan2(d[1], d[0])
-        theta = math.atan2(d[2], math.hypot(d[0], d[1]))
-        state = np.array([*u.start, psi, theta])
-        u.follower = guidance.PathFollower(u.path, gains=self.gains, params=self.params, state=state)
-        u.last_state = state
+        u.follower = follower_for(u.path)
+        u.last_state = np.asarray(u.follower.state, dtype=float).copy()
         self._plans.append({"uav": u.idx, "t": 0.0, "kind": "plan", "path": u.path.copy()})
-        detail = f"initial plan at the base ({res.status.value}, {res.evaluations} evaluations, {len(others)} timed boxes of other UAVs)"
-        return [Event(0.0, u.idx, "plan", detail, budget_s=self.initial_budget_s, planner_s=res.wall_s, cost=res.cost)]
+        detail = (f"initial plan at the base ({res.status.value}, {res.evaluations} evaluations, "
+                  f"{len(others)} timed boxes of other UAVs){note}")
+        return [Event(0.0, u.idx, "plan", detail, budget_s=self.initial_budget_s, planner_s=wall, cost=res.cost)]
 
     def _conflict(self, u: _UAV, t: float) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, str] | None:
         """First predicted contact of ``u``'s remaining plan: (t_contact, point, direction, box, label)."""
@@ -715,11 +792,11 @@ class MissionSim:
         boxes, _ = _boxes_at(tb_full[j : j + 1], tc)
         return tc, point, direction, boxes[0], row_label[j]
 
-    def _predict(self, u: _UAV, budget_s: float) -> tuple[float, np.ndarray, np.ndarray, np.ndarray] | None:
+    def _predict(self, u: _UAV, budget_s: float) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, Any] | None:
         """Where ``u`` will be when a planning of ``budget_s`` ends: it keeps flying its
         current path (and the pending ones as they take effect), simulated with a copy
         of its follower. Returns (time, remaining path from there, predicted times,
-        predicted positions) or None if it arrives first."""
+        predicted positions, the follower copy) or None if it arrives first."""
         import copy
 
         n_steps = max(1, int(math.ceil(budget_s / self.dt - 1e-9)))
@@ -742,7 +819,7 @@ class MissionSim:
         w = np.asarray(f.waypoints, dtype=float)
         idx = min(max(int(f.index), 1), len(w) - 1)
         pos = np.asarray(f.state, dtype=float)[:3]
-        return self.t + n_steps * self.dt, _dedupe(np.vstack([pos[None], w[idx:]])), np.array(ts), np.array(pts)
+        return self.t + n_steps * self.dt, _dedupe(np.vstack([pos[None], w[idx:]])), np.array(ts), np.array(pts), f
 
     def _replan(self, u: _UAV, t: float, t_collide: float, t_maneuver: float, cause: str) -> list[Event]:
         sc = self.scenario
@@ -760,7 +837,7 @@ class MissionSim:
             events.append(Event(t, u.idx, "replan_failed", f"{cause}: the UAV reaches its goal before a new path could be used",
                                 t_collide=t_collide, t_maneuver=t_maneuver, budget_s=budget_s))
             return events
-        t_apply, tail, pred_t, pred_p = predicted
+        t_apply, tail, pred_t, pred_p, f_pred = predicted
         start = tail[0]
         n_free = len(tail) - 2
         n = int(min(max(n_free, self.min_replan_waypoints), sc.n_waypoints))
@@ -782,22 +859,37 @@ class MissionSim:
                                 t_collide=t_collide, t_maneuver=t_maneuver, budget_s=budget_s))
             u.replans.append({"t": t, "budget_s": budget_s, "feasible": False, "cause": cause})
             return events
-        planner = make(self.planner_name, seed=self._rng_seed(u))
-        w0 = time.perf_counter()
-        res = planner.solve(problem, self._budget(budget_s), initial=tail if len(tail) >= 2 else None)
-        self._planner_wall += time.perf_counter() - w0
+        clr0 = problem.clearance
+        world_known = self._known_world(u)
+
+        def make_problem(c: float) -> Problem:
+            return Problem(world_known, start, u.goal, n_waypoints=n, cost=sc.cost, clearance=clr0 * c / self.clearance,
+                           moving=tuple(moving), t_start=t_apply, speed=sc.speed)
+
+        def follower_for(path: np.ndarray) -> Any:
+            import copy
+
+            f = copy.deepcopy(f_pred)
+            f.set_path(path)
+            return f
+
+        res, problem, wall, note = self._solve_checked(
+            u, follower_for, make_problem, budget_s, initial=tail if len(tail) >= 2 else None, retry=not unavoidable and clr0 > 0
+        )
+        self._planner_wall += wall
         new = np.array(res.path, dtype=float)
         u.replans.append({"t": t, "budget_s": budget_s, "feasible": bool(res.feasible), "cause": cause,
-                          "t_collide": t_collide, "t_maneuver": t_maneuver, "planner_s": res.wall_s, "cost": res.cost})
+                          "t_collide": t_collide, "t_maneuver": t_maneuver, "planner_s": wall, "cost": res.cost})
         kind = "replan" if res.feasible else "replan_failed"
         detail = (f"{cause}; new path from {np.round(start, 1).tolist()} with {n} free waypoints, "
                   f"{res.status.value}, {res.evaluations} evaluations")
         if dropped:
             detail += f"; {dropped} moving boxes already containing the maneuver point ignored"
-        if problem.clearance < self.clearance:
-            detail += f"; the maneuver point is within the clearance of an obstacle, planned with {problem.clearance:.1f} m"
+        if clr0 < self.clearance:
+            detail += f"; the maneuver point is within the clearance of an obstacle, planned with {clr0:.1f} m"
+        detail += note
         events.append(Event(t, u.idx, kind, detail, t_collide=t_collide, t_maneuver=t_maneuver, budget_s=budget_s,
-                            planner_s=res.wall_s, cost=res.cost))
+                            planner_s=wall, cost=res.cost))
         if res.feasible or unavoidable:
             # a later pending path was planned from a state this one changes: superseded
             u.pending = [pd_ for pd_ in u.pending if pd_[0] < t_apply - 1e-9]

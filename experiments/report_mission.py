@@ -39,8 +39,12 @@ __all__ = ["write_mission_section", "scaled_scenario", "consistency_study", "sca
 #: per simulated second is a conservative one-hundredth of the wall clock's budget.
 DEFAULT_RATE = 5000.0
 #: Initial plan budget at the base (simulated seconds; the paper gives 60 s of wall
-#: time; at DEFAULT_RATE 3 s is 15000 evaluations, where the PSO has converged on the
-#: paper's problems: its cost changes by < 1 % from 15000 to 60000 evaluations).
+#: time). At DEFAULT_RATE 3 s is 15000 evaluations. Measured on the 20 single-UAV
+#: problems of paper(0..3) with clearance 14.7 m: the median cost at 15000 evaluations
+#: is 0.3 % above the cost at 300000, but 3 of the 20 problems find a much shorter
+#: detour only later (up to 72 % worse at 15000; 60000 does not fix them either, 70 %).
+#: On the wall clock 3 s is about 1.5 million evaluations. The mission cares about
+#: feasibility and replanning, so the short default keeps the 50-seed study affordable.
 DEFAULT_INITIAL_S = 3.0
 
 
