@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 from guidance import Gains, UAVParams
-from guidance.follow import follow, path_deviation
+from guidance.following import follow, path_deviation
 from guidance.law import segment_errors
 
 from .guidance_tuning import linearization_grid, linearization_table, markdown_table, run_compare, run_fig3, run_sweep

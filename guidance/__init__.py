@@ -10,9 +10,25 @@ Public names
   clearance to give :class:`planners.Problem`), :mod:`guidance.tuning`,
 - the python-control linearization in :mod:`guidance.linearize`,
 - comparison laws in :mod:`guidance.laws`.
+
+Examples
+--------
+Fly a path in one call, or step a UAV and replan mid-flight (the mission's loop):
+
+>>> import numpy as np
+>>> from guidance import Gains, PathFollower, UAVParams, follow
+>>> traj = follow([[0, 0, 0], [200, 200, 200]], speed=12.0, gains=Gains(K1=10.0, K2=10.0))
+>>> traj.reached, round(float(traj.to_frame()["eta"].iloc[-1]), 3)
+(True, 1.0)
+>>> f = PathFollower([[0, 0, 100], [500, 0, 100]], Gains(), UAVParams())
+>>> for _ in range(100):
+...     state, u = f.step(0.05)
+>>> f.set_path([f.state[:3], f.state[:3] + [100.0, 100.0, 0.0], [600.0, 300.0, 100.0]])
+>>> f.index, f.done
+(1, False)
 """
 
-from .follow import PathFollower, Trajectory, follow, path_deviation, polyline_distance, simulate_batch
+from .following import PathFollower, Trajectory, follow, path_deviation, polyline_distance, simulate_batch
 from .law import Gains, PursuitLOS, to_controls, wrap_angle
 from .model import UAVParams, dynamics, rk4_step
 from .tuning import corner_set, deviation_margin, path_margin

@@ -331,7 +331,7 @@ class PursuitLOS:
     """The paper's combined law as a law object (see :mod:`guidance.laws` for others).
 
     A law object maps ``(state, a, b)`` (arrays over UAVs) to the accelerations
-    ``(a_h, a_v)``; :class:`guidance.follow.PathFollower` turns them into inputs with
+    ``(a_h, a_v)``; :class:`guidance.following.PathFollower` turns them into inputs with
     :func:`to_controls`.
 
     Parameters

@@ -3,7 +3,7 @@
 Every law here has the same interface as :class:`guidance.law.PursuitLOS`:
 ``accelerations(state (N, 5), a (N, 3), b (N, 3), params) -> (a_h, a_v)`` (horizontal
 positive left, vertical positive up, m/s^2), and is flown by the same
-:class:`guidance.follow.PathFollower` (same model, saturation, envelope protection,
+:class:`guidance.following.PathFollower` (same model, saturation, envelope protection,
 waypoint switching), so only the law differs. Gains may be arrays of shape (N,).
 
 * :class:`PurePursuit`: the pursuit terms of Eqs. 8-9 alone (``R1 = R2 = 0``).

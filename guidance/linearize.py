@@ -37,7 +37,7 @@ pitch rates zero); :func:`analyze` linearizes with ``control.linearize``, transf
 state to ``[along, e_h, psi, e_v, theta]`` and reads each 2x2 channel's poles,
 damping ratio and natural frequency (``control.damp``) and the settling time
 (``control.step_info``, 2 % band), and sets beside it the settling time measured on
-the nonlinear simulation (:class:`guidance.follow.PathFollower`, RK4, zero-order
+the nonlinear simulation (:class:`guidance.following.PathFollower`, RK4, zero-order
 hold) from a small offset ``e0`` of the path.
 
 Where linear and nonlinear settling times differ: the pursuit stiffness ``K / D``
@@ -55,7 +55,7 @@ from typing import Any
 import control
 import numpy as np
 
-from .follow import PathFollower
+from .following import PathFollower
 from .law import Gains, pursuit_los_accelerations, segment_errors, to_controls
 from .model import STATE_NAMES, UAVParams, dynamics
 

@@ -163,7 +163,7 @@ def corners_figure(batch: Any, cases: Sequence[Any], *, title: str = ""):
 
 def laws_figure(trajs: Sequence[Any], waypoints: np.ndarray, *, title: str = ""):
     """Top view of several laws flying the same corner, and their deviation against time."""
-    from .follow import polyline_distance
+    from .following import polyline_distance
 
     fig, axs = plt.subplots(1, 2, figsize=(11.0, 4.2))
     w = np.asarray(waypoints)

@@ -51,7 +51,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 import pandas as pd
 
-from .follow import BatchResult, as_waypoints, polyline_distance, simulate_batch
+from .following import BatchResult, as_waypoints, polyline_distance, simulate_batch
 from .law import Gains, applied_accelerations, segment_errors
 from .laws import PursuitLOSBatch
 from .model import UAVParams
@@ -435,7 +435,7 @@ def deviation_margin(
 
 def path_margin(waypoints: Any, gains: Gains = Gains(), params: UAVParams = UAVParams(), *, dt: float = 0.05, state: Any = None) -> float:
     """Worst deviation (m) when flying this very path (aligned start unless ``state``)."""
-    from .follow import follow, path_deviation
+    from .following import follow, path_deviation
 
     w = as_waypoints(waypoints)
     if state is None:
@@ -535,7 +535,7 @@ def fig3(gains: Gains = Gains(), params: UAVParams = UAVParams(), *, dt: float =
         ``segment_heading_deg``, ``segment_pitch_deg``, ``max_deviation`` (m),
         ``peak_eta``, ``peak_bank_deg``, ``flight_time`` (s).
     """
-    from .follow import follow
+    from .following import follow
 
     w = np.array(FIG3_WAYPOINTS)
     traj = follow(w, params.V, gains, dt, 0.0, 0.0, params=params)

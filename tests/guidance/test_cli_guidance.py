@@ -88,3 +88,21 @@ def test_report_section_quick(tmp_path):
     assert len(links) >= 10
     for link in links:
         assert (tmp_path / link).exists(), link
+
+
+def test_tuning_script_rejects_a_file_as_out(tmp_path, capsys):
+    from experiments.guidance_tuning import main as tuning_main
+
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert tuning_main(["--out", str(f), "--quick"]) == 2
+    assert "not a directory" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_tuning_script_runs_end_to_end(tmp_path):
+    from experiments.guidance_tuning import main as tuning_main
+
+    assert tuning_main(["--out", str(tmp_path), "--quick"]) == 0
+    for f in ("fig3/trajectory.csv", "fig3/linearization.json", "sweep/recommended.json", "laws/laws.md"):
+        assert (tmp_path / f).exists()
