@@ -443,6 +443,10 @@ class MissionSim:
         ``check_fraction * clearance`` while replans avoid them grown by the full
         clearance: this hysteresis keeps a fresh path that passes close to an
         obstacle from triggering a new conflict at the next check.
+    uav_horizon_s : float, s
+        A predicted loss of separation with another UAV further ahead than this is
+        not acted on yet (both plans will change before; it is checked again every
+        ``check_period``).
 
     Raises
     ------
@@ -471,6 +475,7 @@ class MissionSim:
         max_clearance: float = 15.0,
         max_replan_s: float | None = None,
         check_fraction: float = 0.5,
+        uav_horizon_s: float = 20.0,
     ) -> None:
         from planners import available
 
@@ -511,6 +516,7 @@ class MissionSim:
         self.clearance = float(clearance)
         V = scenario.speed
         self.check_fraction = float(check_fraction)
+        self.uav_horizon_s = float(uav_horizon_s)
         self.max_replan_s = float(max_replan_s) if max_replan_s is not None else scenario.sensor_range / V
         longest = max(float(np.linalg.norm(np.subtract(u.goal, u.start))) for u in scenario.uavs)
         self.time_limit = float(time_limit) if time_limit is not None else 3.0 * longest / V + 60.0
@@ -674,7 +680,7 @@ class MissionSim:
     ) -> tuple[Any, Any, float, str]:
         """Plan, then check the path by flying it with the guidance (:meth:`_flight_check`);
         if the flown path would come closer than half the clearance to an obstacle,
-        plan once more with 1.5 x the clearance (``retry=True``; ``retry="initial"``: up
+        plan again with 1.5x, then 2x the clearance (``retry=True``; ``retry="initial"``: up
         to three more times, 1.5x, 2x, 2x with new seeds) and keep the best flight.
         The extra planning is counted in the planner time of the event.
 
@@ -693,7 +699,7 @@ class MissionSim:
                 note = f"; flight check: the guidance would pass {margin:.1f} m from an obstacle"
             return res, problem, wall, note
         best = (margin, res, problem)
-        wider = (1.5, 2.0, 2.0) if retry == "initial" else (1.5,)
+        wider = (1.5, 2.0, 2.0) if retry == "initial" else (1.5, 2.0)
         for factor in wider:
             try:
                 problem2 = make_problem(factor * self.clearance)
@@ -862,9 +868,11 @@ class MissionSim:
         clr0 = problem.clearance
         world_known = self._known_world(u)
 
+        n_used = [n]
+
         def make_problem(c: float) -> Problem:
-            return Problem(world_known, start, u.goal, n_waypoints=n, cost=sc.cost, clearance=clr0 * c / self.clearance,
-                           moving=tuple(moving), t_start=t_apply, speed=sc.speed)
+            return Problem(world_known, start, u.goal, n_waypoints=n_used[0], cost=sc.cost,
+                           clearance=clr0 * c / self.clearance, moving=tuple(moving), t_start=t_apply, speed=sc.speed)
 
         def follower_for(path: np.ndarray) -> Any:
             import copy
@@ -876,6 +884,16 @@ class MissionSim:
         res, problem, wall, note = self._solve_checked(
             u, follower_for, make_problem, budget_s, initial=tail if len(tail) >= 2 else None, retry=not unavoidable and clr0 > 0
         )
+        if not res.feasible and n < sc.n_waypoints and not unavoidable:
+            # too few free waypoints left to get around: try once with the full number
+            n_used[0] = sc.n_waypoints
+            res2, problem2, wall2, note2 = self._solve_checked(
+                u, follower_for, make_problem, budget_s, initial=tail if len(tail) >= 2 else None, retry=clr0 > 0
+            )
+            wall += wall2
+            note += f"; no feasible path with {n} free waypoints, retried with {sc.n_waypoints}" + note2
+            if res2.feasible:
+                res, problem, n = res2, problem2, sc.n_waypoints
         self._planner_wall += wall
         new = np.array(res.path, dtype=float)
         u.replans.append({"t": t, "budget_s": budget_s, "feasible": bool(res.feasible), "cause": cause,
@@ -1005,6 +1023,8 @@ class MissionSim:
                 continue
             tc_abs, point, direction, box, label = c
             t_c = tc_abs - t1
+            if label.startswith("UAV") and t_c > self.uav_horizon_s:
+                continue  # a far predicted loss of separation: plans will change before; checked again later
             t_m, how = time_to_maneuver(
                 t_c, point, direction, box, speed=sc.speed, turn_radius=self.params.min_turn_radius,
                 max_climb=self.params.max_climb, settle_s=self.settle_s,
