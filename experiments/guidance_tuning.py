@@ -76,7 +76,9 @@ def _json_ready(a: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in a.items() if not k.startswith("_")}
 
 
-def run_fig3(out: Path, gains: Gains = Gains(), params: UAVParams = UAVParams(), *, dt: float = 0.02, lin_dt: float = 0.01) -> dict[str, Any]:
+def run_fig3(
+    out: Path, gains: Gains = Gains(), params: UAVParams = UAVParams(), *, dt: float = 0.02, lin_dt: float = 0.01, dpi: int = 120
+) -> dict[str, Any]:
     """Reproduce Fig. 3 and linearize along its segment; write the contract files.
 
     Writes ``trajectory.csv`` (``t, x, y, z, psi, theta, phi, eta``), ``linearization.json``
@@ -110,9 +112,9 @@ def run_fig3(out: Path, gains: Gains = Gains(), params: UAVParams = UAVParams(),
     write_json(out / "linearization.json", doc)
     write_json(out / "fig3.json", {"gains": gains.as_dict(), "speed": params.V, "dt": dt, **m})
     seg = (math.radians(m["segment_heading_deg"]), math.radians(m["segment_pitch_deg"]))
-    save_figure(out / "fig3_trajectory.png", trajectory_3d_figure(traj, title=f"Fig. 3: K1 = {gains.K1:g}, K2 = {gains.K2:g}, V = {params.V:g} m/s"))
-    save_figure(out / "fig3_states.png", states_figure(traj, reference=seg, title=f"Fig. 3: on the path (< 1 m) after {m['settling_time']:.2f} s"))
-    save_figure(out / "step_responses.png", step_response_figure(lin, title="Fig. 3 direction: 1 m sideways jump of the path, linear vs nonlinear"))
+    save_figure(out / "fig3_trajectory.png", trajectory_3d_figure(traj, title=f"Fig. 3: K1 = {gains.K1:g}, K2 = {gains.K2:g}, V = {params.V:g} m/s"), dpi=dpi)
+    save_figure(out / "fig3_states.png", states_figure(traj, reference=seg, title=f"Fig. 3: on the path (< 1 m) after {m['settling_time']:.2f} s"), dpi=dpi)
+    save_figure(out / "step_responses.png", step_response_figure(lin, title="Fig. 3 direction: 1 m sideways jump of the path, linear vs nonlinear"), dpi=dpi)
     files = ["trajectory.csv", "linearization.json", "fig3.json", "fig3_trajectory.png", "fig3_states.png", "step_responses.png"]
     return {"metrics": m, "linearization": lin, "level": lev, "trajectory": traj, "files": files}
 
@@ -203,7 +205,7 @@ def _pole_rows(params: UAVParams, K_values: Sequence[float], R_values: Sequence[
     return pd.DataFrame(rows)
 
 
-def run_sweep(out: Path, params: UAVParams = UAVParams(), *, quick: bool = False, dt: float = 0.05) -> dict[str, Any]:
+def run_sweep(out: Path, params: UAVParams = UAVParams(), *, quick: bool = False, dt: float = 0.05, dpi: int = 120) -> dict[str, Any]:
     """The gain sweep over the corner set; write tables and figures.
 
     Writes ``sweep.csv`` (one row per gain set), ``sweep_cases.csv`` (per case),
@@ -248,9 +250,9 @@ def run_sweep(out: Path, params: UAVParams = UAVParams(), *, quick: bool = False
         },
     )
     r_mid = float(rec["R1"])
-    save_figure(out / "heatmap.png", heatmap_figure(summary, r_mid, title=f"corner set at R1 = R2 = {r_mid:g} 1/s^2 (n/s: a corner never settles)"))
+    save_figure(out / "heatmap.png", heatmap_figure(summary, r_mid, title=f"corner set at R1 = R2 = {r_mid:g} 1/s^2 (n/s: a corner never settles)"), dpi=dpi)
     kk = np.array([2.0, 5.0, 10.0, 20.0, 40.0]) if quick else np.geomspace(1.0, 60.0, 14)
-    save_figure(out / "pole_map.png", pole_map_figure(_pole_rows(params, kk, rs)))
+    save_figure(out / "pole_map.png", pole_map_figure(_pole_rows(params, kk, rs)), dpi=dpi)
     curves = []
     T = np.linspace(0.0, 40.0, 801)
     for label, gs in [
@@ -258,15 +260,15 @@ def run_sweep(out: Path, params: UAVParams = UAVParams(), *, quick: bool = False
     ] + [(f"K1 = {g.K1:g}, R1 = {r:g}", Gains(K1=g.K1, K2=g.K2, R1=r, R2=g.R2)) for r in (g.R1 / 2, 2 * g.R1)]:
         resp = control.step_response(linear_channels(gs, params)["horizontal"], T=T)
         curves.append((label, np.asarray(resp.time), np.asarray(resp.outputs).reshape(-1)))
-    save_figure(out / "step_responses.png", gain_step_figure(curves, title="linearized horizontal channel, level flight: K sets the decay, R the damping"))
+    save_figure(out / "step_responses.png", gain_step_figure(curves, title="linearized horizontal channel, level flight: K sets the decay, R the damping"), dpi=dpi)
     law = PursuitLOSBatch(g.K1, g.K2, g.R1, g.R2, g.los_limit)
     batch = fly_corners(law, params, cases, 1, dt=dt, switch_radius=g.acceptance(params))
-    save_figure(out / "corners.png", corners_figure(batch, cases, title=f"recommended gains K1 = {g.K1:g}, K2 = {g.K2:g}, R = {g.R1:g}: margin {margin:.1f} m"))
+    save_figure(out / "corners.png", corners_figure(batch, cases, title=f"recommended gains K1 = {g.K1:g}, K2 = {g.K2:g}, R = {g.R1:g}: margin {margin:.1f} m"), dpi=dpi)
     files = ["sweep.csv", "sweep_cases.csv", "limits.csv", "limits.md", "recommended.json", "heatmap.png", "pole_map.png", "step_responses.png", "corners.png"]
     return {"summary": summary, "per_case": per, "limits": ok, "recommended": rec, "gains": g, "margin": margin, "files": files}
 
 
-def run_compare(out: Path, gains: Gains = Gains(), params: UAVParams = UAVParams(), *, dt: float = 0.05) -> dict[str, Any]:
+def run_compare(out: Path, gains: Gains = Gains(), params: UAVParams = UAVParams(), *, dt: float = 0.05, dpi: int = 120) -> dict[str, Any]:
     """Fly the corner set with every comparison law; write ``laws.csv``, ``laws.md``, ``laws_cases.csv``, ``laws.png``."""
     from guidance.plots import laws_figure
 
@@ -281,7 +283,7 @@ def run_compare(out: Path, gains: Gains = Gains(), params: UAVParams = UAVParams
     c90 = next(i for i, c in enumerate(cases) if c.name == "turn 90 deg")
     case = cases[c90]
     trajs = [batches[law.name].trajectory(c90, law=law.name) for law in laws]
-    save_figure(out / "laws.png", laws_figure(trajs, case.waypoints, title="the laws on the 90 degree turn"))
+    save_figure(out / "laws.png", laws_figure(trajs, case.waypoints, title="the laws on the 90 degree turn"), dpi=dpi)
     return {"table": table, "per_case": per, "files": ["laws.csv", "laws_cases.csv", "laws.md", "laws.png"]}
 
 

@@ -129,7 +129,8 @@ def write_guidance_section(out_dir: Path, *, quick: bool = False) -> str:
     out_dir : pathlib.Path
         The report directory; files go to ``out_dir/guidance/{fig3,sweep,laws}``.
     quick : bool
-        A small sweep grid and coarser steps (for tests, about 10 s).
+        A small sweep grid, coarser steps and low-resolution figures (for tests,
+        about 10 s).
 
     Returns
     -------
@@ -141,9 +142,10 @@ def write_guidance_section(out_dir: Path, *, quick: bool = False) -> str:
     g = ensure_out_dir(out_dir / "guidance")
     params = UAVParams()
     gains = Gains()
-    f3 = run_fig3(g / "fig3", gains, params, dt=0.05 if quick else 0.02, lin_dt=0.05 if quick else 0.01)
-    sw = run_sweep(g / "sweep", params, quick=quick)
-    cm = run_compare(g / "laws", gains, params)
+    dpi = 60 if quick else 120
+    f3 = run_fig3(g / "fig3", gains, params, dt=0.05 if quick else 0.02, lin_dt=0.05 if quick else 0.01, dpi=dpi)
+    sw = run_sweep(g / "sweep", params, quick=quick, dpi=dpi)
+    cm = run_compare(g / "laws", gains, params, dpi=dpi)
     rec = sw["gains"]
     mc = margin_check(sw["margin"], rec, params, uavs=1 if quick else 5, evaluations=1500 if quick else 5000)
     write_csv(g / "margin_check.csv", mc)

@@ -99,9 +99,11 @@ def _switch(p_state: np.ndarray, index: np.ndarray, done: np.ndarray, wps: np.nd
     for _ in range(k):
         a = wps[rows, index - 1]
         b = wps[rows, index]
-        err = segment_errors(p_state, a, b)
+        ab = b - a
+        length = np.sqrt(np.einsum("ij,ij->i", ab, ab))
+        along = np.einsum("ij,ij->i", p_state[:, :3] - a, ab) / np.where(length > 1e-9, length, 1.0)
         dist = np.linalg.norm(p_state[:, :3] - b, axis=1)
-        reached = ~done & ((dist <= radius) | (err.along >= err.length))
+        reached = ~done & ((dist <= radius) | (along >= length) | (length <= 1e-9))
         if not reached.any():
             return
         last = reached & (index >= k - 1)
@@ -188,9 +190,11 @@ def _switch_scalar(s, index: int, wps, radius: float) -> tuple[int, bool]:
     k = len(wps)
     for _ in range(k):
         a, b = wps[index - 1], wps[index]
-        along, length, _, _, _ = _frame_scalar(s, a, b)
+        abx, aby, abz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+        length = math.sqrt(abx * abx + aby * aby + abz * abz)
+        along = ((s[0] - a[0]) * abx + (s[1] - a[1]) * aby + (s[2] - a[2]) * abz) / (length if length > 1e-9 else 1.0)
         dist = math.sqrt((s[0] - b[0]) ** 2 + (s[1] - b[1]) ** 2 + (s[2] - b[2]) ** 2)
-        if not (dist <= radius or along >= length):
+        if not (dist <= radius or along >= length or length <= 1e-9):
             return index, False
         if index >= k - 1:
             return index, True

@@ -115,3 +115,14 @@ def test_follow_rejects_bad_input(kw, word):
     args = {"waypoints": [[0, 0, 0], [100, 0, 0]], **kw}
     with pytest.raises(ValueError, match=word):
         follow(**args)
+
+
+def test_repeated_waypoints_are_skipped():
+    w = [[0, 0, 100], [200, 0, 100], [200, 0, 100], [200, 0, 100], [400, 0, 100]]
+    tr = follow(w, dt=0.05)
+    assert tr.reached
+    assert path_deviation(w, tr) < 1e-6
+    f = PathFollower(w, state=[150, 0, 100, 0, 0])
+    for _ in range(100):
+        f.step(0.05)
+    assert f.index == 4  # jumped over both copies of waypoint 1
