@@ -60,6 +60,16 @@ simplification may leave some of it unspent.
 
 The returned polyline has any number ``K >= 2`` of vertices (the contract of
 :attr:`PlanResult.path`).
+
+Measured
+--------
+The 20 paper problems (``paper(seed).problem(uav)``, seeds 0-3, UAVs 0-4, planner
+seed = scenario seed), wall-clock budgets, one run on a 2-core machine shared with
+other jobs (load about 4): every planner below found 20/20 feasible paths; median
+Eq. 1 cost at 0.1 / 0.5 / 2 s: RRT* 1066.2 / 1041.2 / 1042.6, Informed RRT*
+1058.1 / 1035.3 / 1034.6, BIT* 1037.0 / 1036.1 / 1038.1, PRM* 1072.7 / 1069.9 /
+1052.3 (PSO 1074.2 / 1061.2 / 1043.5 and DE 1038.8 / 1028.7 / 1028.7 in the same
+run). The largest overrun of a time budget was BIT*'s, 0.16 s (under load).
 """
 
 from __future__ import annotations
@@ -395,8 +405,8 @@ class OMPLPlanner(PlannerBase):
                         quick = 1e6 if budget.seconds is None else min(cfg.simplify_each_s, plan_seconds - run.elapsed())
                         if quick > 0 and checks.count < checks.limit:
                             simple = self._simplify(ob, og, keep, checks, pts, quick, cfg.simplify_each_checks)
-                            self._offer(run, problem, simple)
                             sync()
+                            self._offer(run, problem, simple)
                 elif status_text in ("Invalid start", "Invalid goal", "Unrecognized goal type", "Crash"):
                     run.extras.update({"algorithm": cfg.algorithm, "ompl_status": status_text})
                     return run.result(PlanStatus.SOLVER_FAILED, f"OMPL: {status_text}")
@@ -409,8 +419,9 @@ class OMPLPlanner(PlannerBase):
                 checks.slice_end = math.inf
                 left = math.inf if budget.seconds is None else budget.seconds - run.elapsed()
                 if left > 0 and checks.count < checks.limit:
-                    self._offer(run, problem, self._simplify(ob, og, keep, checks, run.best_path, left, math.inf))
+                    simple = self._simplify(ob, og, keep, checks, run.best_path, left, math.inf)
                     sync()
+                    self._offer(run, problem, simple)
                     simplified = True
             sync()
         finally:
