@@ -416,9 +416,16 @@ class HybridPlanner(PlannerBase):
 
         See :meth:`planners.base.Planner.solve` for the parameters. ``initial``
         seeds the first PSO phase and is refined with the archived routes.
-        ``extras``: ``phases`` (one letter per phase, ``P`` PSO, ``N`` NLP),
+        ``extras``: ``phases`` (one letter per phase, ``P`` PSO, ``N`` one NLP
+        refinement), ``phase_log`` (evaluations and seconds of each), ``cycles``,
         ``routes_refined``, ``nlp_improved`` (refinements that lowered the best
-        cost), ``nlp_f_evals``.
+        cost), ``nlp_f_evals`` (IPOPT objective evaluations, not counted in
+        ``evaluations``) and ``setup_s`` (NLP compilation before the clock).
+
+        Raises
+        ------
+        ValueError
+            If ``initial`` is not a finite path of shape (K, 3) with K >= 2.
         """
         rng = self.make_rng(rng)
         cfg = self.config
@@ -434,7 +441,6 @@ class HybridPlanner(PlannerBase):
             run.evaluate(problem.straight_line()[None])
             run.iterations = 1
             return run.result(PlanStatus.CONVERGED, "no free waypoints: the straight line")
-        dist = float(np.linalg.norm(problem.goal - problem.start)) or 1.0
         refined: set[bytes] = set()
         phases: list[str] = []
         spent: list[str] = []

@@ -1,8 +1,11 @@
 """CasADi/IPOPT refinement of a path's waypoints with exact, linear obstacle constraints.
 
-``make("nlp")`` takes a path (``initial=``, e.g. the PSO's best; by default the
-straight line lifted over the obstacles it crosses) and moves its free waypoints to
-a local optimum of Eq. 1 while keeping every segment clear of every (inflated) box.
+``make("nlp")`` takes a path (``initial=``, e.g. the PSO's best) and moves its free
+waypoints to a local optimum of Eq. 1 while keeping every segment clear of every
+(inflated) box. Without ``initial=`` it refines two default starts and keeps the
+better: :func:`planar_route`, the shortest way around the obstacles in the plane (a
+visibility graph over the footprints' corners), and :func:`lifted_line`, the
+straight line lifted over the obstacles it crosses.
 
 Formulation
 -----------
@@ -33,9 +36,11 @@ With the planes fixed, each solve is a small convex program (convex objective,
 linear constraints) that IPOPT solves in a few iterations. The planes are re-chosen
 from the new path and the problem solved again (a sequential convex loop) until the
 exact cost stops improving: re-choosing lets a segment slide around a box edge or
-corner. Boxes are "near" a segment when they meet its bounding box grown by the
-trust radius (``trust_radius=None``: every box is constrained); waypoints move at
-most that radius per solve, so a box that was not constrained cannot be reached.
+corner. Boxes are "near" a segment when the segment meets them grown by the trust
+radius (``trust_radius=None``: every box is constrained); waypoints move at most
+that radius per coordinate per solve, so every point of the moved segment stays
+within it of the matching point of the old one, and a box that was not
+constrained cannot be reached.
 
 Exactness of the result: every solve's path is checked by the shared exact model
 (:meth:`planners.base.Run.evaluate`) and is accepted only if it is feasible and
@@ -86,6 +91,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from .base import Budget, Callback, PlannerBase, PlanResult, PlanStatus, Run
+from .collision import segments_hit_boxes
 from .cost import CostModel, path_cost_casadi
 from .problem import Problem
 
@@ -502,6 +508,15 @@ def planar_route(problem: Problem, clearance: float = 1.0, max_boxes: int = 40) 
     return np.clip(out, problem.world.lower, problem.world.upper)
 
 
+def _near_boxes(path: np.ndarray, boxes: np.ndarray, radius: float) -> np.ndarray:
+    """Which boxes each segment could reach when its end points move by at most
+    ``radius`` per coordinate: exactly those the current segment meets once the box
+    is grown by ``radius`` (every point of the moved segment is within ``radius``,
+    per coordinate, of the matching point of the current one). Shape (K - 1, M)."""
+    grown = boxes + np.array([-radius] * 3 + [radius] * 3)
+    return segments_hit_boxes(path[:-1], path[1:], grown)
+
+
 def default_starts(problem: Problem) -> list[tuple[str, np.ndarray]]:
     """The NLP's starts without ``initial=``: ``[("planar route", ...), ("lifted
     straight line", ...)]`` (the planar route only when one exists)."""
@@ -692,9 +707,7 @@ class NLPPlanner(PlannerBase):
         if boxes.shape[0]:
             normals, offsets, _ = separating_planes(cur, boxes)
             if math.isfinite(radius):
-                seg_lo = np.minimum(cur[:-1], cur[1:]) - radius
-                seg_hi = np.maximum(cur[:-1], cur[1:]) + radius
-                near = np.all((boxes[None, :, :3] <= seg_hi[:, None]) & (boxes[None, :, 3:] >= seg_lo[:, None]), axis=-1)
+                near = _near_boxes(cur, boxes, radius)
             else:
                 near = np.ones((ns, boxes.shape[0]), dtype=bool)
         else:
@@ -706,9 +719,7 @@ class NLPPlanner(PlannerBase):
             # a smaller trust region this solve rather than compiling a larger structure
             while count > self.config.min_slots and radius > 1e-3:
                 radius *= 0.5
-                seg_lo = np.minimum(cur[:-1], cur[1:]) - radius
-                seg_hi = np.maximum(cur[:-1], cur[1:]) + radius
-                near = np.all((boxes[None, :, :3] <= seg_hi[:, None]) & (boxes[None, :, 3:] >= seg_lo[:, None]), axis=-1)
+                near = _near_boxes(cur, boxes, radius)
                 count = int(near.sum(axis=1).max())
         slots = self._slots(count)
         N = np.zeros((ns, slots, 3))
