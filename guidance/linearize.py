@@ -56,7 +56,7 @@ import control
 import numpy as np
 
 from .following import PathFollower
-from .law import Gains, pursuit_los_accelerations, segment_errors, to_controls
+from .law import Gains, pursuit_los_accelerations, segment_errors, to_controls, wrap_angle
 from .model import STATE_NAMES, UAVParams, dynamics
 
 __all__ = [
@@ -150,13 +150,26 @@ def operating_point(sys: control.NonlinearIOSystem, a: Any, b: Any, distance: fl
     d, _, _, psi, th = segment_frame(a, b)
     p = b - distance * d
     k = int(np.argmax(np.abs(d)))
-    x0 = np.r_[p, psi + 0.05, th - 0.05]
-    x0[[i for i in range(3) if i != k]] += 0.5  # a poor guess on purpose: the solver places the UAV on the line
+    # The guess is off the line on purpose (the solver places the UAV on it through the
+    # outputs); heading and pitch start at the segment's angles, because with K1 = K2 = 0
+    # the rates do not depend on them and the solver could not move them.
+    x0 = np.r_[p, psi, th]
+    x0[[i for i in range(3) if i != k]] += 0.5
     op = control.find_operating_point(
         sys, x0, [0.0, 0.0], [0.0, 0.0], iu=[0, 1], iy=[0, 1], ix=[k], idx=[3, 4], return_result=True
     )
     if not op.result.success:
         raise ValueError(f"operating_point: no equilibrium found ({op.result.message})")
+    if abs(wrap_angle(op.states[3] - psi)) > 1e-6 or abs(op.states[4] - th) > 1e-6:
+        # With K1 = K2 = 0 heading and pitch do not enter the rates: the equations are
+        # singular in them and the solver may drift. Steady flight along the segment is
+        # still an equilibrium; use it if it satisfies the same equations.
+        xs = np.r_[p, psi, th]
+        rates = sys.dynamics(0.0, xs, np.zeros(2))
+        outs = sys.output(0.0, xs, np.zeros(2))
+        if max(abs(rates[3]), abs(rates[4]), *np.abs(outs)) > 1e-9:
+            raise ValueError("operating_point: the equilibrium found is not steady flight along the segment")
+        return control.OperatingPoint(xs, np.zeros(2), result=op.result)
     return op
 
 
@@ -225,7 +238,9 @@ def measured_settling(
     (``channel='horizontal'``) or below (``'vertical'``) at ``distance`` before ``b``;
     this is the nonlinear twin of a unit step of ``r_h`` (``r_v``). The settling time
     is the first time after which ``|e| <= threshold * offset`` for the rest of the run,
-    the definition ``control.step_info`` uses.
+    the definition ``control.step_info`` uses; it counts only if the band then holds for
+    at least ``max(5 s, 20 %)`` of the run (so an undamped oscillation crossing zero at
+    the end is not "settled").
 
     Returns
     -------
@@ -254,7 +269,8 @@ def measured_settling(
     t = np.arange(len(e)) * dt
     y = 1.0 + e / offset
     bad = np.nonzero(np.abs(e) > threshold * offset)[0]
-    if len(bad) and bad[-1] == len(e) - 1:
+    hold = max(5.0, 0.2 * t[-1])  # must stay in the band this long at the end of the run
+    if len(bad) and t[-1] - t[bad[-1]] < hold:
         ts = math.nan
     else:
         ts = float(t[bad[-1] + 1]) if len(bad) else 0.0
@@ -299,7 +315,8 @@ def analyze(
     -------
     dict
         ``operating_point`` (state, inputs), ``coupling``, ``zero_eigenvalue``, and for
-        ``horizontal`` and ``vertical``: ``poles`` (list of [re, im]), ``damping_ratio``,
+        ``horizontal`` and ``vertical``: ``poles`` (list of [re, im]), ``stable``
+        (``settling_time_linear`` is ``inf`` when not), ``damping_ratio``,
         ``natural_frequency`` (rad/s), ``settling_time_linear`` (s), ``overshoot_linear``
         (%), ``settling_time_nonlinear`` (s), ``overshoot_nonlinear`` (%),
         ``relative_difference`` (|nonlinear - linear| / linear), and the step responses
@@ -340,25 +357,31 @@ def analyze(
     for ch in ("horizontal", "vertical"):
         s = parts[ch]
         wn, zeta, poles = control.damp(s, doprint=False)
-        info = control.step_info(s)
+        stable = bool(np.max(np.real(np.asarray(poles))) < -1e-9)
+        if stable:
+            info = control.step_info(s)
+            ts_lin, os_lin = float(info["SettlingTime"]), float(info["Overshoot"])
+        else:  # K = 0 (no damping) or R = K = 0: the step response never settles
+            ts_lin, os_lin = math.inf, math.nan
         rec: dict[str, Any] = {
             "poles": [[float(p.real), float(p.imag)] for p in np.asarray(poles)],
+            "stable": stable,
             "damping_ratio": float(np.min(zeta)),
             "natural_frequency": float(np.sqrt(np.prod(np.abs(np.asarray(poles))))),
-            "settling_time_linear": float(info["SettlingTime"]),
-            "overshoot_linear": float(info["Overshoot"]),
-            "dc_gain": float(np.real(control.dcgain(s))),
+            "settling_time_linear": ts_lin,
+            "overshoot_linear": os_lin,
+            "dc_gain": float(np.real(control.dcgain(s))) if stable else math.nan,
         }
         curves: dict[str, np.ndarray] = {}
         if measure:
             tl = control.step_response(s, T=np.linspace(0, t_end, 1201))
             curves = {"t_lin": np.asarray(tl.time), "y_lin": np.asarray(tl.outputs).reshape(-1)}
-            horizon = min(t_end, max(20.0, 3.0 * rec["settling_time_linear"]))
+            horizon = min(t_end, max(20.0, 3.0 * rec["settling_time_linear"])) if stable else min(t_end, 60.0)
             m = measured_settling(gains, params, a, b, distance, ch, offset=offset, dt=dt, t_end=horizon)
             rec["settling_time_nonlinear"] = m["settling_time"]
             rec["overshoot_nonlinear"] = m["overshoot"]
             lin_ts = rec["settling_time_linear"]
-            rec["relative_difference"] = abs(m["settling_time"] - lin_ts) / lin_ts if lin_ts > 0 else math.nan
+            rec["relative_difference"] = abs(m["settling_time"] - lin_ts) / lin_ts if 0 < lin_ts < math.inf else math.nan
             curves["t_nl"] = m["t"]
             curves["y_nl"] = m["y"]
         out[ch] = rec

@@ -89,3 +89,13 @@ def test_analyze_rejects_unflyable_direction():
         analyze(Gains(), UAVParams(), direction=(1, 0, 5), measure=False)
     with pytest.raises(ValueError, match="direction"):
         analyze(Gains(), UAVParams(), direction=(0, 0, 0), measure=False)
+
+
+def test_los_alone_is_undamped_and_reported_as_never_settling():
+    a = analyze(Gains(K1=0.0, K2=0.0), UAVParams(), direction=(1, 1, 1), dt=0.05, t_end=30.0)
+    for ch in ("horizontal", "vertical"):
+        r = a[ch]
+        assert not r["stable"] and r["settling_time_linear"] == math.inf
+        np.testing.assert_allclose(sorted(abs(p[1]) for p in r["poles"]), [math.sqrt(0.5)] * 2, rtol=1e-6)
+        assert max(abs(p[0]) for p in r["poles"]) < 1e-6
+        assert math.isnan(r["settling_time_nonlinear"])
