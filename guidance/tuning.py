@@ -177,8 +177,11 @@ def _asked(acc: np.ndarray, theta: np.ndarray, params: UAVParams) -> tuple[np.nd
     return eta_cmd, bank_cmd
 
 
-def corner_metrics(res: BatchResult, i: int, channel: str, params: UAVParams, *, band: float = 1.0) -> dict[str, float]:
+def corner_metrics(res: BatchResult, i: int, channel: str, params: UAVParams, *, band: float = 1.0, hold: float = 3.0) -> dict[str, float]:
     """The metrics of UAV ``i`` of a batch run (module docstring).
+
+    ``settle`` counts only if the UAV then stays within ``band`` for at least ``hold``
+    seconds before the end of the run (else ``nan``).
 
     Returns
     -------
@@ -203,7 +206,7 @@ def corner_metrics(res: BatchResult, i: int, channel: str, params: UAVParams, *,
         bad = np.nonzero(dist[j0:] > band)[0]
         if len(bad) == 0:
             settle = 0.0
-        elif j0 + bad[-1] < n - 1:
+        elif res.t[n - 1] - res.t[j0 + bad[-1]] >= hold:
             settle = float(res.t[j0 + bad[-1] + 1] - res.t[j0])
         err = segment_errors(st[j0:], w[k - 1], w[k])
         e = err.e_h if channel == "horizontal" else err.e_v
