@@ -51,7 +51,16 @@ Restarts
 If scipy declares convergence (``tol``/``atol``) before the budget is spent, DE is
 restarted with a fresh population that keeps the best path found, so the planner
 stays anytime: more budget never gives a worse result for the same seed, because a
-longer run replays the shorter one and only adds generations.
+longer run replays the shorter one and only adds generations. A restart keeps the
+best member, so it intensifies rather than explores: on the 20 paper problems the
+median stays at 1028.7 from 30000 to 100000 evaluations (3 and 15 restarts); also
+restarting after 50 or 150 generations without improvement changed nothing.
+
+Throughput: scipy's per-generation Python overhead (trial acceptance is a Python
+loop over the members) limits DE to about 50000 evaluations per second here, against
+about 400000 for the PSO, which it nevertheless beats on these problems (median
+Eq. 1 cost 1038.8 vs 1074.2 at 0.1 s, 1028.7 vs 1043.5 at 2 s; see
+:mod:`planners.ompl_adapter` for the whole measured table).
 """
 
 from __future__ import annotations
