@@ -188,7 +188,9 @@ def write_guidance_section(out_dir: Path, *, quick: bool = False) -> str:
     ranked = law_tab.sort_values("rms_xtrack")
     rank_txt = ", ".join(f"{row['law']} ({row['rms_xtrack']:.2f} m)" for _, row in ranked.iterrows())
     never = [row["law"] for _, row in law_tab.iterrows() if not math.isfinite(row["settle"])]
-    better_than_paper = [row["law"] for _, row in law_tab.iterrows() if row["rms_xtrack"] < paper_row["rms_xtrack"] and row["law"] != paper_row["law"]]
+    better_than_paper = [
+        row["law"] for _, row in law_tab.iterrows() if row["rms_xtrack"] < 0.95 * paper_row["rms_xtrack"] and row["law"] != paper_row["law"]
+    ]
     lines = [
         "The guidance law is the paper's pursuit + line-of-sight law (Eqs. 5-13) on the 5-state model (Eq. 4), "
         "flown with RK4 at a fixed step. The LOS term is read as gain x deviation from the segment "
@@ -315,8 +317,8 @@ def write_guidance_section(out_dir: Path, *, quick: bool = False) -> str:
         "`e'' = -R e`); pure pursuit alone has only the weak stiffness `K/D` toward the line, which is why the "
         "paper combines them. Carrot chasing with lookahead K1/R1 has the same linearization as the paper's law, "
         "so any difference between the two rows is nonlinear (large errors, saturation, corners). "
-        + (f"Tighter than the paper's law here: {', '.join(better_than_paper)}." if better_than_paper else
-           "No other law tracks tighter than the paper's here."),
+        + (f"Tighter (RMS more than 5 % lower) than the paper's law here: {', '.join(better_than_paper)}." if better_than_paper else
+           "No other law tracks more than 5 % tighter (RMS) than the paper's here."),
         "",
         f"![laws]({rel('laws/laws.png')})",
         "",
