@@ -10,8 +10,8 @@ store) into the files of the ``uavplan compare`` contract: ``runs.csv``,
     rebuilt from the anytime traces of each planner's runs at its largest budget. At
     time t a run's value is its best cost so far over the best-known cost of its
     problem, ``inf`` before its first feasible path; where the median is ``inf`` the
-    line is not drawn, where only the upper quartile is ``inf`` the band reaches the
-    top of the axis.
+    line is not drawn, and the band is drawn where both quartiles are finite. The
+    right panel zooms on the last 15 % above the best-known cost.
 ``profiles.png``
     Dolan-Moré performance profiles, one panel per budget: the fraction of runs
     (problem x repetition) whose cost is within a factor tau of the problem's
@@ -125,7 +125,7 @@ def anytime_figure(frame: pd.DataFrame, best: pd.Series | None = None, *, by: st
     df = add_ratios(frame, best)
     df = df[df["status"] != "error"]
     col = 0 if by == "seconds" else 1
-    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.8))
     planners = list(dict.fromkeys(df["planner"]))
     colors = _planner_colors(planners)
     top = 1.1
@@ -148,22 +148,25 @@ def anytime_figure(frame: pd.DataFrame, best: pd.Series | None = None, *, by: st
             top = max(top, float(np.nanmax(med[finite])) * 1.08)
         curves.append((p, grid, q25, med, q75, _budget_label(g["budget_kind"].iloc[0], g["budget"].max()), len(g)))
     top = min(top, 4.0)
-    for p, grid, q25, med, q75, b, n in curves:
-        c = colors[p]
-        lab = f"{p} ({n} runs at {b})"
-        ok = np.isfinite(q25)
-        ax.fill_between(grid[ok], q25[ok], np.minimum(q75[ok], top), color=c, alpha=0.18, lw=0)
-        med_plot = np.where(np.isfinite(med), med, np.nan)
-        ax.plot(grid, med_plot, color=c, lw=1.9, label=lab)
-    ax.set_xscale("log")
-    ax.set_ylim(0.98, top)
-    ax.axhline(1.0, color="k", lw=0.6, ls=":")
-    ax.set_xlabel("computation time (s)" if col == 0 else "path evaluations")
-    ax.set_ylabel("best cost so far / best-known cost")
-    ax.grid(True, which="both", alpha=0.3)
+    zoom = 1.15
+    for ax, ylim in ((axes[0], (0.98, top)), (axes[1], (0.995, zoom))):
+        for p, grid, q25, med, q75, b, n in curves:
+            c = colors[p]
+            ok = np.isfinite(q25) & np.isfinite(q75)  # the band only where both quartiles exist
+            ax.fill_between(grid[ok], q25[ok], q75[ok], color=c, alpha=0.15, lw=0)
+            ax.plot(grid, np.where(np.isfinite(med), med, np.nan), color=c, lw=1.8, label=f"{p} ({n} runs at {b})")
+        ax.set_xscale("log")
+        ax.set_ylim(*ylim)
+        ax.axhline(1.0, color="k", lw=0.6, ls=":")
+        ax.set_xlabel("computation time (s)" if col == 0 else "path evaluations")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel("best cost so far / best-known cost")
+    axes[0].set_title("all")
+    axes[1].set_title(f"zoom: within {100 * (zoom - 1):.0f} % of best-known")
     if curves:
-        ax.legend(fontsize=8)
-    ax.set_title(title or "anytime quality (median, IQR band)")
+        axes[1].legend(fontsize=7, loc="upper right")
+    fig.suptitle(title or "anytime quality: median over runs, interquartile band")
+    fig.tight_layout()
     return fig
 
 

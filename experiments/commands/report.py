@@ -27,9 +27,10 @@ from .common import name_list, pos_int
 
 __all__ = ["add_parser", "run", "default_setup", "optional_section", "consistency_markdown"]
 
-#: Problem of the consistency study (paper scenario seed 0, UAV 0: its straight line
-#: crosses an obstacle, so the route is a real choice).
-CONSISTENCY_PROBLEM = "paper-s0-u0"
+#: Problem of the consistency study: paper scenario seed 2, UAV 2, whose straight line
+#: crosses 6 obstacles (the most of the 20 problems), so the route is a real choice.
+#: (The quick mode, without that problem, uses its first problem.)
+CONSISTENCY_PROBLEM = "paper-s2-u2"
 
 
 #: Sections provided by other modules: name -> (module, function).
