@@ -195,3 +195,21 @@ def test_route_signature_and_consistency():
     t = consistency_table(pd.DataFrame(rows), box).iloc[0]
     assert t["runs"] == 4 and t["modal_cost"] == 100.0
     assert t["within_rate"] == 0.75 and t["route_rate"] == 0.75 and t["same_rate"] == 0.5 and t["n_routes"] == 2
+
+
+def test_retry_errors_and_progress_bar(tmp_path, capsys):
+    cfg = ExperimentConfig(tuple(paper_problems([0])[:1]), ("pso",), (150,), "evaluations", 2, 0)
+    tasks = build_tasks(cfg)
+    with ResultsStore(tmp_path / "s.sqlite") as st:
+        failed = {**tasks[0].describe(), "status": "error", "message": "boom", "feasible": False, "cost": math.inf}
+        st.insert(failed)
+        ex = LocalExecutor(1)
+        s = run_sweep(cfg, st, ex, progress=False)
+        assert (s.n_skipped, s.n_run) == (1, 1)  # an error row counts as done...
+        assert st.frame().set_index("key").loc[tasks[0].key, "status"] == "error"
+        capsys.readouterr()
+        s = run_sweep(cfg, st, ex, progress=True, retry_errors=True, desc="sweep")  # ...unless retried
+        assert (s.n_skipped, s.n_run, s.n_failed) == (1, 1, 0)
+        assert st.frame().set_index("key").loc[tasks[0].key, "status"] != "error"
+        err = capsys.readouterr().err
+        assert "sweep" in err and "1/1" in err and "failed=0" in err
