@@ -680,8 +680,9 @@ class MissionSim:
     ) -> tuple[Any, Any, float, str]:
         """Plan, then check the path by flying it with the guidance (:meth:`_flight_check`);
         if the flown path would come closer than half the clearance to an obstacle,
-        plan again with 1.5x, then 2x the clearance (``retry=True``; ``retry="initial"``: up
-        to three more times, 1.5x, 2x, 2x with new seeds) and keep the best flight.
+        plan again with 1.5x, then 2x the clearance (``retry=True``; ``retry="initial"``:
+        also 1x and 1.5x with 4x the budget, as there is time at the base) and keep the
+        best flight.
         The extra planning is counted in the planner time of the event.
 
         Returns (result, problem, planner wall seconds, detail text)."""
@@ -699,14 +700,15 @@ class MissionSim:
                 note = f"; flight check: the guidance would pass {margin:.1f} m from an obstacle"
             return res, problem, wall, note
         best = (margin, res, problem)
-        wider = (1.5, 2.0, 2.0) if retry == "initial" else (1.5, 2.0)
-        for factor in wider:
+        # (clearance factor, budget factor); at the base there is time for longer runs
+        wider = ((1.5, 1), (2.0, 1), (1.0, 4), (1.5, 4)) if retry == "initial" else ((1.5, 1), (2.0, 1))
+        for factor, more in wider:
             try:
                 problem2 = make_problem(factor * self.clearance)
             except ValueError:
                 continue
             w0 = time.perf_counter()
-            res2 = make(self.planner_name, seed=self._rng_seed(u)).solve(problem2, self._budget(budget_s), initial=initial)
+            res2 = make(self.planner_name, seed=self._rng_seed(u)).solve(problem2, self._budget(more * budget_s), initial=initial)
             wall += time.perf_counter() - w0
             margin2 = self._flight_check(u, follower_for, np.array(res2.path, dtype=float)) if res2.feasible else -1.0
             if margin2 > best[0]:
