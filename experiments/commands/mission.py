@@ -43,6 +43,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--size", type=pos_float, default=None, help="with --scenario paper: world side in metres (default: 1000)")
     p.add_argument("--static", type=nonneg_int, default=None, help="with --scenario paper: static obstacles (default: 15)")
     p.add_argument("--popups", type=nonneg_int, default=None, help="with --scenario paper: pop-up obstacles (default: 5)")
+    p.add_argument("--scaled", type=pos_int, default=None, metavar="N",
+                   help="the paper's mission scaled to N UAVs in a larger world at the same density of UAVs and "
+                   "obstacles (experiments.report_mission.scaled_scenario; the scale study uses 10, 20, 50)")
     p.add_argument("--frames", type=nonneg_int, default=60, help="frames of mission.gif (0: no animation; default: 60)")
     p.add_argument("--out", default="out/mission", help="output directory (default: out/mission)")
     p.set_defaults(func=run)
@@ -60,7 +63,13 @@ def run(args: argparse.Namespace) -> int:
     if args.planner not in available():
         raise ValueError(f"unknown planner {args.planner!r} (available: {', '.join(available())})")
     gen = {k: getattr(args, a) for k, a in (("n_uavs", "uavs"), ("size", "size"), ("n_static", "static"), ("n_popups", "popups")) if getattr(args, a) is not None}
-    if gen:
+    if args.scaled is not None:
+        if gen or args.scenario != "paper":
+            raise ValueError("--scaled N replaces --scenario/--uavs/--size/--static/--popups: give it alone")
+        from ..report_mission import scaled_scenario
+
+        sc = scaled_scenario(args.scaled, args.seed)
+    elif gen:
         if args.scenario != "paper":
             raise ValueError("--uavs/--size/--static/--popups apply to the generated scenario only (--scenario paper)")
         if gen.get("size", 1000.0) < 200.0:

@@ -71,6 +71,17 @@ def test_mission_cli_writes_the_contract_files(tmp_path, scenario_file, capsys):
     assert "completed" in printed and "replans" in printed
 
 
+def test_mission_cli_scaled_world(tmp_path):
+    out = tmp_path / "scaled"
+    rc = main(["mission", "--scaled", "10", "--evaluation-rate", "500", "--initial-budget", "0.5", "--frames", "0",
+               "--time-limit", "5", "--out", str(out)])
+    assert rc in (0, 1)
+    s = json.loads((out / "summary.json").read_text())
+    assert s["n_uavs"] == 10 and s["status"] == "time_limit"
+    sc = load(out / "scenario.toml")
+    assert len(sc.world.obstacles) == 30 and len(sc.world.popups) == 10
+
+
 def test_mission_cli_generated_world_options(tmp_path):
     out = tmp_path / "gen"
     rc = main(["mission", "--uavs", "2", "--static", "3", "--popups", "1", "--evaluation-rate", "1000",
@@ -91,6 +102,8 @@ def test_mission_cli_generated_world_options(tmp_path):
         (["--dt", "nan"], "must be"),
         (["--seed", "-1"], "must be >= 0"),
         (["--scenario", "SCEN", "--uavs", "3"], "generated scenario only"),
+        (["--scaled", "10", "--uavs", "3"], "give it alone"),
+        (["--scaled", "0"], "must be >= 1"),
     ],
 )
 def test_mission_cli_bad_input_exits_2_with_one_line(tmp_path, scenario_file, capsys, args, message):
