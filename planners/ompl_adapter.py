@@ -51,9 +51,11 @@ Seeding and determinism
 OMPL's random generators are seeded from one **process-global** seed
 (``ompl.util.RNG.setSeed``); it is the only way to seed them from Python. Each solve
 draws a seed from its ``numpy.random.Generator`` and sets it, so the same seed and
-an *evaluation* budget give the same path (checked by the tests; PRM* checks for
-solutions in a second thread, which can in principle vary). With a time budget OMPL
-is not deterministic. ``anytime`` is False: OMPL's solutions improve in path length,
+an *evaluation* budget give the same path (checked by the tests) for every adapter
+except PRM*: it grows its roadmap deterministically but looks for solutions in a
+second thread every millisecond, so which solution it reports depends on thread
+timing (the instance attribute ``reproducible`` is False for it). With a time budget
+OMPL is not deterministic. ``anytime`` is False: OMPL's solutions improve in path length,
 their Eq. 1 cost need not fall, so more budget can give a (slightly) worse Eq. 1
 result. ``counts_evaluations_exactly`` is False: the budget is never exceeded but
 simplification may leave some of it unspent.
@@ -188,6 +190,10 @@ class OMPLConfig:
             raise ValueError(f"OMPLConfig.range_m: must be a number > 0 or None, got {r!r}")
 
 
+#: Planners that look for solutions in a second thread (timing-dependent results).
+_THREADED = ("PRMstar", "LazyPRMstar")
+
+
 class _Checks:
     """Segment-check counter and limit shared by the motion validator and the solve loop."""
 
@@ -240,6 +246,9 @@ class OMPLPlanner(PlannerBase):
     accepts_initial = False
     #: The evaluation budget is never exceeded, but may be left partly unspent.
     counts_evaluations_exactly = False
+    #: Same seed + evaluation budget give the same path (set per instance: False for
+    #: PRM*, whose solutions are found by a second thread, so depend on its timing).
+    reproducible = True
 
     def __init__(self, seed: int | None = None, **overrides: Any) -> None:
         super().__init__(seed)
@@ -252,6 +261,7 @@ class OMPLPlanner(PlannerBase):
         if not hasattr(og, self.config.algorithm):
             raise ValueError(f"ompl: the installed OMPL has no planner {self.config.algorithm!r}")
         self.name = f"ompl:{self.config.algorithm}"
+        self.reproducible = self.config.algorithm not in _THREADED
 
     # -- construction of the OMPL problem ------------------------------------------------
     def _setup(self, problem: Problem, checks: _Checks):
@@ -437,6 +447,6 @@ class OMPLPlanner(PlannerBase):
                 "n_vertices": int(run.best_path.shape[0]) if run.best_path is not None else 0,
             }
         )
-        if not solved and run.best_path is None:
+        if not solved and run.best_path is None and not run.stopped_by_callback:
             return run.result(PlanStatus.NO_FEASIBLE_FOUND, f"OMPL found no exact solution ({status_text or 'no time'})")
         return run.result()

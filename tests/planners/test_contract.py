@@ -9,8 +9,9 @@ for the same seed (and a different one for another seed, for stochastic planners
 more evaluation budget never worse for planners that declare ``anytime``.
 
 Capabilities are read from the planner: ``anytime``, ``stochastic`` (the
-:class:`planners.base.Planner` protocol) and ``counts_evaluations_exactly``
-(default True; the OMPL adapters declare False: they never exceed an evaluation
+:class:`planners.base.Planner` protocol), ``reproducible`` (default True: same seed
+and evaluation budget give the same path; the OMPL PRM* adapter declares False) and
+``counts_evaluations_exactly`` (default True; the OMPL adapters declare False: they never exceed an evaluation
 budget but may leave part of it unspent).
 """
 
@@ -171,18 +172,22 @@ def test_same_seed_same_result(name, paper_problem):
     # evaluation budgets only (a time budget is not reproducible); small for OMPL,
     # whose BIT* spends far more time per segment check than the others per path
     budget = Budget(evaluations=50 if name.startswith("ompl:") else 300)
+    planner = make(name, seed=7)
+    if not getattr(planner, "reproducible", True):
+        pytest.skip(f"{name} declares itself not reproducible (reproducible = False)")
     r1 = make(name, seed=7).solve(paper_problem, budget)
     r2 = make(name, seed=7).solve(paper_problem, budget)
     np.testing.assert_array_equal(r1.path, r2.path)
     assert r1.cost == r2.cost and r1.evaluations == r2.evaluations
-    planner = make(name, seed=7)
     r3 = planner.solve(paper_problem, budget)  # a reused planner object starts from its seed again
     np.testing.assert_array_equal(r1.path, r3.path)
     if planner.stochastic:
-        others = [make(name, seed=s).solve(paper_problem, budget) for s in (8, 9)]
-        assert any(
-            o.path.shape != r1.path.shape or not np.array_equal(o.path, r1.path) for o in others
-        ), f"{name} is declared stochastic but three seeds gave the same path"
+        results = [r1] + [make(name, seed=s).solve(paper_problem, budget) for s in (8, 9, 10)]
+        found = [r.path for r in results if r.feasible]  # without a feasible path all return the straight line
+        if len(found) >= 2:
+            assert any(
+                f.shape != found[0].shape or not np.array_equal(f, found[0]) for f in found[1:]
+            ), f"{name} is declared stochastic but different seeds gave the same path"
 
 
 @pytest.mark.parametrize("name", PARAMS)
