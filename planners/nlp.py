@@ -73,10 +73,13 @@ loads the compiled collision kernel before its clock; the time is reported as
 ``extras["setup_s"]`` (0 when cached). The cache changes no result (a solver is a
 pure function of its structure and inputs); there is no module-level state.
 
-Measured (20 paper problems, seeds 0-3 x UAVs 0-4, the PSO's path after 4000
-evaluations refined): all 20 improved, median 0.31 %, max 4.4 %, median 20-25 ms
-per refinement (2 cores shared, noisy), never infeasible (see the project README
-or the test suite).
+Measured on the 20 paper problems (seeds 0-3 x UAVs 0-4; 2 shared cores, timings
+noisy): refining the PSO's path after 4000 evaluations improved 20/20, median
+0.31 %, max 4.4 %, median 20-45 ms per refinement (max 150 ms), never infeasible,
+never worse; after 40000 evaluations it improved 13/20, median 0.002 %, max 0.10 %
+(the PSO is then close to its route's local optimum). From the default starts,
+``make("nlp")`` reached the best cost any planner found on all 20 problems at a
+0.1 s budget (``tests/planners/test_nlp.py``, the ``slow`` study test).
 """
 
 from __future__ import annotations
