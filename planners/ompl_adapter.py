@@ -14,8 +14,11 @@ What OMPL sees
   the resolution, would need inflated boxes; the 2.0.1 wheel has neither EIT* nor
   AIT*, :data:`ALGORITHMS` lists what the adapter accepts where installed.);
 * the **path length** objective. OMPL's C++ planners cannot use a cost-to-go
-  heuristic set from Python, and a Python Eq. 1 objective slows OMPL four to five
-  times, so OMPL optimises length; whatever it optimised, the **reported cost is the
+  heuristic set from Python, and a Python Eq. 1 objective (an
+  ``ob.OptimizationObjective`` subclass with an Eq. 1 ``motionCost``) slows OMPL
+  down: measured with RRT* on ``paper(0).problem(0)`` for 0.5 s, 3.4-4.8 times fewer
+  iterations (772-869 against 2433-2828) and a worse raw Eq. 1 cost (1947-1952
+  against 1237), so OMPL optimises length; whatever it optimised, the **reported cost is the
   Eq. 1 cost of the returned path through the shared model** (``Problem.evaluate``),
   and the returned path is the best by Eq. 1 among OMPL's successive solutions and
   their simplification.
