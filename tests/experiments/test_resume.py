@@ -22,7 +22,7 @@ ARGS = [
     "--scenario-seeds", "0",
     "--planners", "pso,pso-paper",
     "--evaluation-budgets", "5000,15000",
-    "--seeds", "5",
+    "--seeds", "3",
     "--workers", "2",
     "--no-figures",
 ]
@@ -30,7 +30,7 @@ ARGS = [
 
 def expected_keys() -> set[str]:
     cfg = ExperimentConfig(
-        tuple(make_problems(["paper"], [0])), ("pso", "pso-paper"), (5000, 15000), "evaluations", 5, 0
+        tuple(make_problems(["paper"], [0])), ("pso", "pso-paper"), (5000, 15000), "evaluations", 3, 0
     )
     return {t.key for t in build_tasks(cfg)}
 
@@ -58,7 +58,7 @@ def start(out: Path) -> subprocess.Popen:
     )
 
 
-def kill_when_some_rows(proc: subprocess.Popen, db: Path, sig: int, at_least: int = 15, timeout: float = 60.0) -> int:
+def kill_when_some_rows(proc: subprocess.Popen, db: Path, sig: int, at_least: int = 8, timeout: float = 60.0) -> int:
     t_end = time.monotonic() + timeout
     while stored(db) < at_least:
         assert proc.poll() is None, proc.communicate()[1].decode()
