@@ -129,7 +129,8 @@ def consistency_markdown(table, *, problem: str, budget_label: str) -> str:
         f"`{problem}` with a budget of {budget_label}. Two runs give *the same result* when their costs are within "
         "1 % of the modal cost (the cost with the most runs within 1 % of it) and they take the most common route "
         "(route signature: for every obstacle, over it or on which side, from the exact ground-track geometry; "
-        "see `experiments/consistency.py`). The paper reports 48 of 50 (96 %) for its PSO on its own runs.",
+        "see `experiments/consistency.py`). Planners that declare themselves deterministic run once. The paper "
+        "reports 48 of 50 (96 %) for its PSO on its own runs.",
         "",
         "| planner | runs | feasible | best cost | modal cost | within 1 % of modal | most common route | same result | distinct routes |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
