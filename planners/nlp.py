@@ -122,6 +122,8 @@ class NLPConfig:
         Maximum IPOPT solves (outer sequential-convex iterations) per refinement.
     max_iter : int
         IPOPT ``max_iter`` per solve.
+    repair_solves : int
+        Give up an infeasible start that is still infeasible after this many solves.
     trust_radius : float or None
         Maximum move of a waypoint coordinate per solve, as a fraction of the
         start-goal distance; only boxes within that reach of a segment get a plane.
@@ -147,6 +149,7 @@ class NLPConfig:
 
     max_solves: int = 25
     max_iter: int = 200
+    repair_solves: int = 6
     trust_radius: float | None = 0.2
     margin: float = 1e-3
     eps: float = 1e-6
@@ -157,7 +160,7 @@ class NLPConfig:
     ipopt_options: tuple = ()
 
     def __post_init__(self) -> None:
-        for name in ("max_solves", "max_iter", "min_slots"):
+        for name in ("max_solves", "max_iter", "min_slots", "repair_solves"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise ValueError(f"NLPConfig.{name}: must be an integer >= 1, got {v!r}")
@@ -810,6 +813,10 @@ class NLPPlanner(PlannerBase):
                 status = PlanStatus.CONVERGED if feasible else PlanStatus.NO_FEASIBLE_FOUND
                 message = f"stopped after max_solves={cfg.max_solves} solves"
                 break
+            if not feasible and solves >= cfg.repair_solves:
+                status = PlanStatus.NO_FEASIBLE_FOUND
+                message = f"no feasible path after repair_solves={cfg.repair_solves} solves"
+                break
             wall = run.remaining_seconds()
             if wall < 0.005:
                 status = PlanStatus.BUDGET_EXHAUSTED
@@ -891,8 +898,9 @@ class NLPPlanner(PlannerBase):
         rng: np.random.Generator | None = None,
     ) -> PlanResult:
         """Refine ``initial`` within ``budget``; without one, refine :func:`default_starts`
-        (the planar route around the obstacles, then the line lifted over them) and
-        return the better.
+        (the planar route around the obstacles, then the line lifted over them; the
+        exactly feasible ones first, which costs one evaluation each) and return the
+        better.
 
         See :meth:`planners.base.Planner.solve` for the parameters; ``rng`` is
         accepted and unused (the planner is deterministic). The result's ``status``
@@ -922,6 +930,10 @@ class NLPPlanner(PlannerBase):
             starts = [("initial", path)]
         else:
             starts = default_starts(problem)
+            if len(starts) > 1 and not run.should_stop():
+                # feasible starts first (counted evaluations): a repair may fail and cost time
+                _, viol, _ = run.evaluate(np.stack([p for _, p in starts]))
+                starts = [starts[i] for i in np.argsort(viol > 0, kind="stable")]
         if run.should_stop():
             return run.result()
         reps: list[tuple[str, RefineReport]] = []
