@@ -471,6 +471,17 @@ def _json_float(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
+def _trace_row(r: Sequence[float]) -> list:
+    """A trace row for JSON: elapsed seconds to 9 significant digits (far below the clock's
+    noise), evaluations as an integer, the best cost exactly (``null`` for inf)."""
+    t, e, c = r
+    return [
+        float(f"{t:.9g}") if math.isfinite(t) else None,
+        int(e) if math.isfinite(e) else None,
+        _json_float(c),
+    ]
+
+
 def run_task(task: Task) -> dict[str, Any]:
     """Run one task (in a worker) and return its row.
 
@@ -524,7 +535,7 @@ def run_task(task: Task) -> dict[str, Any]:
         time_to_first_feasible_s=_json_float(result.time_to_first_feasible),
         evaluations_to_first_feasible=_json_float(result.evaluations_to_first_feasible),
         path=json.dumps(np.asarray(result.path, dtype=float).tolist()),
-        trace=json.dumps([[_json_float(v) for v in r] for r in np.asarray(result.trace, dtype=float).tolist()]),
+        trace=json.dumps([_trace_row(r) for r in np.asarray(result.trace, dtype=float).tolist()]),
     )
     return row
 
