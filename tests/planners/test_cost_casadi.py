@@ -53,3 +53,18 @@ def test_bad_input():
         path_cost_casadi(ca.DM(np.zeros((3, 3))), abs_dz=ca.DM([1.0]))
     with pytest.raises(ValueError, match="eps"):
         path_cost_casadi(np.zeros((3, 3)), eps=-1.0)
+
+
+def test_agrees_with_the_shared_model_on_feasible_paths():
+    """On feasible paths (the NLP's results on paper problems) the symbolic cost is
+    the cost problem.evaluate reports."""
+    from experiments.scenarios import paper
+    from planners import Budget, make
+
+    for uav in range(3):
+        p = paper(0).problem(uav)
+        r = make("nlp").solve(p, Budget(evaluations=20))
+        assert r.feasible
+        cost, viol = p.evaluate(r.path[None])
+        assert viol[0] == 0.0
+        assert float(path_cost_casadi(r.path, p.cost)) == pytest.approx(float(cost[0]), rel=1e-12)

@@ -252,3 +252,17 @@ def test_refinement_study_on_the_20_paper_problems():
         f"median time {1e3 * np.median(times):.1f} ms, max {1e3 * max(times):.1f} ms"
     )
     assert (gains > 1e-9).sum() >= 16
+
+
+def test_clearance_and_descent_heavy_gains():
+    """Inflated boxes (clearance 20 m: the planar route needs repair there) and
+    k_c < k_d (the smoothed |dz| form instead of the slack form)."""
+    p = paper(2).problem(1, clearance=20.0)
+    r = make("nlp").solve(p, Budget(evaluations=80))
+    assert r.feasible and p.is_feasible(r.path)
+    from planners import CostModel
+
+    q = Problem(one_box().world, (50, 500, 50), (950, 500, 50), cost=CostModel(0.3, 0.9))
+    s = make("nlp").solve(q, Budget(evaluations=50))
+    assert s.feasible and q.is_feasible(s.path)
+    assert s.cost == pytest.approx(float(q.evaluate(s.path[None])[0][0]))
