@@ -348,7 +348,7 @@ def write_mission_section(
     missions = cons.groupby("seed").first()
     n_ok = int(missions["mission_ok"].sum())
     arr = cons["arrival_time_s"].dropna()
-    length = cons["path_length_m"]
+    length = cons.loc[cons["reached_goal"].astype(bool), "path_length_m"]
     bad = missions[~missions["mission_ok"]]
     bad_txt = ", ".join(f"seed {i}: {r['mission_status']} ({r['collisions']} collisions, {r['separation_losses']} separation losses)"
                         for i, r in bad.iterrows()) or "none"
@@ -402,7 +402,7 @@ def write_mission_section(
         "",
         f"**{n_ok} of {n_seeds}** missions brought every UAV to its goal with no collision and no loss of separation "
         f"(the paper: 48 of 50 gave the same result). Failures: {bad_txt}. Arrival times {arr.min():.1f}-{arr.max():.1f} s "
-        f"(mean {arr.mean():.1f}), flown path lengths {length.min():.0f}-{length.max():.0f} m; "
+        f"(mean {arr.mean():.1f}), flown path lengths of the UAVs that arrived {length.min():.0f}-{length.max():.0f} m; "
         f"{cons_wall:.0f} s of wall time for the study. Each seed is a different scenario (obstacles, pop-ups, starts "
         "and goals) and planner seed: this is a stronger test than the paper's repeated runs of one scenario.",
         "",
