@@ -71,7 +71,10 @@ region has more near boxes). :meth:`NLPPlanner.solve` compiles the structure for
 the problem *before* its :class:`~planners.base.Run` starts the clock, as ``Run``
 loads the compiled collision kernel before its clock; the time is reported as
 ``extras["setup_s"]`` (0 when cached). The cache changes no result (a solver is a
-pure function of its structure and inputs); there is no module-level state.
+pure function of its structure and inputs); there is no module-level state. The
+deadline of a solve is an attribute of the cached solver's callback, so one
+planner object must not run two solves at once from several threads (separate
+objects, or processes as the harness uses, are independent).
 
 Measured on the 20 paper problems (seeds 0-3 x UAVs 0-4; 2 shared cores, timings
 noisy): refining the PSO's path after 4000 evaluations improved 20/20, median
