@@ -274,7 +274,8 @@ class _Phase:
 
     Evaluations go to the outer run (counted, incumbent, trace) and are also offered
     to ``archive``; the phase stops at its own evaluation/time limit or when the
-    outer run stops; ``iteration_done`` forwards to the outer run (its callback).
+    outer run stops; ``iteration_done`` forwards to the outer run (its callback);
+    any other attribute read is the outer run's.
     """
 
     def __init__(self, run: Run, *, evaluations: int, until_s: float, archive: RouteArchive | None) -> None:
@@ -286,6 +287,13 @@ class _Phase:
         self.until_s = float(until_s)
         self.archive = archive
         self.extras: dict[str, Any] = {}
+
+    def __getattr__(self, name: str) -> Any:
+        # anything else a planner reads from its run (best_path, best_cost, trace,
+        # clock, ...) is the outer run's
+        if name == "run":
+            raise AttributeError(name)
+        return getattr(self.run, name)
 
     @property
     def evaluations(self) -> int:
