@@ -15,14 +15,17 @@ best-ever particle, update with Eqs. 2-3, stop at the budget, return the best):
     * structured initial swarm: the straight line with noise, detours to either side
       and over the top of the obstacles the straight line crosses, and a few uniform
       particles for diversity;
-    * constraint handling by the violation measure (Deb's rules: feasible beats
-      infeasible, less violation beats more, then lower cost), so the swarm is pulled
-      toward feasibility instead of wandering among infinite costs;
+    * constraint handling by the violation measure: the swarm minimises
+      ``cost + 0.6 * violation`` (length inside obstacles), so it is pulled toward
+      feasibility instead of wandering among infinite costs, and may cut through a
+      corner on its way to a better route; the path returned is always the best
+      *feasible* one evaluated (Deb's rules, ``constraint="violation"``, measured worse);
     * inertia decreasing linearly with the *iteration count* (never with the budget,
       so a larger budget replays the same prefix: more budget is never worse);
     * velocity clamping and position clipping to the bounds;
     * restarts on stagnation, alternating between a tight cloud around the best
-      path (intensify) and a fresh structured swarm (diversify).
+      path (intensify) and a fresh, independent structured swarm that follows its
+      own best (diversify: it can settle in another route around the obstacles).
 
 Randomness comes only from the ``numpy.random.Generator`` of each solve, drawn in a
 fixed order, so the same seed and evaluation budget give the same path bit for bit.
@@ -60,8 +63,10 @@ class PSOConfig:
         Length of the inertia schedule in iterations (since the last restart).
     init : {"structured", "uniform"}
         Initial swarm: see the module notes; ``"uniform"`` is the paper's.
-    constraint : {"violation", "infinite"}
+    constraint : {"violation", "penalty", "infinite"}
         ``"violation"``: Deb's feasibility rules on the graded violation;
+        ``"penalty"``: fitness ``cost + penalty_weight * violation`` (the incumbent
+        returned is still the best *feasible* path);
         ``"infinite"``: the paper's infinite cost for infeasible particles.
     velocity_clamp : float or None
         Maximum speed per coordinate as a fraction of the bounds' extent.
@@ -74,6 +79,17 @@ class PSOConfig:
         the start-goal distance.
     uniform_fraction : float
         Fraction of uniform particles in a structured swarm.
+    independent_restarts : bool
+        Diversifying restarts forget the global best (the new swarm follows its own
+        best, so it can settle in another route around the obstacles); the best-ever
+        path is kept aside and intensifying restarts start from it. With ``False``
+        every restarted swarm is pulled back to the best-ever path.
+    penalty_weight : float
+        Weight ``w`` of the violation in the fitness ``cost + w * violation`` when
+        ``constraint="penalty"``.
+    stall_tol : float
+        An iteration counts as stalled unless it lowers the swarm's best by more than
+        this fraction (or lowers its violation).
     """
 
     n_particles: int = 60
@@ -84,12 +100,15 @@ class PSOConfig:
     inertia_end: float = 0.7298
     inertia_iters: int = 60
     init: str = "structured"
-    constraint: str = "violation"
+    constraint: str = "penalty"
     velocity_clamp: float | None = 0.2
     clip_to_bounds: bool = True
     restart_after: int | None = 25
     init_noise: float = 0.03
     uniform_fraction: float = 0.1
+    independent_restarts: bool = True
+    penalty_weight: float = 0.6
+    stall_tol: float = 1e-4
 
     def __post_init__(self) -> None:
         if not isinstance(self.n_particles, int) or isinstance(self.n_particles, bool) or self.n_particles < 2:
@@ -102,8 +121,10 @@ class PSOConfig:
             raise ValueError(f"PSOConfig.inertia_iters: must be an integer >= 1, got {self.inertia_iters!r}")
         if self.init not in ("structured", "uniform"):
             raise ValueError(f"PSOConfig.init: must be 'structured' or 'uniform', got {self.init!r}")
-        if self.constraint not in ("violation", "infinite"):
-            raise ValueError(f"PSOConfig.constraint: must be 'violation' or 'infinite', got {self.constraint!r}")
+        if self.constraint not in ("violation", "infinite", "penalty"):
+            raise ValueError(f"PSOConfig.constraint: must be 'violation', 'penalty' or 'infinite', got {self.constraint!r}")
+        if isinstance(self.penalty_weight, bool) or not isinstance(self.penalty_weight, (int, float)) or not self.penalty_weight > 0:
+            raise ValueError(f"PSOConfig.penalty_weight: must be > 0, got {self.penalty_weight!r}")
         if self.velocity_clamp is not None and not (0 < self.velocity_clamp <= 10):
             raise ValueError(f"PSOConfig.velocity_clamp: must be in (0, 10] or None, got {self.velocity_clamp!r}")
         if self.restart_after is not None and (not isinstance(self.restart_after, int) or self.restart_after < 1):
@@ -301,9 +322,14 @@ class PSOPlanner(PlannerBase):
         return x, v
 
     def _score(self, run: Run, problem: Problem, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        costs, viol, _ = run.evaluate(problem.to_path(x))
+        costs, viol, raw = run.evaluate(problem.to_path(x))
         if self.config.constraint == "infinite":
             viol = np.where(np.isfinite(costs), 0.0, np.inf)
+        elif self.config.constraint == "penalty":
+            fit = raw + self.config.penalty_weight * viol
+            fit = np.where(np.isfinite(fit), fit, np.inf)
+            # compared as a feasible cost; cut (unevaluated) particles stay infinitely bad
+            return fit, np.where(np.isfinite(fit), 0.0, np.inf)
         return costs, viol
 
     def _update_bests(self, st: SwarmState, x, v, costs, viol) -> SwarmState:
@@ -401,7 +427,8 @@ class PSOPlanner(PlannerBase):
         since_restart = 0
         stall = 0
         restarts = 0
-        best_seen = (st.gbest_viol, st.gbest_cost)
+        best = (st.gbest_x, st.gbest_cost, st.gbest_viol)  # best-ever, kept across restarts
+        epoch_best = (st.gbest_viol, st.gbest_cost)
         if not run.iteration_done():
             while True:
                 omega = cfg.inertia(since_restart)
@@ -409,24 +436,29 @@ class PSOPlanner(PlannerBase):
                 costs, viol = self._score(run, problem, x)
                 st = self._update_bests(st, x, v, costs, viol)
                 since_restart += 1
-                now = (st.gbest_viol, st.gbest_cost)
-                if now < best_seen:
-                    best_seen = now
+                if self._better(st.gbest_cost, st.gbest_viol, best[1], best[2]):
+                    best = (st.gbest_x, st.gbest_cost, st.gbest_viol)
+                if st.gbest_viol < epoch_best[0] or st.gbest_cost < epoch_best[1] * (1.0 - cfg.stall_tol):
+                    epoch_best = (st.gbest_viol, st.gbest_cost)
                     stall = 0
                 else:
                     stall += 1
                 if cfg.restart_after is not None and stall >= cfg.restart_after:
                     restarts += 1
                     tight = restarts % 2 == 1
-                    center = st.gbest_x if math.isfinite(st.gbest_viol) else None
-                    x = self._fresh_swarm(problem, rng, center, tight)
+                    center = best[0] if math.isfinite(best[2]) else None
+                    x = self._fresh_swarm(problem, rng, center if (tight or not cfg.independent_restarts) else None, tight)
                     v = rng.uniform(-1.0, 1.0, size=(n, d)) * vmax * 0.1 if vmax is not None else np.zeros((n, d))
-                    # personal bests restart at the new (evaluated) positions; the global best is kept
-                    fresh = SwarmState(
-                        x, v, x.copy(), np.full(n, np.inf), np.full(n, np.inf), st.gbest_x, st.gbest_cost, st.gbest_viol
-                    )
+                    if tight or not cfg.independent_restarts:
+                        g = best  # follow the best-ever path
+                    else:
+                        g = (x[0].copy(), math.inf, math.inf)  # an independent swarm
+                    fresh = SwarmState(x, v, x.copy(), np.full(n, np.inf), np.full(n, np.inf), g[0], g[1], g[2])
                     costs, viol = self._score(run, problem, x)
                     st = self._update_bests(fresh, x, v, costs, viol)
+                    if self._better(st.gbest_cost, st.gbest_viol, best[1], best[2]):
+                        best = (st.gbest_x, st.gbest_cost, st.gbest_viol)
+                    epoch_best = (st.gbest_viol, st.gbest_cost)
                     since_restart = 0
                     stall = 0
                 if run.iteration_done():
