@@ -562,8 +562,9 @@ class LocalExecutor:
     -----
     At most ``4 * workers`` tasks are in flight, so memory does not grow with the
     sweep. A worker that dies (e.g. a segfault in a native library) breaks the pool:
-    the pool is restarted and the tasks in flight are retried once; a task that breaks
-    the pool again is recorded as an error row.
+    the pool is restarted and the tasks that were in flight are run again one at a
+    time, so the task that kills its worker when run alone is recorded as an error row
+    and the others get their real results.
     """
 
     name = "local"
@@ -584,38 +585,57 @@ class LocalExecutor:
         return {"executor": self.name, "workers": self.workers, "scheduler": None}
 
     def map_unordered(self, fn: Callable[[Task], dict], tasks: Sequence[Task]) -> Iterator[tuple[Task, dict]]:
-        """Run ``fn`` on every task, yielding ``(task, row)`` as each finishes."""
+        """Run ``fn`` on every task, yielding ``(task, row)`` as each finishes (each task exactly once)."""
         pending = list(reversed(tasks))
+        suspects: list[Task] = []  # in flight when a worker died: rerun one at a time
         window = 4 * self.workers
-        retried: set[str] = set()
-        while pending:
+        while pending or suspects:
             self._pool = self._new_pool()
-            broken: list[Task] = []
             inflight: dict[cf.Future, Task] = {}
+            broken: list[Task] = []
+            alone = False
             try:
-                while pending or inflight:
-                    while pending and len(inflight) < window and not broken:
-                        t = pending.pop()
-                        inflight[self._pool.submit(fn, t)] = t
-                    if not inflight:
-                        break
+                while (pending or suspects or inflight) and not broken:
+                    if suspects:
+                        if not inflight:
+                            t = suspects.pop()
+                            inflight[self._pool.submit(fn, t)] = t
+                            alone = True
+                    else:
+                        alone = False
+                        while pending and len(inflight) < window:
+                            t = pending.pop()
+                            inflight[self._pool.submit(fn, t)] = t
                     done, _ = cf.wait(inflight, return_when=cf.FIRST_COMPLETED)
                     for fut in done:
                         t = inflight.pop(fut)
-                        try:
-                            yield t, fut.result()
-                        except cf.process.BrokenProcessPool:
-                            broken.append(t)
-                        except Exception as exc:  # pickling errors and the like
-                            yield t, _error_row(t, f"{type(exc).__name__}: {exc}")
+                        row = self._row(fut, t, broken)
+                        if row is not None:
+                            yield t, row
+                if broken and inflight:  # the pool is gone: collect the other tasks in flight
+                    cf.wait(inflight)
+                    for fut, t in list(inflight.items()):
+                        row = self._row(fut, t, broken)
+                        if row is not None:
+                            yield t, row
+                    inflight.clear()
             finally:
                 self.close()
-            for t in broken:
-                if t.key in retried:
-                    yield t, _error_row(t, "worker process died (twice) while running this task")
-                else:
-                    retried.add(t.key)
-                    pending.append(t)
+            if alone and len(broken) == 1:
+                yield broken[0], _error_row(broken[0], "worker process died while running this task")
+            else:
+                suspects.extend(broken)
+
+    @staticmethod
+    def _row(fut: cf.Future, task: Task, broken: list[Task]) -> dict | None:
+        """The row of a finished future, or None (task appended to ``broken``) if the pool broke."""
+        try:
+            return fut.result()
+        except cf.process.BrokenProcessPool:
+            broken.append(task)
+            return None
+        except Exception as exc:  # pickling errors and the like
+            return _error_row(task, f"{type(exc).__name__}: {exc}")
 
     def close(self) -> None:
         """Shut the pool down, cancelling tasks not yet started."""

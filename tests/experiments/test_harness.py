@@ -213,3 +213,26 @@ def test_retry_errors_and_progress_bar(tmp_path, capsys):
         assert st.frame().set_index("key").loc[tasks[0].key, "status"] != "error"
         err = capsys.readouterr().err
         assert "sweep" in err and "1/1" in err and "failed=0" in err
+
+
+def die_on_repetition_one(task):
+    """Worker function for the test below: the worker process dies on repetition 1."""
+    import os
+
+    if task.repetition == 1:
+        os._exit(3)
+    return run_task(task)
+
+
+def test_a_worker_that_dies_is_an_error_row_not_a_crash():
+    cfg = ExperimentConfig(tuple(paper_problems([0])[:1]), ("pso",), (100,), "evaluations", 3, 0)
+    tasks = build_tasks(cfg)
+    ex = LocalExecutor(2)
+    try:
+        rows = {t.key: r for t, r in ex.map_unordered(die_on_repetition_one, tasks)}
+    finally:
+        ex.close()
+    assert set(rows) == {t.key for t in tasks}  # every task answered exactly once
+    dead = [t for t in tasks if t.repetition == 1][0]
+    assert rows[dead.key]["status"] == "error" and "worker process died" in rows[dead.key]["message"]
+    assert all(rows[t.key]["status"] != "error" for t in tasks if t.repetition != 1)
