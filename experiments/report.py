@@ -64,7 +64,7 @@ FIGURES = {
     "anytime_evaluations.png": "The same against path evaluations.",
     "profiles.png": "Performance profiles (Dolan-Moré): fraction of runs within a factor tau of the best-known cost.",
     "boxplots.png": "Cost ratio to the best-known cost per planner and budget (feasible runs; success rate in brackets).",
-    "gallery.png": "Best path of each planner on a few problems.",
+    "gallery.png": "Best path of each planner on the problems with the longest detours (best-known cost over the start-goal distance).",
 }
 
 
@@ -252,7 +252,11 @@ def boxplot_figure(frame: pd.DataFrame, best: pd.Series | None = None):
 
 
 def gallery_figure(frame: pd.DataFrame, problems: pd.DataFrame, *, n_problems: int = 4):
-    """The best path of each planner on the first ``n_problems`` problems, in 3D.
+    """The best path of each planner on ``n_problems`` problems, in 3D.
+
+    The problems shown are those whose best-known path makes the longest detour
+    (best-known cost over the start-goal distance), where the planners' routes differ
+    most; problems no run solved come last.
 
     Parameters
     ----------
@@ -269,7 +273,24 @@ def gallery_figure(frame: pd.DataFrame, problems: pd.DataFrame, *, n_problems: i
     from .harness import ProblemSpec
     from .plots import draw_world
 
-    ids = [p for p in sorted(frame["problem"].unique()) if p in set(problems["problem"])][:n_problems]
+    known = set(problems["problem"])
+    built = {}
+    for pid in sorted(p for p in frame["problem"].unique() if p in known):
+        recs = problems[problems["problem"] == pid]
+        if "scenario_digest" in frame.columns:
+            digest = frame.loc[frame["problem"] == pid, "scenario_digest"].iloc[0]
+            recs = recs[recs["scenario_digest"] == digest] if (recs["scenario_digest"] == digest).any() else recs
+        rec = recs.iloc[-1]
+        seed = None if pd.isna(rec["scenario_seed"]) else int(rec["scenario_seed"])
+        built[pid] = ProblemSpec(pid, rec["scenario"], seed, int(rec["uav"]), rec["scenario_toml"]).build()
+    best = best_known(frame)
+
+    def detour(pid: str) -> float:
+        prob = built[pid]
+        b = best.get(pid, math.nan)
+        return float(b) / float(np.linalg.norm(prob.goal - prob.start)) if math.isfinite(b) else -math.inf
+
+    ids = sorted(built, key=lambda pid: (-detour(pid), pid))[:n_problems]
     n = max(1, len(ids))
     cols = min(2, n)
     rows = int(math.ceil(n / cols))
@@ -277,9 +298,7 @@ def gallery_figure(frame: pd.DataFrame, problems: pd.DataFrame, *, n_problems: i
     planners = list(dict.fromkeys(frame["planner"]))
     colors = _planner_colors(planners)
     for k, pid in enumerate(ids):
-        rec = problems[problems["problem"] == pid].iloc[-1]
-        spec = ProblemSpec(pid, rec["scenario"], None if pd.isna(rec["scenario_seed"]) else int(rec["scenario_seed"]), int(rec["uav"]), rec["scenario_toml"])
-        prob = spec.build()
+        prob = built[pid]
         ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
         draw_world(ax, prob.world, colorbar=False, alpha=0.35)
         g = frame[(frame["problem"] == pid) & frame["feasible"].astype(bool)]
@@ -293,7 +312,7 @@ def gallery_figure(frame: pd.DataFrame, problems: pd.DataFrame, *, n_problems: i
         ax.scatter(*prob.start, marker="^", s=60, c="k")
         ax.scatter(*prob.goal, marker="*", s=90, c="k")
         ax.view_init(elev=30, azim=-65)
-        ax.set_title(pid, fontsize=10)
+        ax.set_title(f"{pid} (best-known / straight line = {detour(pid):.2f})", fontsize=10)
         ax.legend(fontsize=7, loc="upper left")
     fig.suptitle("best path of each planner (legend: Eq. 1 cost)")
     return fig
