@@ -35,6 +35,7 @@ VARIANTS: dict[str, dict] = {
     "Deb's rules instead of the penalty": {"constraint": "violation"},
     "penalty weight 0.3": {"penalty_weight": 0.3},
     "penalty weight 1.5": {"penalty_weight": 1.5},
+    "penalty never adapted after a feasible path": {"penalty_adapt": "no-feasible"},
     "no restarts": {"restart_after": None},
     "restarts pulled back to the best path": {"independent_restarts": False},
     "no velocity clamp": {"velocity_clamp": None},

@@ -229,12 +229,18 @@ class Planner(Protocol):
         The result depends on the seed.
     accepts_initial : bool
         ``initial=`` is used (warm start), not ignored.
+    counts_evaluations_exactly : bool
+        An evaluation budget is spent exactly (not merely never exceeded).
+    reproducible : bool
+        Same seed and evaluation budget give the same result.
     """
 
     name: str
     anytime: bool
     stochastic: bool
     accepts_initial: bool
+    counts_evaluations_exactly: bool
+    reproducible: bool
 
     def solve(
         self,
@@ -273,6 +279,8 @@ class PlannerBase:
     anytime: ClassVar[bool] = True
     stochastic: ClassVar[bool] = True
     accepts_initial: ClassVar[bool] = True
+    counts_evaluations_exactly: ClassVar[bool] = True
+    reproducible: ClassVar[bool] = True
 
     def __init__(self, seed: int | np.random.SeedSequence | None = None) -> None:
         if seed is not None and not isinstance(seed, (int, np.integer, np.random.SeedSequence)):

@@ -16,10 +16,12 @@ best-ever particle, update with Eqs. 2-3, stop at the budget, return the best):
       and over the top of the obstacles the straight line crosses, and a few uniform
       particles for diversity;
     * constraint handling by the violation measure: the swarm minimises
-      ``cost + 0.6 * violation`` (length inside obstacles), so it is pulled toward
-      feasibility instead of wandering among infinite costs, and may cut through a
-      corner on its way to a better route; the path returned is always the best
-      *feasible* one evaluated (Deb's rules, ``constraint="violation"``, measured worse);
+      ``cost + w * violation`` (length inside obstacles, ``w = 0.6`` at first), so it
+      is pulled toward feasibility instead of wandering among infinite costs, and may
+      cut through a corner on its way to a better route; ``w`` doubles at each restart
+      of a swarm that settled on an infeasible best (thick walls); the path returned
+      is always the best *feasible* one evaluated (Deb's rules,
+      ``constraint="violation"``, measured worse);
     * inertia decreasing linearly with the *iteration count* (never with the budget,
       so a larger budget replays the same prefix: more budget is never worse);
     * velocity clamping and position clipping to the bounds;
@@ -87,6 +89,14 @@ class PSOConfig:
     penalty_weight : float
         Weight ``w`` of the violation in the fitness ``cost + w * violation`` when
         ``constraint="penalty"``.
+    penalty_growth : float
+        Factor by which the penalty weight grows at a restart (see ``penalty_adapt``):
+        a thick wall is otherwise cheaper to cut through than to go around. Keyed to
+        restarts, never to the budget.
+    penalty_adapt : {"infeasible-epoch", "no-feasible"}
+        Grow the weight when the swarm that is being restarted had settled on an
+        infeasible best (costs one evaluation per restart), or only while no feasible
+        path is known at all.
     stall_tol : float
         An iteration counts as stalled unless it lowers the swarm's best by more than
         this fraction (or lowers its violation).
@@ -108,7 +118,9 @@ class PSOConfig:
     uniform_fraction: float = 0.1
     independent_restarts: bool = True
     penalty_weight: float = 0.6
+    penalty_growth: float = 2.0
     stall_tol: float = 1e-4
+    penalty_adapt: str = "infeasible-epoch"
 
     def __post_init__(self) -> None:
         if not isinstance(self.n_particles, int) or isinstance(self.n_particles, bool) or self.n_particles < 2:
@@ -125,6 +137,10 @@ class PSOConfig:
             raise ValueError(f"PSOConfig.constraint: must be 'violation', 'penalty' or 'infinite', got {self.constraint!r}")
         if isinstance(self.penalty_weight, bool) or not isinstance(self.penalty_weight, (int, float)) or not self.penalty_weight > 0:
             raise ValueError(f"PSOConfig.penalty_weight: must be > 0, got {self.penalty_weight!r}")
+        if self.penalty_adapt not in ("infeasible-epoch", "no-feasible"):
+            raise ValueError(f"PSOConfig.penalty_adapt: must be 'infeasible-epoch' or 'no-feasible', got {self.penalty_adapt!r}")
+        if isinstance(self.penalty_growth, bool) or not isinstance(self.penalty_growth, (int, float)) or not self.penalty_growth >= 1:
+            raise ValueError(f"PSOConfig.penalty_growth: must be >= 1, got {self.penalty_growth!r}")
         if self.velocity_clamp is not None and not (0 < self.velocity_clamp <= 10):
             raise ValueError(f"PSOConfig.velocity_clamp: must be in (0, 10] or None, got {self.velocity_clamp!r}")
         if self.restart_after is not None and (not isinstance(self.restart_after, int) or self.restart_after < 1):
@@ -233,7 +249,7 @@ def structured_swarm(problem: Problem, n: int, rng: np.random.Generator, config:
     n_uniform = int(round(config.uniform_fraction * n))
     n_struct = n - n_uniform
     kind = rng.integers(0, 4, size=n_struct)  # 0 line, 1 left/right detour, 2 over the top, 3 mixed
-    amp_lat = rng.uniform(0.0, 0.6, size=n_struct) * dist * rng.choice([-1.0, 1.0], size=n_struct)
+    amp_lat = rng.uniform(0.0, 1.0, size=n_struct) ** 1.5 * dist * rng.choice([-1.0, 1.0], size=n_struct)
     over = (top - line[:, 2].max() + 5.0) if math.isfinite(top) else 0.2 * dist
     amp_up = np.maximum(over, 0.0) * rng.uniform(0.9, 1.3, size=n_struct)
     noise = rng.normal(0.0, config.init_noise * dist, size=(n_struct, q, 3))
@@ -242,7 +258,9 @@ def structured_swarm(problem: Problem, n: int, rng: np.random.Generator, config:
     pos = np.repeat(line[None], n_struct, axis=0) + noise
     lat_mask = (kind == 1) | (kind == 3)
     up_mask = kind == 2
-    pos[lat_mask] += (amp_lat[lat_mask, None] * bump[None, :])[..., None] * lateral[None, None, :]
+    # half of the detours are bumps (sin), half plateaus (reach the offset early, keep it)
+    shape = np.where(rng.random(n_struct)[:, None] < 0.5, bump[None, :], plateau[None, :])
+    pos[lat_mask] += (amp_lat[lat_mask, None] * shape[lat_mask])[..., None] * lateral[None, None, :]
     pos[up_mask, :, 2] += amp_up[up_mask, None] * plateau[None, :]
     mixed = kind == 3
     pos[mixed, :, 2] += (0.5 * amp_up[mixed, None] * rng.uniform(0, 1, size=(int(mixed.sum()), 1))) * bump[None, :]
@@ -321,12 +339,12 @@ class PSOPlanner(PlannerBase):
             x = xc
         return x, v
 
-    def _score(self, run: Run, problem: Problem, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _score(self, run: Run, problem: Problem, x: np.ndarray, w: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         costs, viol, raw = run.evaluate(problem.to_path(x))
         if self.config.constraint == "infinite":
             viol = np.where(np.isfinite(costs), 0.0, np.inf)
         elif self.config.constraint == "penalty":
-            fit = raw + self.config.penalty_weight * viol
+            fit = raw + (self.config.penalty_weight if w is None else w) * viol
             fit = np.where(np.isfinite(fit), fit, np.inf)
             # compared as a feasible cost; cut (unevaluated) particles stay infinitely bad
             return fit, np.where(np.isfinite(fit), 0.0, np.inf)
@@ -428,12 +446,13 @@ class PSOPlanner(PlannerBase):
         stall = 0
         restarts = 0
         best = (st.gbest_x, st.gbest_cost, st.gbest_viol)  # best-ever, kept across restarts
+        w = cfg.penalty_weight
         epoch_best = (st.gbest_viol, st.gbest_cost)
         if not run.iteration_done():
             while True:
                 omega = cfg.inertia(since_restart)
                 x, v = self._step(st, rng, omega, vmax, lo, hi)
-                costs, viol = self._score(run, problem, x)
+                costs, viol = self._score(run, problem, x, w)
                 st = self._update_bests(st, x, v, costs, viol)
                 since_restart += 1
                 if self._better(st.gbest_cost, st.gbest_viol, best[1], best[2]):
@@ -446,7 +465,18 @@ class PSOPlanner(PlannerBase):
                 if cfg.restart_after is not None and stall >= cfg.restart_after:
                     restarts += 1
                     tight = restarts % 2 == 1
-                    center = best[0] if math.isfinite(best[2]) else None
+                    if cfg.constraint == "penalty":
+                        if cfg.penalty_adapt == "infeasible-epoch":
+                            # the swarm settled on an infeasible path: the penalty is too weak here
+                            _, gv, _ = run.evaluate(problem.to_path(st.gbest_x[None]))
+                            if gv[0] > 0:
+                                w *= cfg.penalty_growth
+                        elif run.best_path is None:
+                            w *= cfg.penalty_growth
+                    if run.best_path is not None:
+                        center = np.asarray(run.best_path)[1:-1].reshape(-1).copy()  # the feasible incumbent
+                    else:
+                        center = best[0] if math.isfinite(best[2]) else None
                     x = self._fresh_swarm(problem, rng, center if (tight or not cfg.independent_restarts) else None, tight)
                     v = rng.uniform(-1.0, 1.0, size=(n, d)) * vmax * 0.1 if vmax is not None else np.zeros((n, d))
                     if tight or not cfg.independent_restarts:
@@ -454,7 +484,7 @@ class PSOPlanner(PlannerBase):
                     else:
                         g = (x[0].copy(), math.inf, math.inf)  # an independent swarm
                     fresh = SwarmState(x, v, x.copy(), np.full(n, np.inf), np.full(n, np.inf), g[0], g[1], g[2])
-                    costs, viol = self._score(run, problem, x)
+                    costs, viol = self._score(run, problem, x, w)
                     st = self._update_bests(fresh, x, v, costs, viol)
                     if self._better(st.gbest_cost, st.gbest_viol, best[1], best[2]):
                         best = (st.gbest_x, st.gbest_cost, st.gbest_viol)

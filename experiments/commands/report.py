@@ -1,13 +1,13 @@
 """``uavplan report``: the project's main job, the default comparison written up.
 
 Runs the default sweep (the 20 paper problems of scenario seeds 0-3, every registered
-planner of the default list, wall-clock budgets 0.1, 0.4 and 1.6 s, 2 seeds each for
-stochastic planners, one run for deterministic ones), then the consistency study (50
-seeds per planner at 0.2 s on one problem). With the nine planners of the default list
-that is 20 x (8 x 2 + 1) x 2.1 s + 8 x 50 x 0.2 s, about 790 CPU seconds, 400 s of wall
-time on 2 workers (plus about 25 % of process overhead), leaving room for the guidance
-and mission sections in about 10 minutes on 2 cores, then the guidance and mission
-sections when their modules exist, and writes ``OUT/REPORT.md`` with the tables,
+planner of the default list, wall-clock budgets 0.1, 0.5 and 2 s (the budgets the
+issues' tables use), 2 seeds each for stochastic planners, one run for deterministic
+ones), then the consistency study (50 seeds per planner at 0.2 s on one problem). With
+the nine planners of the default list that is 20 x (8 x 2 + 1) x 2.6 s + 8 x 50 x 0.2 s,
+about 960 CPU seconds, 480 s of wall time on 2 workers (plus process overhead), then
+the guidance and mission sections (about 4.5 minutes) when their modules exist: about
+13 minutes on 2 cores in all; and writes ``OUT/REPORT.md`` with the tables,
 figures, the exact command, versions, git commit, machine, cores, workers and wall
 times. Sweep results live in ``OUT/compare/`` and ``OUT/consistency/`` (each with its
 results store, so an interrupted report resumes where it stopped). ``--quick`` runs a
@@ -56,7 +56,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "report",
         help="run the default comparison and write REPORT.md",
-        description="Run the default sweep (20 paper problems x the registered planners x budgets 0.1, 0.4, 1.6 s "
+        description="Run the default sweep (20 paper problems x the registered planners x budgets 0.1, 0.5, 2 s "
         "x 2 seeds), the consistency study (50 seeds per planner at 0.2 s on one problem), the guidance and "
         "mission sections, and write OUT/REPORT.md with tables, figures, command, versions and machine.",
     )
@@ -88,7 +88,7 @@ def default_setup(quick: bool) -> dict:
         "scenario_seeds": [0, 1, 2, 3],
         "n_problems": None,
         "budget_kind": "seconds",
-        "budgets": [0.1, 0.4, 1.6],
+        "budgets": [0.1, 0.5, 2.0],
         "seeds": 2,
         "consistency_runs": 50,
         "consistency_budget": 0.2,

@@ -69,14 +69,12 @@ def test_detour_around_a_wall_needs_the_margin(margin):
 
 
 def test_without_the_margin_flown_paths_cut_into_the_wall():
-    """The contrast: planned with no clearance, paths graze the wall's end and the UAV, cutting the
-    corners, flies into it (for at least one of three seeds)."""
+    """The contrast: planned with no clearance, the optimal path grazes the wall's end
+    corners (the deterministic NLP finds it) and the UAV, cutting the corners, flies
+    into the wall."""
     world = World(((0, 600), (0, 600), (0, 300)), [Box(250, 0, 0, 350, 420, 300)])
     real = Problem(world, [60, 120, 100], [540, 120, 100], n_waypoints=4)
-    hits = []
-    for seed in (1, 2, 3):
-        res = make("pso", seed=seed).solve(real, Budget(evaluations=20000))
-        assert res.feasible  # the planned polyline itself is clear ...
-        pos = _fly(res.path).positions
-        hits.append(bool(segments_hit_boxes(pos[:-1], pos[1:], world.box_array).any()))
-    assert any(hits)  # ... the flown trajectory is not
+    res = make("nlp").solve(real, Budget(seconds=5.0))
+    assert res.feasible  # the planned polyline itself is clear ...
+    pos = _fly(res.path).positions
+    assert segments_hit_boxes(pos[:-1], pos[1:], world.box_array).any()  # ... the flown trajectory is not

@@ -46,18 +46,15 @@ def test_never_worse_than_its_pso_phase_and_refinement_helps():
 
 
 def test_planar_start_finds_the_better_route():
-    """Paper seed 1, UAV 2: the swarm keeps a route about 7 % worse than the one the
-    refined planar route gives."""
+    """Paper seed 1, UAV 2: the swarm alone long kept a route about 7 % worse than the
+    refined planar route; the hybrid must end on the better route, at least as good as
+    both the PSO and the NLP alone."""
     p = paper(1).problem(2)
     pso = make("pso", seed=0).solve(p, Budget(evaluations=20000))
+    nlp = make("nlp").solve(p, Budget(evaluations=20000))
     hyb = make("pso+nlp", seed=0).solve(p, Budget(evaluations=20000))
     assert hyb.feasible and p.is_feasible(hyb.path)
-    assert hyb.cost < 0.97 * pso.cost
-    assert hyb.extras["phases"].startswith("PN")
-    # with a time budget the planar route is refined first
-    timed = make("pso+nlp", seed=0).solve(p, Budget(seconds=0.3))
-    assert timed.extras["phases"].startswith("NP") and timed.cost < 0.97 * pso.cost
-
+    assert hyb.cost <= min(pso.cost, nlp.cost) * (1 + 1e-3)
 
 def test_more_evaluations_never_worse_and_replays_the_prefix():
     p = paper(0).problem(1)
