@@ -2,9 +2,12 @@
 
 Runs variants of :class:`planners.pso.PSOConfig` (the paper's settings, the default,
 and the default with one choice switched off at a time) on the 20 single-UAV
-problems of the paper scenario (scenario seeds 0-3, UAVs 0-4) at evaluation budgets
-(reproducible), and prints success rate and median ratio to the best cost any run
-found on each problem. The README's "The default PSO" table comes from::
+problems of the paper scenario (scenario seeds 0-3, UAVs 0-4) plus a thick-wall
+problem, at evaluation budgets (reproducible), and prints success rate, median and
+mean ratio to the best cost any run found on each problem, the share of runs more
+than 1 % above it, and the median ratio on the wall problem. Medians hide the
+wrong-route runs that restarts and the penalty exist for; the mean and the share
+above 1 % show them. The README's "The default PSO" table comes from::
 
     python -m experiments.pso_tuning --budgets 5000,60000,250000 --seeds 2
 
@@ -51,11 +54,21 @@ VARIANTS: dict[str, dict] = {
 }
 
 
+def wall_problem():
+    """A thick wall to go around (the optimum, 837.08, hugs its far end): a case where a
+    weak penalty makes the swarm cut through instead."""
+    from planners import Box, Problem, World
+
+    world = World(((0, 600), (0, 600), (0, 300)), [Box(250, 0, 0, 350, 420, 300)])
+    return Problem(world, (60, 120, 100), (540, 120, 100), n_waypoints=4, clearance=10.05)
+
+
 def problems():
     out = []
     for s in range(4):
         sc = paper(s)
         out += [(f"paper-s{s}-u{u}", sc.problem(u)) for u in range(len(sc.uavs))]
+    out.append(("wall", wall_problem()))
     return out
 
 
@@ -83,8 +96,16 @@ def main(argv=None) -> int:
     best = df[df.feasible].groupby("problem").cost.min()
     df["ratio"] = df.cost / df.problem.map(best)
     g = df.groupby(["variant", "budget"], sort=False)
-    table = pd.DataFrame({"success": g.feasible.mean(), "median_ratio": g.ratio.median(), "q75_ratio": g.ratio.quantile(0.75)}).reset_index()
-    wide = table.pivot(index="variant", columns="budget", values=["success", "median_ratio"])
+    table = pd.DataFrame(
+        {
+            "success": g.feasible.mean(),
+            "median_ratio": g.ratio.median(),
+            "mean_ratio": g.ratio.mean(),
+            "share_over_1pct": g.ratio.apply(lambda r: float((r > 1.01).mean())),
+            "wall_ratio": df[df.problem == "wall"].groupby(["variant", "budget"], sort=False).ratio.median(),
+        }
+    ).reset_index()
+    wide = table.pivot(index="variant", columns="budget", values=["success", "median_ratio", "mean_ratio", "share_over_1pct", "wall_ratio"])
     wide = wide.reindex(names)
     with pd.option_context("display.width", 200, "display.max_columns", 30):
         print(wide.to_string(float_format=lambda x: f"{x:.4f}"))
