@@ -289,6 +289,32 @@ class PlannerBase:
             raise ValueError(f"seed: must be >= 0, got {seed}")
         self.seed = seed
 
+    @staticmethod
+    def configure(prefix: str, base: Any, overrides: Mapping[str, Any]) -> Any:
+        """``dataclasses.replace(base, **overrides)`` with a clear error for unknown names.
+
+        Parameters
+        ----------
+        prefix : str
+            Planner name used in the error message.
+        base : dataclass instance
+            The default configuration (a frozen dataclass validating itself).
+        overrides : Mapping
+            Field values given to the planner's constructor.
+
+        Raises
+        ------
+        ValueError
+            On a parameter that is not a field of the configuration, or an invalid value.
+        """
+        import dataclasses
+
+        known = {f.name for f in dataclasses.fields(base)}
+        unknown = sorted(set(overrides) - known)
+        if unknown:
+            raise ValueError(f"{prefix}: unknown parameter(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
+        return dataclasses.replace(base, **overrides)
+
     def make_rng(self, rng: np.random.Generator | None = None) -> np.random.Generator:
         """The generator to use for one solve: ``rng`` if given, else a fresh one from the seed."""
         if rng is not None:

@@ -66,7 +66,7 @@ Eq. 1 cost 1038.8 vs 1074.2 at 0.1 s, 1028.7 vs 1043.5 at 2 s; see
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -208,11 +208,7 @@ class DEPlanner(PlannerBase):
 
     def __init__(self, seed: int | None = None, **overrides: Any) -> None:
         super().__init__(seed)
-        known = {f.name for f in fields(DEConfig)}
-        unknown = sorted(set(overrides) - known)
-        if unknown:
-            raise ValueError(f"de: unknown parameter(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
-        self.config = replace(DEConfig(), **overrides)
+        self.config = self.configure("de", DEConfig(), overrides)
 
     def _population(self, problem: Problem, rng: np.random.Generator, keep: list[np.ndarray]) -> np.ndarray:
         """Initial population, shape (population, 3 * n_waypoints), inside the bounds."""

@@ -89,7 +89,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -617,11 +617,7 @@ class NLPPlanner(PlannerBase):
 
     def __init__(self, seed: int | None = None, **overrides: Any) -> None:
         super().__init__(seed)
-        known = {f.name for f in fields(NLPConfig)}
-        unknown = sorted(set(overrides) - known)
-        if unknown:
-            raise ValueError(f"nlp: unknown parameter(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
-        self.config = replace(NLPConfig(), **overrides)
+        self.config = self.configure("nlp", NLPConfig(), overrides)
         #: compiled solvers per structure (n_waypoints, slots, k_c, k_d): see the module notes
         self._solvers: dict[tuple, Any] = {}
 

@@ -81,7 +81,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -255,11 +255,7 @@ class OMPLPlanner(PlannerBase):
 
     def __init__(self, seed: int | None = None, **overrides: Any) -> None:
         super().__init__(seed)
-        known = {f.name for f in fields(OMPLConfig)}
-        unknown = sorted(set(overrides) - known)
-        if unknown:
-            raise ValueError(f"ompl: unknown parameter(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
-        self.config = replace(OMPLConfig(), **overrides)
+        self.config = self.configure("ompl", OMPLConfig(), overrides)
         _, og, _ = _import_ompl()
         if not hasattr(og, self.config.algorithm):
             raise ValueError(f"ompl: the installed OMPL has no planner {self.config.algorithm!r}")

@@ -36,7 +36,7 @@ fixed order, so the same seed and evaluation budget give the same path bit for b
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -298,12 +298,8 @@ class PSOPlanner(PlannerBase):
         if variant not in ("default", "paper"):
             raise ValueError(f"pso: unknown variant {variant!r} (expected 'default' or 'paper')")
         base = PSOConfig.paper() if variant == "paper" else PSOConfig()
-        known = {f.name for f in fields(PSOConfig)}
-        unknown = sorted(set(overrides) - known)
-        if unknown:
-            raise ValueError(f"pso: unknown parameter(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
         self.variant = variant
-        self.config = replace(base, **overrides)
+        self.config = self.configure("pso", base, overrides)
 
     # -- operators (pure functions of state, rng, config) ---------------------------------
     def _better(self, c_new, v_new, c_old, v_old):
