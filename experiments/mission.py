@@ -476,6 +476,8 @@ class MissionSim:
         max_replan_s: float | None = None,
         check_fraction: float = 0.5,
         uav_horizon_s: float = 20.0,
+        max_turn_deg: float | None = None,
+        slope_fraction: float | None = None,
     ) -> None:
         from planners import available
 
@@ -517,6 +519,19 @@ class MissionSim:
         V = scenario.speed
         self.check_fraction = float(check_fraction)
         self.uav_horizon_s = float(uav_horizon_s)
+        # optional flight limits given to the planner (planners.limits): the turn at a
+        # waypoint and a fraction of the climb/descent limit as the largest slope. Off by
+        # default: measured on the 50-seed study they lowered the clean missions (43 -> 39
+        # of 50 with 90 deg and 0.9, 36 with 60 deg), since more replans find no path
+        if max_turn_deg is not None and not (0 < max_turn_deg <= 180):
+            raise ValueError(f"max_turn_deg: must be in (0, 180], got {max_turn_deg!r}")
+        if slope_fraction is not None and not (0 < slope_fraction <= 1):
+            raise ValueError(f"slope_fraction: must be in (0, 1], got {slope_fraction!r}")
+        self.max_turn = None if max_turn_deg is None else math.radians(float(max_turn_deg))
+        self.max_slope = (
+            None if slope_fraction is None
+            else math.tan(min(self.params.max_climb, self.params.max_descent)) * float(slope_fraction)
+        )
         self.max_replan_s = float(max_replan_s) if max_replan_s is not None else scenario.sensor_range / V
         longest = max(float(np.linalg.norm(np.subtract(u.goal, u.start))) for u in scenario.uavs)
         self.time_limit = float(time_limit) if time_limit is not None else 3.0 * longest / V + 60.0
@@ -728,7 +743,7 @@ class MissionSim:
         def make_problem(clr: float) -> Problem:
             return Problem(
                 self._known_world(u), u.start, u.goal, n_waypoints=sc.n_waypoints, cost=sc.cost, clearance=clr,
-                moving=tuple(others), t_start=0.0, speed=sc.speed,
+                moving=tuple(others), t_start=0.0, speed=sc.speed, max_turn=self.max_turn, max_slope=self.max_slope,
             )
 
         def follower_for(path: np.ndarray) -> Any:
@@ -857,7 +872,7 @@ class MissionSim:
             try:
                 problem = Problem(
                     self._known_world(u), start, u.goal, n_waypoints=n, cost=sc.cost, clearance=clr,
-                    moving=tuple(moving), t_start=t_apply, speed=sc.speed,
+                    moving=tuple(moving), t_start=t_apply, speed=sc.speed, max_turn=self.max_turn, max_slope=self.max_slope,
                 )
                 break
             except ValueError:
@@ -874,7 +889,8 @@ class MissionSim:
 
         def make_problem(c: float) -> Problem:
             return Problem(world_known, start, u.goal, n_waypoints=n_used[0], cost=sc.cost,
-                           clearance=clr0 * c / self.clearance, moving=tuple(moving), t_start=t_apply, speed=sc.speed)
+                           clearance=clr0 * c / self.clearance, moving=tuple(moving), t_start=t_apply, speed=sc.speed,
+                           max_turn=self.max_turn, max_slope=self.max_slope)
 
         def follower_for(path: np.ndarray) -> Any:
             import copy

@@ -326,6 +326,10 @@ class Problem:
         Time at which the UAV is at ``start`` (used only with ``moving``).
     speed : float, m/s, optional
         Constant flight speed; required when ``moving`` is not empty.
+    max_turn : float, radians, optional
+        Flight limit: largest heading change at a waypoint (see :mod:`planners.limits`).
+    max_slope : float, optional
+        Flight limit: largest ``|dz| / horizontal length`` of a segment.
 
     Raises
     ------
@@ -345,6 +349,8 @@ class Problem:
     moving: tuple = ()
     t_start: float = 0.0
     speed: float | None = None
+    max_turn: float | None = None
+    max_slope: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.world, World):
@@ -382,6 +388,17 @@ class Problem:
                     f"Problem.{name} {p.tolist()} is inside obstacle {j} "
                     f"{self.world.obstacles[j].as_array().tolist()} (clearance {self.clearance} m)"
                 )
+        # flight limits (optional)
+        if self.max_turn is not None:
+            _finite("Problem.max_turn", self.max_turn)
+            if not 0 < self.max_turn <= math.pi:
+                raise ValueError(f"Problem.max_turn: must be in (0, pi] radians, got {self.max_turn}")
+            object.__setattr__(self, "max_turn", float(self.max_turn))
+        if self.max_slope is not None:
+            _finite("Problem.max_slope", self.max_slope)
+            if self.max_slope <= 0:
+                raise ValueError(f"Problem.max_slope: must be > 0, got {self.max_slope}")
+            object.__setattr__(self, "max_slope", float(self.max_slope))
         # time-aware model (optional): moving boxes and other UAVs' timed paths
         _finite("Problem.t_start", self.t_start)
         object.__setattr__(self, "t_start", float(self.t_start))
@@ -477,7 +494,7 @@ class Problem:
             arr = arr[None]
         if arr.ndim != 3 or arr.shape[2] != 3 or arr.shape[1] < 2:
             raise ValueError(f"Problem.evaluate: expected paths of shape (N, K, 3) with K >= 2, got {arr.shape}")
-        if self.moving:
+        if self.moving or self.max_turn is not None or self.max_slope is not None:
             costs, viol, _ = self.evaluate_full(arr)
             return costs, viol
         costs, viol, _ = evaluate_batch(
@@ -505,6 +522,11 @@ class Problem:
             from .timed import timed_violations
 
             viol = viol + timed_violations(arr, self._timed, speed=self.speed, t_start=self.t_start)
+            costs = np.where(viol == 0.0, raw, np.inf)
+        if self.max_turn is not None or self.max_slope is not None:
+            from .limits import limit_violations
+
+            viol = viol + limit_violations(arr, max_turn=self.max_turn, max_slope=self.max_slope)
             costs = np.where(viol == 0.0, raw, np.inf)
         return costs, viol, raw
 
