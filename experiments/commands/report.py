@@ -2,12 +2,13 @@
 
 Runs the default sweep (the 20 paper problems of scenario seeds 0-3, every registered
 planner of the default list, wall-clock budgets 0.1, 0.5 and 2 s (the budgets the
-issues' tables use), 2 seeds each for stochastic planners, one run for deterministic
-ones), then the consistency study (50 seeds per planner at 0.2 s on one problem). With
-the nine planners of the default list that is 20 x (8 x 2 + 1) x 2.6 s + 8 x 50 x 0.2 s,
-about 960 CPU seconds, 480 s of wall time on 2 workers (plus process overhead), then
+issues' tables use), one seed per problem (the spread in the tables is over the 20
+problems; `uavplan compare --seeds N` gives more), one run for deterministic planners),
+then the consistency study (50 seeds per planner at 0.2 s on one problem). With the
+nine planners of the default list that is 20 x 9 x 2.6 s + 8 x 50 x 0.2 s, about 550
+CPU seconds, under 5 minutes of wall time on 2 workers (plus process overhead), then
 the guidance and mission sections (about 4.5 minutes) when their modules exist: about
-13 minutes on 2 cores in all; and writes ``OUT/REPORT.md`` with the tables,
+10 minutes on 2 cores in all; and writes ``OUT/REPORT.md`` with the tables,
 figures, the exact command, versions, git commit, machine, cores, workers and wall
 times. Sweep results live in ``OUT/compare/`` and ``OUT/consistency/`` (each with its
 results store, so an interrupted report resumes where it stopped). ``--quick`` runs a
@@ -57,7 +58,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "report",
         help="run the default comparison and write REPORT.md",
         description="Run the default sweep (20 paper problems x the registered planners x budgets 0.1, 0.5, 2 s "
-        "x 2 seeds), the consistency study (50 seeds per planner at 0.2 s on one problem), the guidance and "
+        "x 1 seed), the consistency study (50 seeds per planner at 0.2 s on one problem), the guidance and "
         "mission sections, and write OUT/REPORT.md with tables, figures, command, versions and machine.",
     )
     p.add_argument("--out", default="results", help="output directory (default: results)")
@@ -89,7 +90,7 @@ def default_setup(quick: bool) -> dict:
         "n_problems": None,
         "budget_kind": "seconds",
         "budgets": [0.1, 0.5, 2.0],
-        "seeds": 2,
+        "seeds": 1,
         "consistency_runs": 50,
         "consistency_budget": 0.2,
     }
