@@ -180,19 +180,25 @@ def _evaluate(paths, bT, lo, hi, k_c, k_d, costs, viol, raw):  # pragma: no cove
     X1 = bT[3]
     Y1 = bT[4]
     Z1 = bT[5]
+    lo0 = lo[0]
+    lo1 = lo[1]
+    lo2 = lo[2]
+    hi0 = hi[0]
+    hi1 = hi[1]
+    hi2 = hi[2]
     for i in range(n):
         c = 0.0
         v = 0.0
         bad = False
         for s in range(k):
-            for a in range(3):
-                x = paths[i, s, a]
-                if x < lo[a]:
-                    v += lo[a] - x
-                elif x > hi[a]:
-                    v += x - hi[a]
-                elif x != x:  # NaN
-                    bad = True
+            x = paths[i, s, 0]
+            y = paths[i, s, 1]
+            z = paths[i, s, 2]
+            # distance outside the bounds (branch-free); NaN fails every comparison
+            v += max(lo0 - x, 0.0) + max(x - hi0, 0.0) + max(lo1 - y, 0.0) + max(y - hi1, 0.0)
+            v += max(lo2 - z, 0.0) + max(z - hi2, 0.0)
+            if not (x == x and y == y and z == z):
+                bad = True
         if bad:
             raw[i] = math.nan
             viol[i] = math.inf
