@@ -327,6 +327,38 @@ class PlannerBase:
         return f"{type(self).__name__}(name={self.name!r}, seed={self.seed!r})"
 
 
+def evaluate_within(
+    paths: np.ndarray,
+    allowed: int | float,
+    evaluate: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Evaluate only the first ``allowed`` paths of a batch (scipy's ``maxfun`` cut).
+
+    Parameters
+    ----------
+    paths : ndarray, shape (N, K, 3)
+    allowed : int or float
+        Evaluations left (``inf`` for no limit).
+    evaluate : callable
+        ``evaluate(paths) -> (costs, violations, raw_costs)`` for the evaluated part.
+
+    Returns
+    -------
+    costs, violations, raw_costs : ndarray, shape (N,)
+        ``inf`` for the paths that were cut.
+    m : int
+        Number of paths evaluated.
+    """
+    n = paths.shape[0]
+    m = n if allowed >= n else int(allowed)
+    costs = np.full(n, math.inf)
+    viol = np.full(n, math.inf)
+    raw = np.full(n, math.inf)
+    if m > 0:
+        costs[:m], viol[:m], raw[:m] = evaluate(paths[:m])
+    return costs, viol, raw, m
+
+
 class Run:
     """Book-keeping of one solve: clock, evaluation count, incumbent, trace, stop rule.
 
@@ -427,17 +459,10 @@ class Run:
         costs, violations, raw_costs : ndarray, shape (N,)
         """
         paths = np.asarray(paths, dtype=float)
-        n = paths.shape[0]
-        allowed = self.remaining_evaluations()
-        m = n if allowed >= n else int(allowed)
-        costs = np.full(n, math.inf)
-        viol = np.full(n, math.inf)
-        raw = np.full(n, math.inf)
+        costs, viol, raw, m = evaluate_within(paths, self.remaining_evaluations(), self.problem.evaluate_full)
         if m > 0:
-            c, v, r = self.problem.evaluate_full(paths[:m])
-            costs[:m], viol[:m], raw[:m] = c, v, r
             self.evaluations += m
-            self._offer(paths[:m], c, v, r)
+            self._offer(paths[:m], costs[:m], viol[:m], raw[:m])
         return costs, viol, raw
 
     def offer(self, path: np.ndarray, cost: float, violation: float, raw: float = math.inf) -> None:

@@ -59,7 +59,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .base import Budget, Callback, PlannerBase, PlanResult, PlanStatus, Run
+from .base import Budget, Callback, PlannerBase, PlanResult, PlanStatus, Run, evaluate_within
 from .nlp import NLPPlanner, lifted_line, planar_route
 from .problem import Problem
 from .pso import PSOPlanner, resample_path
@@ -329,17 +329,9 @@ class _Phase:
 
     def evaluate(self, paths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         paths = np.asarray(paths, dtype=float)
-        n = paths.shape[0]
-        allowed = self.remaining_evaluations()
-        m = n if allowed >= n else int(allowed)
-        costs = np.full(n, math.inf)
-        viol = np.full(n, math.inf)
-        raw = np.full(n, math.inf)
-        if m > 0:
-            c, v, r = self.run.evaluate(paths[:m])
-            costs[:m], viol[:m], raw[:m] = c, v, r
-            if self.archive is not None:
-                self.archive.add(paths[:m], c)
+        costs, viol, raw, m = evaluate_within(paths, self.remaining_evaluations(), self.run.evaluate)
+        if m > 0 and self.archive is not None:
+            self.archive.add(paths[:m], costs[:m])
         return costs, viol, raw
 
     def offer(self, path: np.ndarray, cost: float, violation: float, raw: float = math.inf) -> None:
