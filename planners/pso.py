@@ -8,6 +8,12 @@ best-ever particle, update with Eqs. 2-3, stop at the budget, return the best):
     infinite cost for infeasible particles (Algorithm 2), initial swarm uniform in
     the bounds, no velocity clamp, no boundary handling, no restarts.
 
+``variant="paper-params"`` (registered as ``pso-paper-params``)
+    The paper's swarm parameters (Omega = 20, c1 = c2 = 0.5, lambda = 0.5,
+    omega = 0.95) on the default's machinery below, with Deb's feasibility rules
+    and a restart after 10 stalled iterations (:meth:`PSOConfig.paper_params`): the
+    mission's default planner.
+
 ``variant="default"``
     Engineered for anytime quality; every choice is a field of :class:`PSOConfig`
     and its measured effect is in the README ("The default PSO"):
@@ -166,6 +172,27 @@ class PSOConfig:
             restart_after=None,
         )
 
+    @classmethod
+    def paper_params(cls) -> "PSOConfig":
+        """The paper's swarm parameters on the default's machinery (``pso-paper-params``).
+
+        The paper's Omega = 20, c1 = c2 = 0.5, lambda = 0.5 and omega = 0.95, with the
+        default's structured initial swarm, velocity clamp, bounds handling and
+        restarts, Deb's feasibility rules instead of the penalty, and a restart after
+        10 stalled iterations: with lambda = 0.5 the paper's swarm contracts within a
+        few iterations, so it restarts sooner. The mission's default planner
+        (measured in the README, "The mission")."""
+        return cls(
+            n_particles=20,
+            c_cognitive=0.5,
+            c_social=0.5,
+            constriction=0.5,
+            inertia_start=0.95,
+            inertia_end=0.95,
+            constraint="violation",
+            restart_after=10,
+        )
+
     def inertia(self, iteration: int) -> float:
         """omega at ``iteration`` (counted since the last restart)."""
         f = min(1.0, iteration / self.inertia_iters)
@@ -277,7 +304,7 @@ class PSOPlanner(PlannerBase):
     ----------
     seed : int, optional
         Seed of the random stream; each :meth:`solve` starts from it.
-    variant : {"default", "paper"}
+    variant : {"default", "paper", "paper-params"}
         Base settings; see the module notes.
     **overrides
         Any :class:`PSOConfig` field, e.g. ``n_particles=60``.
@@ -295,9 +322,10 @@ class PSOPlanner(PlannerBase):
 
     def __init__(self, seed: int | None = None, *, variant: str = "default", **overrides: Any) -> None:
         super().__init__(seed)
-        if variant not in ("default", "paper"):
-            raise ValueError(f"pso: unknown variant {variant!r} (expected 'default' or 'paper')")
-        base = PSOConfig.paper() if variant == "paper" else PSOConfig()
+        bases = {"default": PSOConfig, "paper": PSOConfig.paper, "paper-params": PSOConfig.paper_params}
+        if variant not in bases:
+            raise ValueError(f"pso: unknown variant {variant!r} (expected 'default', 'paper' or 'paper-params')")
+        base = bases[variant]()
         self.variant = variant
         self.config = self.configure("pso", base, overrides)
 

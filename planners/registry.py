@@ -33,6 +33,7 @@ BUILTIN: Mapping[str, tuple[str, Mapping[str, Any]]] = MappingProxyType(
     {
         "pso": ("planners.pso:PSOPlanner", {}),
         "pso-paper": ("planners.pso:PSOPlanner", {"variant": "paper"}),
+        "pso-paper-params": ("planners.pso:PSOPlanner", {"variant": "paper-params"}),
         "nlp": ("planners.nlp:NLPPlanner", {}),
         "pso+nlp": ("planners.hybrid:HybridPlanner", {}),
         "de": ("planners.de:DEPlanner", {}),
