@@ -14,7 +14,7 @@ import os
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -115,7 +115,10 @@ class Scenario:
 # the paper's world
 
 
-def paper(seed: int = 0, *, n_static: int = 15, n_popups: int = 5, n_uavs: int = 5, size: float = 1000.0) -> Scenario:
+def paper(
+    seed: int = 0, *, n_static: int = 15, n_popups: int = 5, n_uavs: int = 5, size: float = 1000.0,
+    popup_clear: float = 100.0,
+) -> Scenario:
     """The paper's scenario (Section V), generated from ``seed``.
 
     1000 m x 1000 m x 600 m; 15 static ground-standing boxes, 5 to 150 m wide and up
@@ -130,6 +133,12 @@ def paper(seed: int = 0, *, n_static: int = 15, n_popups: int = 5, n_uavs: int =
     n_static, n_popups, n_uavs : int
     size : float, metres
         Side of the square world.
+    popup_clear : float, metres
+        A pop-up never appears closer than this to a UAV's nominal position (its
+        straight start-goal line flown at 12 m/s, allowing a lag of 30 %): the paper's
+        pop-ups are detected at the sensor range and avoided, not dropped onto a UAV.
+        An obstacle appearing too close to turn is an unavoidable situation (the
+        mission reports it); the default scenarios are built to have none.
 
     Returns
     -------
@@ -174,7 +183,7 @@ def paper(seed: int = 0, *, n_static: int = 15, n_popups: int = 5, n_uavs: int =
         # appear a little before the UAV would get there on its straight line
         t_arrive = f * float(np.linalg.norm(g - s)) / 12.0
         t = float(max(5.0, t_arrive - rng.uniform(12.0, 25.0)))
-        if clear_of_uavs(b):
+        if clear_of_uavs(b) and _clear_of_nominal(b, starts, goals, t, 12.0, popup_clear):
             popups.append((round(t, 2), b))
     world = World(bounds, statics, popups=sorted(popups, key=lambda p: p[0]))
     return Scenario(
@@ -184,6 +193,28 @@ def paper(seed: int = 0, *, n_static: int = 15, n_popups: int = 5, n_uavs: int =
         seed=int(seed),
         source=f"paper (seed {seed})",
     )
+
+
+def _clear_of_nominal(b: Box, starts: Sequence, goals: Sequence, t: float, speed: float, dist: float) -> bool:
+    """Whether box ``b`` is at least ``dist`` from every UAV's nominal position at time
+    ``t``: anywhere on its straight start-goal line between where it would be at 70 %
+    and at 100 % of the distance flown at ``speed`` (a UAV detouring around the static
+    obstacles lags behind its straight-line schedule)."""
+    lo = np.array(b.as_array()[:3])
+    hi = np.array(b.as_array()[3:])
+    for s, g in zip(starts, goals):
+        s, g = np.asarray(s, float), np.asarray(g, float)
+        length = float(np.linalg.norm(g - s))
+        if length == 0.0:
+            continue
+        f1 = min(1.0, speed * t / length)
+        f0 = 0.7 * f1
+        for f in np.linspace(f0, f1, 16):
+            p = s + f * (g - s)
+            d = np.maximum(0.0, np.maximum(lo - p, p - hi))
+            if float(np.sqrt((d * d).sum())) < dist:
+                return False
+    return True
 
 
 def _spread(v: np.ndarray, gap: float, lo: float, hi: float) -> np.ndarray:
