@@ -2,7 +2,7 @@
 
 ``MissionSim`` is shaped like a Gymnasium environment without the dependency::
 
-    sim = MissionSim(scenario, "pso", seed=0, evaluation_rate=5000)
+    sim = MissionSim(scenario, seed=0, evaluation_rate=5000)
     events = sim.reset(seed=0)          # the initial plans computed at the base
     while not sim.finished:
         events = sim.step()             # one guidance step of every UAV, in simulated time
@@ -124,7 +124,17 @@ __all__ = [
     "TRAJECTORY_COLUMNS",
     "EVENT_COLUMNS",
     "EVENT_KINDS",
+    "MISSION_PLANNER",
+    "INITIAL_BUDGET_S",
 ]
+
+#: The mission's default planner: the paper's PSO parameters (Omega = 20, c1 = c2 =
+#: 0.5, lambda = 0.5, omega = 0.95) on the default PSO's machinery with Deb's
+#: feasibility rules (:meth:`planners.pso.PSOConfig.paper_params`).
+MISSION_PLANNER = "pso-paper-params"
+#: Default budget of an initial plan at the base, simulated seconds (the paper: 60 s;
+#: under the evaluation clock at 5000 per second this is 50000 evaluations).
+INITIAL_BUDGET_S = 10.0
 
 #: Columns of ``trajectories.csv`` (contract).
 TRAJECTORY_COLUMNS = ("t", "uav", "x", "y", "z", "psi", "theta", "phi", "eta")
@@ -353,6 +363,52 @@ def _drop_containing(items: list, point: np.ndarray, t: float, margin: float, sp
     return keep, dropped
 
 
+@dataclass(frozen=True)
+class _Flight:
+    """A path flown by the guidance against the known obstacles: the smallest distance
+    (m; 0 when it touches one, -1 for no path) and, when it touches, the flight time
+    to the first contact with the contact point, flight direction and box."""
+
+    margin: float
+    t_contact: float = math.inf
+    point: np.ndarray | None = None
+    direction: np.ndarray | None = None
+    box: np.ndarray | None = None
+
+
+def _better_flight(a: _Flight, b: _Flight) -> bool:
+    """Whether flight ``a`` is better than ``b``: a larger distance, or, when both
+    touch, a later contact."""
+    if a.margin > 0.0 or b.margin > 0.0:
+        return a.margin > b.margin
+    return a.t_contact > b.t_contact
+
+
+def _better_candidate(a: tuple, b: tuple, good: float) -> bool:
+    """Order of plan attempts ``(flight, result, problem)``: a feasible path first, then
+    a flight at least ``good`` metres from the obstacles, the lower cost among those,
+    else the better flight."""
+    fa, ra, _ = a
+    fb, rb, _ = b
+    if bool(ra.feasible) != bool(rb.feasible):
+        return bool(ra.feasible)
+    if not ra.feasible:
+        return False
+    ga, gb = fa.margin >= good, fb.margin >= good
+    if ga != gb:
+        return ga
+    if ga:
+        return float(ra.cost) < float(rb.cost)
+    return _better_flight(fa, fb)
+
+
+def _contact(flight: _Flight, t0: float) -> tuple[float, np.ndarray, np.ndarray, np.ndarray] | None:
+    """The contact of a flight that starts at ``t0`` as (time, point, direction, box)."""
+    if flight.margin != 0.0 or flight.point is None:
+        return None
+    return (t0 + flight.t_contact, flight.point, flight.direction, flight.box)
+
+
 def _dedupe(path: np.ndarray, tol: float = 1e-9) -> np.ndarray:
     keep = [0]
     for i in range(1, len(path)):
@@ -387,6 +443,9 @@ class _UAV:
         self.min_separation = math.inf
         self.n_plans = 0
         self.last_state = np.zeros(5)
+        # where the guidance, flying the last adopted path, would touch a known obstacle
+        # (absolute time, point, direction, box), or None: a conflict until replanned
+        self.flight_contact: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
         self.velocity = np.zeros(3)
 
     @property
@@ -447,6 +506,13 @@ class MissionSim:
         A predicted loss of separation with another UAV further ahead than this is
         not acted on yet (both plans will change before; it is checked again every
         ``check_period``).
+    max_turn_deg, slope_fraction : float, optional
+        Flight limits given to the planner (:mod:`planners.limits`); off by default.
+    departure_s : float, s
+        At the base a UAV plans around the plans of the UAVs with a lower index in
+        communication range and around the departures of the others (their first
+        ``departure_s`` seconds straight toward their goals, not planned yet): a path
+        cutting across another UAV's start would leave it no way out.
 
     Raises
     ------
@@ -457,11 +523,11 @@ class MissionSim:
     def __init__(
         self,
         scenario: Scenario,
-        planner_name: str = "pso",
+        planner_name: str = MISSION_PLANNER,
         *,
         seed: int = 0,
         evaluation_rate: float | None = None,
-        initial_budget_s: float = 3.0,
+        initial_budget_s: float = INITIAL_BUDGET_S,
         gains: Any = None,
         params: Any = None,
         dt: float = 0.1,
@@ -478,6 +544,7 @@ class MissionSim:
         uav_horizon_s: float = 20.0,
         max_turn_deg: float | None = None,
         slope_fraction: float | None = None,
+        departure_s: float = 5.0,
     ) -> None:
         from planners import available
 
@@ -519,6 +586,9 @@ class MissionSim:
         V = scenario.speed
         self.check_fraction = float(check_fraction)
         self.uav_horizon_s = float(uav_horizon_s)
+        if not (math.isfinite(departure_s) and departure_s >= 0):
+            raise ValueError(f"departure_s: must be a finite number >= 0, got {departure_s!r}")
+        self.departure_s = float(departure_s)
         # optional flight limits given to the planner (planners.limits): the turn at a
         # waypoint and a fraction of the climb/descent limit as the largest slope. Off by
         # default: measured on the 50-seed study they lowered the clean missions (43 -> 39
@@ -637,10 +707,22 @@ class MissionSim:
             if o is u or o.status != "flying":
                 continue
             if initial:
-                if o.idx < u.idx and o.n_plans > 0 and np.linalg.norm(o.start - u.start) <= sc.comm_range:
+                if np.linalg.norm(o.start - u.start) > sc.comm_range:
+                    continue
+                if o.idx < u.idx and o.n_plans > 0:
                     tubes = path_tube(o.path, sc.speed, 0.0, sc.separation)
                     items += tubes
                     labels += [f"UAV {o.idx} plan"] * len(tubes)
+                elif o.idx > u.idx and self.departure_s > 0:
+                    # not planned yet: keep clear of its departure (straight toward its
+                    # goal for departure_s), which it could not get out of otherwise
+                    d = o.goal - o.start
+                    v = d / max(float(np.linalg.norm(d)), 1e-9) * sc.speed
+                    h = sc.separation
+                    c = o.start
+                    items.append(TimedBox(Box(c[0] - h, c[1] - h, c[2] - h, c[0] + h, c[1] + h, c[2] + h),
+                                          tuple(v), 0.0, 0.0, self.departure_s))
+                    labels.append(f"UAV {o.idx} departure")
                 continue
             dist = float(np.linalg.norm(o.pos - u.pos))
             if dist <= sc.comm_range:
@@ -662,7 +744,7 @@ class MissionSim:
             labels.append(f"moving {k}")
         return items, labels
 
-    def _flight_check(self, u: _UAV, follower_for: Any, path: np.ndarray) -> float:
+    def _flight_check(self, u: _UAV, follower_for: Any, path: np.ndarray | None) -> float:
         """Fly ``follower_for(path)`` (a fresh follower set up as it will really fly
         ``path``) to the end of ``path`` and return the smallest
         distance (m) of the flown trajectory to the obstacles ``u`` knows (static and
@@ -671,11 +753,16 @@ class MissionSim:
         A planned path is feasible with the clearance, but the guidance law flies a
         sharp corner (or the turn from the current heading into a new path) wider than
         the clearance; this check catches it before the path is used."""
-        f = follower_for(path)
+        return self._flight(u, follower_for(path)).margin
+
+    def _flight(self, u: _UAV, f: Any) -> "_Flight":
+        """Fly the follower ``f`` (a copy, consumed) to the end of its path against the
+        obstacles ``u`` knows (static and sensed pop-ups, not inflated)."""
         boxes = self._known_world(u).box_array
         if boxes.shape[0] == 0:
-            return math.inf
-        length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+            return _Flight(math.inf)
+        w = np.asarray(f.waypoints, dtype=float)
+        length = float(np.linalg.norm(np.diff(w, axis=0), axis=1).sum())
         n_max = int(1.5 * length / (self.scenario.speed * self.dt)) + 200
         pts = [np.asarray(f.state, dtype=float)[:3].copy()]
         for _ in range(n_max):
@@ -684,65 +771,79 @@ class MissionSim:
             f.step(self.dt)
             pts.append(np.asarray(f.state, dtype=float)[:3].copy())
         p = np.array(pts)
-        if len(p) >= 2 and segments_hit_boxes(p[:-1], p[1:], boxes).any():
-            return 0.0
+        if len(p) >= 2:
+            hit = segments_hit_boxes(p[:-1], p[1:], boxes)
+            seg_hit = hit.any(axis=1)
+            if seg_hit.any():
+                k = int(np.argmax(seg_hit))
+                j = int(np.argmax(hit[k]))
+                return _Flight(0.0, float(k + 1) * self.dt, p[k].copy(), p[k + 1] - p[k], boxes[j].copy())
         d = np.maximum(0.0, np.maximum(boxes[None, :, :3] - p[:, None, :], p[:, None, :] - boxes[None, :, 3:]))
-        return float(np.sqrt((d * d).sum(axis=2)).min())
+        return _Flight(float(np.sqrt((d * d).sum(axis=2)).min()))
 
     def _solve_checked(
         self, u: _UAV, follower_for: Any, make_problem: Any, budget_s: float, *, initial: np.ndarray | None,
-        retry: bool | str,
-    ) -> tuple[Any, Any, float, str]:
-        """Plan, then check the path by flying it with the guidance (:meth:`_flight_check`);
-        if the flown path would come closer than half the clearance to an obstacle,
-        plan again with 1.5x, then 2x the clearance (``retry=True``; ``retry="initial"``:
-        also 1x and 1.5x with 4x the budget, as there is time at the base) and keep the
-        best flight.
-        The extra planning is counted in the planner time of the event.
+        attempts: Sequence[tuple[float, int]],
+    ) -> tuple[Any, Any, float, str, "_Flight"]:
+        """Plan within ``budget_s``, checking each path by flying it with the guidance
+        (:meth:`_flight`).
 
-        Returns (result, problem, planner wall seconds, detail text)."""
-        note = ""
-        problem = make_problem(self.clearance)
-        planner = make(self.planner_name, seed=self._rng_seed(u))
-        w0 = time.perf_counter()
-        res = planner.solve(problem, self._budget(budget_s), initial=initial)
-        wall = time.perf_counter() - w0
-        if problem is None or not res.feasible:
-            return res, problem, wall, note
-        margin = self._flight_check(u, follower_for, np.array(res.path, dtype=float))
-        if margin >= 0.5 * self.clearance or not retry:
-            if margin < 0.5 * self.clearance:
-                note = f"; flight check: the guidance would pass {margin:.1f} m from an obstacle"
-            return res, problem, wall, note
-        best = (margin, res, problem)
-        # (clearance factor, budget factor); at the base there is time for longer runs
-        wider = ((1.5, 1), (2.0, 1), (1.0, 4), (1.5, 4)) if retry == "initial" else ((1.5, 1), (2.0, 1))
-        for factor, more in wider:
+        ``make_problem(factor, n)`` poses the problem with ``factor`` times the planning
+        clearance and ``n`` free waypoints; ``attempts`` lists (factor, n); the first is the plan
+        itself. When there are more, the first gets half of the budget and, if its path
+        is infeasible or would be flown closer than half the clearance to an obstacle,
+        the others share the rest in order (a wider clearance keeps the flown corners
+        off the obstacles, a narrower one or more waypoints open narrow or winding
+        passages), stopping at the first good path. All attempts together never
+        exceed the budget. The best is kept: a good flight first, then one that does
+        not touch (the larger distance), then the latest contact; the lower cost
+        among equals.
+
+        Returns (result, problem, planner wall seconds, detail text, flight of the
+        chosen path; ``_Flight(-1)`` when no attempt found a feasible path)."""
+        good = 0.5 * self.clearance
+        shares = [1.0] if len(attempts) == 1 else [0.5] + [0.5 / (len(attempts) - 1)] * (len(attempts) - 1)
+        best: tuple | None = None
+        wall = 0.0
+        tried: list[str] = []
+        for k, ((factor, n), share) in enumerate(zip(attempts, shares)):
             try:
-                problem2 = make_problem(factor * self.clearance)
+                problem = make_problem(factor, n)
             except ValueError:
                 continue
             w0 = time.perf_counter()
-            res2 = make(self.planner_name, seed=self._rng_seed(u)).solve(problem2, self._budget(more * budget_s), initial=initial)
+            res = make(self.planner_name, seed=self._rng_seed(u)).solve(problem, self._budget(share * budget_s), initial=initial)
             wall += time.perf_counter() - w0
-            margin2 = self._flight_check(u, follower_for, np.array(res2.path, dtype=float)) if res2.feasible else -1.0
-            if margin2 > best[0]:
-                best = (margin2, res2, problem2)
-            if best[0] >= 0.5 * self.clearance:
+            flight = self._flight(u, follower_for(np.array(res.path, dtype=float))) if res.feasible else _Flight(-1.0)
+            cand = (flight, res, problem)
+            if best is None or _better_candidate(cand, best, good):
+                best = cand
+            if k > 0:
+                tried.append(f"{factor:g}x clearance with {n} free waypoints: "
+                             + (f"{flight.margin:.1f} m" if res.feasible else "no feasible path"))
+            if best[0].margin >= good:
                 break
-        if best[1] is res:
-            return res, problem, wall, f"; flight check: the guidance would pass {margin:.1f} m from an obstacle (a wider clearance did not help)"
-        return best[1], best[2], wall, (f"; flight check: {margin:.1f} m from an obstacle with the first path, "
-                                        f"replanned with clearance {best[2].clearance:.1f} m ({best[0]:.1f} m)")
+        if best is None:  # no attempt could be posed: the caller checked the first one
+            raise RuntimeError("no plan attempt could be set up")
+        flight, res, problem = best
+        note = ""
+        if tried:
+            note = "; first attempt not good enough, tried " + "; ".join(tried)
+            if res.feasible:
+                note += f"; kept clearance {problem.clearance:.1f} m with {problem.n_waypoints} free waypoints"
+        if res.feasible and flight.margin < good:
+            note += (f"; flight check: the guidance would pass {flight.margin:.1f} m from an obstacle" if flight.margin > 0
+                     else f"; flight check: the guidance would touch an obstacle {flight.t_contact:.1f} s into the path")
+        return res, problem, wall, note, flight
 
     def _initial_plan(self, u: _UAV) -> list[Event]:
         sc = self.scenario
         others, _ = self._others_moving(u, 0.0, initial=True)
         guidance = _guidance()
 
-        def make_problem(clr: float) -> Problem:
+        def make_problem(factor: float, n: int) -> Problem:
             return Problem(
-                self._known_world(u), u.start, u.goal, n_waypoints=sc.n_waypoints, cost=sc.cost, clearance=clr,
+                self._known_world(u), u.start, u.goal, n_waypoints=n, cost=sc.cost, clearance=factor * self.clearance,
                 moving=tuple(others), t_start=0.0, speed=sc.speed, max_turn=self.max_turn, max_slope=self.max_slope,
             )
 
@@ -754,8 +855,13 @@ class MissionSim:
             state = np.array([*path[0], math.atan2(d[1], d[0]), theta])
             return guidance.PathFollower(path, gains=self.gains, params=self.params, state=state)
 
-        res, _, wall, note = self._solve_checked(u, follower_for, make_problem, self.initial_budget_s, initial=None, retry="initial")
+        N = sc.n_waypoints
+        res, _, wall, note, flight = self._solve_checked(
+            u, follower_for, make_problem, self.initial_budget_s, initial=None,
+            attempts=((1.0, N), (1.5, N), (2.0, N), (self.check_fraction, N)),
+        )
         self._planner_wall += wall
+        u.flight_contact = _contact(flight, 0.0)
         u.path = np.array(res.path, dtype=float)
         u.follower = follower_for(u.path)
         u.last_state = np.asarray(u.follower.state, dtype=float).copy()
@@ -885,11 +991,9 @@ class MissionSim:
         clr0 = problem.clearance
         world_known = self._known_world(u)
 
-        n_used = [n]
-
-        def make_problem(c: float) -> Problem:
-            return Problem(world_known, start, u.goal, n_waypoints=n_used[0], cost=sc.cost,
-                           clearance=clr0 * c / self.clearance, moving=tuple(moving), t_start=t_apply, speed=sc.speed,
+        def make_problem(c: float, n_free: int) -> Problem:
+            return Problem(world_known, start, u.goal, n_waypoints=n_free, cost=sc.cost,
+                           clearance=clr0 * c, moving=tuple(moving), t_start=t_apply, speed=sc.speed,
                            max_turn=self.max_turn, max_slope=self.max_slope)
 
         def follower_for(path: np.ndarray) -> Any:
@@ -899,24 +1003,36 @@ class MissionSim:
             f.set_path(path)
             return f
 
-        res, problem, wall, note = self._solve_checked(
-            u, follower_for, make_problem, budget_s, initial=tail if len(tail) >= 2 else None, retry=not unavoidable and clr0 > 0
+        N = sc.n_waypoints
+        if unavoidable or clr0 <= 0:
+            attempts: tuple[tuple[float, int], ...] = ((1.0, n),)
+        else:
+            # the plan, then: the full number of waypoints (too few may be left to get
+            # around), a narrower clearance (a narrow passage), a wider one (corners the
+            # guidance flies wide), never over the budget
+            attempts = ((1.0, n),) + (((1.0, N),) if n < N else ()) + ((self.check_fraction, n), (1.5, n))
+        res, problem, wall, note, flight = self._solve_checked(
+            u, follower_for, make_problem, budget_s, initial=tail if len(tail) >= 2 else None, attempts=attempts,
         )
-        if not res.feasible and n < sc.n_waypoints and not unavoidable:
-            # too few free waypoints left to get around: try once with the full number
-            n_used[0] = sc.n_waypoints
-            res2, problem2, wall2, note2 = self._solve_checked(
-                u, follower_for, make_problem, budget_s, initial=tail if len(tail) >= 2 else None, retry=clr0 > 0
-            )
-            wall += wall2
-            note += f"; no feasible path with {n} free waypoints, retried with {sc.n_waypoints}" + note2
-            if res2.feasible:
-                res, problem, n = res2, problem2, sc.n_waypoints
+        n = problem.n_waypoints
         self._planner_wall += wall
         new = np.array(res.path, dtype=float)
+        adopt = bool(res.feasible) or unavoidable
+        if adopt and flight.margin <= 0.0:
+            # the guidance would fly the new path into a known obstacle: keep whichever
+            # of the new and the current path touches later (the contact stays a conflict)
+            import copy
+
+            current = self._flight(u, copy.deepcopy(f_pred))
+            if not _better_flight(flight, current):
+                adopt = False
+                note += ("; " + ("no contact" if current.margin > 0 else f"contact {current.t_contact:.1f} s")
+                         + " flying the current path: the current path is kept")
+        if adopt:
+            u.flight_contact = _contact(flight, t_apply)
         u.replans.append({"t": t, "budget_s": budget_s, "feasible": bool(res.feasible), "cause": cause,
                           "t_collide": t_collide, "t_maneuver": t_maneuver, "planner_s": wall, "cost": res.cost})
-        kind = "replan" if res.feasible else "replan_failed"
+        kind = "replan" if res.feasible and adopt else "replan_failed"
         detail = (f"{cause}; new path from {np.round(start, 1).tolist()} with {n} free waypoints, "
                   f"{res.status.value}, {res.evaluations} evaluations")
         if dropped:
@@ -926,7 +1042,7 @@ class MissionSim:
         detail += note
         events.append(Event(t, u.idx, kind, detail, t_collide=t_collide, t_maneuver=t_maneuver, budget_s=budget_s,
                             planner_s=wall, cost=res.cost))
-        if res.feasible or unavoidable:
+        if adopt:
             # a later pending path was planned from a state this one changes: superseded
             u.pending = [pd_ for pd_ in u.pending if pd_[0] < t_apply - 1e-9]
             u.pending.append((t_apply, new, pred_t, pred_p))
@@ -1037,6 +1153,13 @@ class MissionSim:
             if not (detected or check_all):
                 continue
             c = self._conflict(u, t1)
+            if c is None and u.flight_contact is not None:
+                if u.flight_contact[0] > t1 + 1e-9:
+                    # the plan is clear of the inflated obstacles, but the guidance would
+                    # fly it into one (a corner flown wide): a conflict like any other
+                    c = (*u.flight_contact, "the guidance's flight into an obstacle")
+                else:
+                    u.flight_contact = None
             if c is None:
                 continue
             tc_abs, point, direction, box, label = c
@@ -1128,11 +1251,11 @@ class MissionSim:
 
 def run_mission(
     scenario: Scenario,
-    planner: str = "pso",
+    planner: str = MISSION_PLANNER,
     *,
     seed: int = 0,
     evaluation_rate: float | None = None,
-    initial_budget_s: float = 3.0,
+    initial_budget_s: float = INITIAL_BUDGET_S,
     dt: float = 0.1,
     time_limit: float | None = None,
     **options: Any,

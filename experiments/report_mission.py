@@ -30,6 +30,7 @@ import pandas as pd
 from planners import Box, World
 
 from .io import ensure_out_dir, save_figure, write_csv, write_json, write_text
+from .mission import INITIAL_BUDGET_S, MISSION_PLANNER
 from .scenarios import Scenario, UAVSpec, paper, to_toml
 
 __all__ = ["write_mission_section", "scaled_scenario", "consistency_study", "scale_study", "DEFAULT_RATE"]
@@ -39,13 +40,12 @@ __all__ = ["write_mission_section", "scaled_scenario", "consistency_study", "sca
 #: per simulated second is a conservative one-hundredth of the wall clock's budget.
 DEFAULT_RATE = 5000.0
 #: Initial plan budget at the base (simulated seconds; the paper gives 60 s of wall
-#: time). At DEFAULT_RATE 3 s is 15000 evaluations. Measured on the 20 single-UAV
-#: problems of paper(0..3) with clearance 14.7 m: the median cost at 15000 evaluations
-#: is 0.3 % above the cost at 300000, but 3 of the 20 problems find a much shorter
-#: detour only later (up to 72 % worse at 15000; 60000 does not fix them either, 70 %).
-#: On the wall clock 3 s is about 1.5 million evaluations. The mission cares about
-#: feasibility and replanning, so the short default keeps the 50-seed study affordable.
-DEFAULT_INITIAL_S = 3.0
+#: time): :data:`experiments.mission.INITIAL_BUDGET_S`, 10 s, 50000 evaluations at
+#: DEFAULT_RATE, shared by the plan and its flight-check retries. Measured on the
+#: 50-seed study: with 3 s (15000) a UAV starting next to another one sometimes found
+#: no path around the other's plan at the base (47-49 of 50 clean, depending on the
+#: planner); with 10 s all 50 are clean.
+DEFAULT_INITIAL_S = INITIAL_BUDGET_S
 
 
 def scaled_scenario(n_uavs: int, seed: int = 0) -> Scenario:
@@ -127,7 +127,7 @@ def _clearance() -> float:
 
 
 def consistency_study(
-    seeds: Sequence[int], *, planner: str = "pso", rate: float = DEFAULT_RATE, initial_budget_s: float = DEFAULT_INITIAL_S,
+    seeds: Sequence[int], *, planner: str = MISSION_PLANNER, rate: float = DEFAULT_RATE, initial_budget_s: float = DEFAULT_INITIAL_S,
     clearance: float | None = None,
 ) -> pd.DataFrame:
     """The default mission over several seeds (evaluation clock).
@@ -172,7 +172,7 @@ def consistency_study(
 
 
 def scale_study(
-    sizes: Sequence[int], *, planner: str = "pso", rate: float = DEFAULT_RATE, initial_budget_s: float = DEFAULT_INITIAL_S,
+    sizes: Sequence[int], *, planner: str = MISSION_PLANNER, rate: float = DEFAULT_RATE, initial_budget_s: float = DEFAULT_INITIAL_S,
     sim_seconds: float = 60.0, seed: int = 0, clearance: float | None = None,
 ) -> pd.DataFrame:
     """Cost of a simulated second against the number of UAVs (evaluation clock).
@@ -266,7 +266,7 @@ def _md_table(df: pd.DataFrame, floatfmt: str = ".2f") -> str:
 
 def write_mission_section(
     out_dir: Path, *, quick: bool = False, n_seeds: int | None = None, scale_sizes: Sequence[int] | None = None,
-    wall_clock: bool | None = None, planner: str = "pso",
+    wall_clock: bool | None = None, planner: str = MISSION_PLANNER,
 ) -> str:
     """Run the mission studies, write their files under ``out_dir/"mission"``, return Markdown.
 

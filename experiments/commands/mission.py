@@ -29,14 +29,15 @@ def add_parser(sub) -> argparse.ArgumentParser:
     )
     p.add_argument("--scenario", default="paper", help="'paper' or a scenario TOML file (default: paper)")
     p.add_argument("--seed", type=nonneg_int, default=0, help="scenario and planner seed (default: 0)")
-    p.add_argument("--planner", default="pso", help="planner name (default: pso)")
+    p.add_argument("--planner", default="pso-paper-params",
+                   help="planner name (default: pso-paper-params, the paper's PSO parameters)")
     p.add_argument(
         "--evaluation-rate", type=pos_float, default=None, metavar="R",
         help="reproducible clock: a replan gets R * T_m evaluations and an initial plan R * initial-budget "
         "(default: wall clock, a replan gets T_m seconds of real time)",
     )
-    p.add_argument("--initial-budget", type=pos_float, default=3.0,
-                   help="budget of each initial plan at the base in seconds (paper: 60; default: 3)")
+    p.add_argument("--initial-budget", type=pos_float, default=10.0,
+                   help="budget of each initial plan at the base in seconds (paper: 60; default: 10)")
     p.add_argument("--dt", type=pos_float, default=0.1, help="simulation step in seconds (default: 0.1)")
     p.add_argument("--time-limit", type=pos_float, default=None, help="simulated time limit in seconds (default: 3x the longest straight flight + 60)")
     p.add_argument("--uavs", type=pos_int, default=None, help="with --scenario paper: number of UAVs (default: 5)")
