@@ -36,6 +36,16 @@ What happens in simulated time
   way-points to traverse"). The problem is time-aware (``t_start`` = now + ``T_m``):
   moving obstacles and other UAVs are avoided where they will be. The new path is
   handed to the follower (``set_path``) when the planning ends, at now + ``T_m``.
+* Flight check. Every planned path is flown with a copy of the guidance follower
+  before it is used. If the flight comes closer than half the clearance to a known
+  obstacle, other attempts follow (the full number of waypoints, half and 1.5x the
+  clearance; at the base 1.5x, 2x and half the clearance): the first attempt gets
+  half of the budget and the others share the rest, so a plan never gets more than
+  its budget. A path the guidance would still fly into an obstacle is used only if
+  it touches later than the current one, and that contact is a conflict of its own
+  ("the guidance's flight into an obstacle") until a replan removes it.
+* At the base each UAV also keeps clear of the departures of the UAVs not planned
+  yet (their first ``departure_s`` seconds straight toward their goals).
 * ``T_m <= 0`` means the obstacle is too close to turn or climb away in time: the
   event ``unavoidable`` is logged (and counted in the summary, never hidden) and the
   UAV still does its best: it replans at once from where it is, with the tiny budget

@@ -126,9 +126,29 @@ def _clearance() -> float:
     return min(margin, 15.0)
 
 
+def _consistency_rows(args: tuple) -> list[dict]:
+    """One mission of the consistency study (a picklable task): its per-UAV rows."""
+    from .mission import run_mission
+
+    seed, planner, rate, initial_budget_s, clr = args
+    log = run_mission(paper(int(seed)), planner, seed=int(seed), evaluation_rate=rate,
+                      initial_budget_s=initial_budget_s, clearance=clr)
+    s = log.summary
+    ok = bool(s["all_reached_goal"] and s["collisions"] == 0 and s["separation_losses"] == 0)
+    return [{
+        "seed": int(seed), "uav": u["uav"], "status": u["status"], "reached_goal": u["reached_goal"],
+        "arrival_time_s": u["arrival_time_s"], "path_length_m": u["path_length_m"], "replans": u["replans"],
+        "unavoidable": u["unavoidable"], "min_clearance_m": u["min_clearance_m"],
+        "min_separation_m": u["min_separation_m"], "mission_status": s["status"], "mission_ok": ok,
+        "collisions": s["collisions"], "separation_losses": s["separation_losses"],
+        "mission_replans": s["replans"], "wall_s": s["wall_s"],
+    } for u in s["uavs"]]
+
+
 def consistency_study(
-    seeds: Sequence[int], *, planner: str = MISSION_PLANNER, rate: float = DEFAULT_RATE, initial_budget_s: float = DEFAULT_INITIAL_S,
-    clearance: float | None = None,
+    seeds: Sequence[int], *, planner: str = MISSION_PLANNER, rate: float = DEFAULT_RATE,
+    initial_budget_s: float = DEFAULT_INITIAL_S, clearance: float | None = None, workers: int = 1,
+    progress: bool = False,
 ) -> pd.DataFrame:
     """The default mission over several seeds (evaluation clock).
 
@@ -141,6 +161,11 @@ def consistency_study(
         Evaluations per simulated second of budget.
     initial_budget_s : float, s
     clearance : float, metres, optional
+    workers : int
+        Worker processes (``spawn``); each mission is reproducible from its seed, so
+        the result does not depend on the number of workers.
+    progress : bool
+        Show a progress bar (tqdm, on standard error).
 
     Returns
     -------
@@ -148,26 +173,32 @@ def consistency_study(
         One row per (seed, UAV): ``seed, uav, status, reached_goal, arrival_time_s,
         path_length_m, replans, unavoidable, min_clearance_m, min_separation_m``, plus
         the mission columns ``mission_status, mission_ok, collisions,
-        separation_losses, mission_replans, wall_s``.
+        separation_losses, mission_replans, wall_s``, in the order of ``seeds``.
     """
-    from .mission import run_mission
+    import concurrent.futures as cf
+    import multiprocessing
 
+    from tqdm import tqdm
+
+    if not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers: must be an integer >= 1, got {workers!r}")
     clr = _clearance() if clearance is None else clearance
-    rows = []
-    for seed in seeds:
-        log = run_mission(paper(int(seed)), planner, seed=int(seed), evaluation_rate=rate,
-                          initial_budget_s=initial_budget_s, clearance=clr)
-        s = log.summary
-        ok = bool(s["all_reached_goal"] and s["collisions"] == 0 and s["separation_losses"] == 0)
-        for u in s["uavs"]:
-            rows.append({
-                "seed": int(seed), "uav": u["uav"], "status": u["status"], "reached_goal": u["reached_goal"],
-                "arrival_time_s": u["arrival_time_s"], "path_length_m": u["path_length_m"], "replans": u["replans"],
-                "unavoidable": u["unavoidable"], "min_clearance_m": u["min_clearance_m"],
-                "min_separation_m": u["min_separation_m"], "mission_status": s["status"], "mission_ok": ok,
-                "collisions": s["collisions"], "separation_losses": s["separation_losses"],
-                "mission_replans": s["replans"], "wall_s": s["wall_s"],
-            })
+    tasks = [(int(seed), planner, rate, initial_budget_s, clr) for seed in seeds]
+    bar = tqdm(total=len(tasks), desc=f"missions ({planner})", unit="mission", disable=not progress, leave=False)
+    rows: list[dict] = []
+    try:
+        if workers == 1 or len(tasks) <= 1:
+            for task in tasks:
+                rows += _consistency_rows(task)
+                bar.update()
+        else:
+            ctx = multiprocessing.get_context("spawn")
+            with cf.ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx) as pool:
+                for r in pool.map(_consistency_rows, tasks):
+                    rows += r
+                    bar.update()
+    finally:
+        bar.close()
     return pd.DataFrame(rows)
 
 
@@ -209,6 +240,21 @@ def scale_study(
             "initial_plans_wall_s": init,
         })
     return pd.DataFrame(rows)
+
+
+def _study_row(planner: str, frame: pd.DataFrame, wall_s: float) -> dict:
+    """One line of the planner table of the consistency study."""
+    m = frame.groupby("seed").first()
+    return {
+        "planner": planner,
+        "clean_missions": f"{int(m['mission_ok'].sum())} of {len(m)}",
+        "with_collision": int((m["collisions"] > 0).sum()),
+        "with_separation_loss": int((m["separation_losses"] > 0).sum()),
+        "replans_per_mission": float(m["mission_replans"].mean()),
+        "unavoidable_situations": int(frame["unavoidable"].sum()),
+        "arrived_uavs": f"{int(frame['reached_goal'].astype(bool).sum())} of {len(frame)}",
+        "study_wall_s": wall_s,
+    }
 
 
 def _consistency_figure(df: pd.DataFrame):
@@ -266,7 +312,8 @@ def _md_table(df: pd.DataFrame, floatfmt: str = ".2f") -> str:
 
 def write_mission_section(
     out_dir: Path, *, quick: bool = False, n_seeds: int | None = None, scale_sizes: Sequence[int] | None = None,
-    wall_clock: bool | None = None, planner: str = MISSION_PLANNER,
+    wall_clock: bool | None = None, planner: str = MISSION_PLANNER, workers: int | None = None,
+    compare_planners: Sequence[str] | None = None, progress: bool | None = None,
 ) -> str:
     """Run the mission studies, write their files under ``out_dir/"mission"``, return Markdown.
 
@@ -285,6 +332,13 @@ def write_mission_section(
         Also fly the default mission on the wall clock (each replan gets T_m real
         seconds; about a minute); default: not quick.
     planner : str
+    workers : int, optional
+        Worker processes of the consistency studies (default: the machine's cores).
+    compare_planners : sequence of str, optional
+        Planners whose consistency over the same seeds is tabulated next to
+        ``planner``'s (default ``pso`` and ``pso-paper``; quick: none).
+    progress : bool, optional
+        Progress bars (default: when standard error is a terminal).
 
     Returns
     -------
@@ -301,6 +355,15 @@ def write_mission_section(
         raise ValueError(f"n_seeds: must be >= 1, got {n_seeds}")
     scale_sizes = ((5,) if quick else (5, 10, 20, 50)) if scale_sizes is None else tuple(scale_sizes)
     wall_clock = (not quick) if wall_clock is None else bool(wall_clock)
+    import os
+
+    workers = (os.cpu_count() or 1) if workers is None else int(workers)
+    compare_planners = (() if quick else ("pso", "pso-paper")) if compare_planners is None else tuple(compare_planners)
+    compare_planners = tuple(p for p in compare_planners if p != planner)
+    if progress is None:
+        import sys
+
+        progress = sys.stderr.isatty()
     clr = _clearance()
     rel = lambda p: Path(p).relative_to(out_dir).as_posix()  # noqa: E731
 
@@ -341,8 +404,16 @@ def write_mission_section(
 
     # 2. consistency ----------------------------------------------------------------------
     w0 = time.perf_counter()
-    cons = consistency_study(range(n_seeds), planner=planner, clearance=clr)
+    cons = consistency_study(range(n_seeds), planner=planner, clearance=clr, workers=workers, progress=progress)
     cons_wall = time.perf_counter() - w0
+    studies = {planner: (cons, cons_wall)}
+    for other in compare_planners:
+        w1 = time.perf_counter()
+        c2 = consistency_study(range(n_seeds), planner=other, clearance=clr, workers=workers, progress=progress)
+        studies[other] = (c2, time.perf_counter() - w1)
+        write_csv(root / f"consistency_{other.replace(':', '_')}.csv", c2)
+    ptable = pd.DataFrame([_study_row(name, frame, wall) for name, (frame, wall) in studies.items()])
+    write_csv(root / "consistency_planners.csv", ptable)
     write_csv(root / "consistency.csv", cons)
     save_figure(root / "consistency.png", _consistency_figure(cons))
     missions = cons.groupby("seed").first()
@@ -372,7 +443,10 @@ def write_mission_section(
         "world with 15 static boxes and 5 pop-ups, sensor range 100 m, communication range 250 m, separation 20 m, "
         f"guidance K1 = K2 = 10, planner `{planner}`, clearance {clr:.1f} m. Reproducible clock: "
         f"{DEFAULT_RATE:g} evaluations per simulated second of budget, initial plans {DEFAULT_INITIAL_S:g} s at the "
-        "base (the paper: 60 s). Replans get T_m (capped at sensor range / V = 8.3 s).",
+        "base (the paper: 60 s). Replans get T_m (capped at sensor range / V = 8.3 s); a plan's flight-check "
+        "retries share its budget. The planner `pso-paper-params` is the paper's PSO parameters (Omega = 20, "
+        "c1 = c2 = 0.5, lambda = 0.5, omega = 0.95) on the default PSO's structured swarm and restarts, with "
+        "Deb's feasibility rules.",
         "",
         f"### Default mission (seed 0): {s['status']}",
         "",
@@ -410,6 +484,14 @@ def write_mission_section(
         "",
         _md_table(spread, ".1f"),
         "",
+        *([
+            "The same seeds with other planners (the mission unchanged; `pso` is the default engineered PSO with "
+            "its penalty, `pso-paper` the paper's Algorithms 1-2 exactly; study wall times on "
+            f"{workers} worker processes):",
+            "",
+            _md_table(ptable, ".2f"),
+            "",
+        ] if len(ptable) > 1 else []),
         "### Scale",
         "",
         "The same mission with more UAVs in a larger world at the same density of UAVs and obstacles "

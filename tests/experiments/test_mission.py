@@ -238,3 +238,95 @@ def test_report_mission_section_quick(tmp_path):
         assert big.world.contains(u.start) and big.world.contains(u.goal)
     with pytest.raises(ValueError, match="n_uavs"):
         scaled_scenario(0)
+
+
+def test_all_attempts_of_a_plan_share_its_budget(monkeypatch):
+    """Flight-check retries never give a plan more than its budget (R * T_m evaluations)."""
+    import experiments.mission as M
+    from experiments.scenarios import paper
+
+    calls = []
+    real_make = M.make
+
+    class Counting:
+        def __init__(self, inner, sim_t):
+            self.inner, self.sim_t = inner, sim_t
+
+        def solve(self, problem, budget, **kw):
+            res = self.inner.solve(problem, budget, **kw)
+            calls.append((self.sim_t[0], budget.evaluations, res.evaluations))
+            return res
+
+    sim_t = [0.0]
+    monkeypatch.setattr(M, "make", lambda name, **kw: Counting(real_make(name, **kw), sim_t))
+    sim = MissionSim(paper(0), seed=0, evaluation_rate=RATE, initial_budget_s=1.0)
+    while not sim.finished:
+        sim_t[0] = sim.t
+        sim.step()
+    log = sim.log()
+    rows = log.events[log.events["kind"].isin(["plan", "replan", "replan_failed"])]
+    assert len(rows) > 5 and calls
+    by_t = pd.DataFrame(calls, columns=["t", "given", "used"]).groupby("t").sum()
+    for t, r in by_t.iterrows():
+        budgets = rows.loc[np.isclose(rows["t"], t + (sim.dt if t > 0 else 0.0)), "budget_s"]
+        if t == 0.0:
+            budgets = rows.loc[rows["t"] == 0.0, "budget_s"]
+        allowed = sum(max(1, round(RATE * b)) for b in budgets) + len(budgets) * 4  # rounding of the shares
+        assert r["used"] <= allowed, (t, r.to_dict(), list(budgets))
+
+
+def test_initial_plans_keep_clear_of_the_other_uavs_departures():
+    sc = scenario([((50, 500, 100), (950, 500, 100)), ((60, 560, 100), (950, 900, 100))])
+    with_dep = fly(sc)
+    without = fly(sc, departure_s=0.0)
+    plan0 = kinds(with_dep, "plan", uav=0)["detail"].iloc[0]
+    assert "1 timed boxes of other UAVs" in plan0
+    assert "0 timed boxes of other UAVs" in kinds(without, "plan", uav=0)["detail"].iloc[0]
+    assert with_dep.summary["all_reached_goal"] and with_dep.summary["separation_losses"] == 0
+    with pytest.raises(ValueError, match="departure_s"):
+        MissionSim(sc, "pso", departure_s=-1.0)
+
+
+def test_paper_popups_never_appear_next_to_a_uav_nominal_position():
+    from experiments.scenarios import paper
+
+    for seed in range(20):
+        sc = paper(seed)
+        assert len(sc.world.popups) == 5
+        for t, b in sc.world.popups:
+            lo, hi = np.array(b.as_array()[:3]), np.array(b.as_array()[3:])
+            for u in sc.uavs:
+                s, g = np.array(u.start), np.array(u.goal)
+                f1 = min(1.0, 12.0 * t / np.linalg.norm(g - s))
+                for f in np.linspace(0.7 * f1, f1, 7):
+                    p = s + f * (g - s)
+                    d = np.linalg.norm(np.maximum(0.0, np.maximum(lo - p, p - hi)))
+                    assert d >= 100.0 - 1e-9, (seed, t, d)
+
+
+def test_plan_attempts_are_ordered_by_feasibility_then_flight_then_cost():
+    from types import SimpleNamespace as NS
+
+    from experiments.mission import _better_candidate, _Flight
+
+    def cand(feasible, margin, cost, t_contact=math.inf):
+        return (_Flight(margin, t_contact), NS(feasible=feasible, cost=cost), None)
+
+    good = 7.0
+    assert _better_candidate(cand(True, 0.0, 900, 5.0), cand(False, -1.0, math.inf), good)
+    assert _better_candidate(cand(True, 8.0, 1200), cand(True, 3.0, 800), good)  # a good flight beats a cheaper close one
+    assert _better_candidate(cand(True, 9.0, 800), cand(True, 8.0, 900), good)  # among good flights, the cheaper
+    assert _better_candidate(cand(True, 2.0, 900), cand(True, 0.0, 800, 30.0), good)  # not touching beats touching
+    assert _better_candidate(cand(True, 0.0, 900, 12.0), cand(True, 0.0, 800, 4.0), good)  # the later contact
+    assert not _better_candidate(cand(False, -1.0, math.inf), cand(False, -1.0, math.inf), good)
+
+
+def test_consistency_study_does_not_depend_on_the_workers():
+    from experiments.report_mission import consistency_study
+
+    one = consistency_study([1, 2], rate=RATE, initial_budget_s=1.0, workers=1)
+    two = consistency_study([1, 2], rate=RATE, initial_budget_s=1.0, workers=2)
+    cols = [c for c in one.columns if c != "wall_s"]
+    pd.testing.assert_frame_equal(one[cols], two[cols], check_exact=True)
+    with pytest.raises(ValueError, match="workers"):
+        consistency_study([1], workers=0)

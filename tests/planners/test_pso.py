@@ -132,3 +132,15 @@ def test_unknown_parameter_and_variant():
 
 def test_config_defaults_documented():
     assert PSOConfig().n_particles == 60
+
+
+def test_paper_params_variant_has_the_paper_swarm_on_the_default_machinery():
+    cfg = make("pso-paper-params").config
+    paper_cfg = make("pso-paper").config
+    for name in ("n_particles", "c_cognitive", "c_social", "constriction", "inertia_start", "inertia_end"):
+        assert getattr(cfg, name) == getattr(paper_cfg, name), name
+    assert (cfg.n_particles, cfg.c_cognitive, cfg.constriction, cfg.inertia_start) == (20, 0.5, 0.5, 0.95)
+    assert cfg.init == "structured" and cfg.constraint == "violation" and cfg.restart_after == 10
+    assert make("pso", variant="paper-params").config == cfg
+    with pytest.raises(ValueError, match="unknown variant"):
+        make("pso", variant="nope")
