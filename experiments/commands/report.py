@@ -7,8 +7,8 @@ problems; `uavplan compare --seeds N` gives more), one run for deterministic pla
 then the consistency study (50 seeds per planner at 0.2 s on one problem). With the
 nine planners of the default list that is 20 x 9 x 2.6 s + 8 x 50 x 0.2 s, about 550
 CPU seconds, under 5 minutes of wall time on 2 workers (plus process overhead), then
-the guidance and mission sections (about 4.5 minutes) when their modules exist: about
-10 minutes on 2 cores in all; and writes ``OUT/REPORT.md`` with the tables,
+the guidance and mission sections (about 6 minutes) when their modules exist: about
+11 minutes on 2 cores in all; and writes ``OUT/REPORT.md`` with the tables,
 figures, the exact command, versions, git commit, machine, cores, workers and wall
 times. Sweep results live in ``OUT/compare/`` and ``OUT/consistency/`` (each with its
 results store, so an interrupted report resumes where it stopped). ``--quick`` runs a
