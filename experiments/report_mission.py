@@ -432,7 +432,7 @@ def write_mission_section(
 
     # 3. scale ---------------------------------------------------------------------------
     w0 = time.perf_counter()
-    scale = scale_study(scale_sizes, planner=planner, clearance=clr, sim_seconds=20.0 if quick else 30.0)
+    scale = scale_study(scale_sizes, planner=planner, clearance=clr, sim_seconds=20.0 if quick else 120.0)
     scale_wall = time.perf_counter() - w0
     write_csv(root / "scale.csv", scale)
     save_figure(root / "scale.png", _scale_figure(scale))
@@ -499,7 +499,10 @@ def write_mission_section(
         f"({scale_wall:.0f} s of wall time for the table). `wall_per_sim_s` is the wall time per simulated second "
         "after the initial plans (simulation + replans); `sim_ms_per_uav_step` the simulation's own cost per UAV per "
         "0.1 s step (guidance, sensing, plan sharing and conflict checks, which are pairwise within communication "
-        "range, and the exact collision check).",
+        "range, and the exact collision check). The pop-ups appear from about 15 s on, so the replans in these "
+        "first two minutes are part of the cost; a collision or loss of separation in a row is a real one. Unlike `paper()`, "
+        "`scaled_scenario` does not keep its pop-ups 100 m from every UAV's nominal position (with 50 UAVs the "
+        "starts are 57 m apart, so almost no place would qualify).",
         "",
         _md_table(scale, ".2f"),
         "",
