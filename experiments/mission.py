@@ -49,7 +49,10 @@ What happens in simulated time
 * ``T_m <= 0`` means the obstacle is too close to turn or climb away in time: the
   event ``unavoidable`` is logged (and counted in the summary, never hidden) and the
   UAV still does its best: it replans at once from where it is, with the tiny budget
-  ``min_budget_s``.
+  ``min_budget_s``, and takes the new path only if the guidance flies it better than
+  the current one. One exception: when the obstacle is a known pop-up and the
+  guidance's flight on the current path touches no known obstacle, only the clearance
+  margin is lost; that is a ``margin`` event (once per obstacle) and no replan.
 * Other UAVs. Within ``comm_range`` UAVs share their plans (timed paths from their
   current positions); a predicted loss of separation is resolved by priority: the
   UAV with the higher index replans around the other's timed path, modelled as
@@ -158,6 +161,7 @@ EVENT_KINDS = (
     "replan",
     "replan_failed",
     "unavoidable",
+    "margin",
     "path_update",
     "arrival",
     "collision",
@@ -456,6 +460,8 @@ class _UAV:
         # where the guidance, flying the last adopted path, would touch a known obstacle
         # (absolute time, point, direction, box), or None: a conflict until replanned
         self.flight_contact: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
+        # the obstacle whose clearance margin the UAV is in without a predicted contact
+        self.margin_note: str | None = None
         self.velocity = np.zeros(3)
 
     @property
@@ -1028,9 +1034,10 @@ class MissionSim:
         self._planner_wall += wall
         new = np.array(res.path, dtype=float)
         adopt = bool(res.feasible) or unavoidable
-        if adopt and flight.margin <= 0.0:
-            # the guidance would fly the new path into a known obstacle: keep whichever
-            # of the new and the current path touches later (the contact stays a conflict)
+        if adopt and (flight.margin <= 0.0 or unavoidable):
+            # the guidance would fly the new path into a known obstacle (or it is a
+            # best-effort path): keep whichever of the new and the current path flies
+            # better, touching later if both touch (the contact stays a conflict)
             import copy
 
             current = self._flight(u, copy.deepcopy(f_pred))
@@ -1180,6 +1187,22 @@ class MissionSim:
                 t_c, point, direction, box, speed=sc.speed, turn_radius=self.params.min_turn_radius,
                 max_climb=self.params.max_climb, settle_s=self.settle_s,
             )
+            if t_m <= 0.0 and label.startswith("pop-up") and not u.pending:
+                # too late to leave the clearance margin of a known pop-up; if the
+                # guidance's flight on the current path touches no known obstacle, the
+                # margin is all that is lost: no best-effort replan (it could only fly worse)
+                import copy
+
+                cur = self._flight(u, copy.deepcopy(u.follower))
+                if cur.margin > 0.0:
+                    if u.margin_note != label:
+                        u.margin_note = label
+                        ev.append(Event(t1, u.idx, "margin",
+                                        f"{label}: inside its clearance margin (T_m = {t_m:.2f} s), but the guidance's "
+                                        f"flight on the current path passes {cur.margin:.1f} m from the known obstacles: "
+                                        "no replan", t_collide=t_c, t_maneuver=t_m))
+                    continue
+            u.margin_note = None
             u.conflicts += 1
             ev.append(Event(t1, u.idx, "conflict", f"remaining path meets {label} in {t_c:.2f} s (avoid by {how})",
                             t_collide=t_c, t_maneuver=t_m))
