@@ -51,8 +51,9 @@ What happens in simulated time
   UAV still does its best: it replans at once from where it is, with the tiny budget
   ``min_budget_s``, and takes the new path only if the guidance flies it better than
   the current one. One exception: when the obstacle is a known pop-up and the
-  guidance's flight on the current path touches no known obstacle, only the clearance
-  margin is lost; that is a ``margin`` event (once per obstacle) and no replan.
+  guidance's flight on the current path stays at least half the clearance from the
+  known obstacles, only the margin is lost; that is a ``margin`` event (once per
+  obstacle) and no replan.
 * Other UAVs. Within ``comm_range`` UAVs share their plans (timed paths from their
   current positions); a predicted loss of separation is resolved by priority: the
   UAV with the higher index replans around the other's timed path, modelled as
@@ -1189,12 +1190,13 @@ class MissionSim:
             )
             if t_m <= 0.0 and label.startswith("pop-up") and not u.pending:
                 # too late to leave the clearance margin of a known pop-up; if the
-                # guidance's flight on the current path touches no known obstacle, the
-                # margin is all that is lost: no best-effort replan (it could only fly worse)
+                # guidance's flight on the current path stays half the clearance from
+                # the known obstacles (a good flight, as in the flight check), only the
+                # margin is lost: no best-effort replan
                 import copy
 
                 cur = self._flight(u, copy.deepcopy(u.follower))
-                if cur.margin > 0.0:
+                if cur.margin >= 0.5 * self.clearance:
                     if u.margin_note != label:
                         u.margin_note = label
                         ev.append(Event(t1, u.idx, "margin",

@@ -333,21 +333,22 @@ def test_consistency_study_does_not_depend_on_the_workers():
 
 
 def test_inside_the_margin_without_a_predicted_contact_is_a_margin_event_not_a_replan():
-    # a pop-up appears right beside the UAV, 5 m north of the track it flies (inside the
-    # clearance margin): too late to leave the margin, but the flight does not touch it
+    # a pop-up appears right beside the UAV, 9 m north of the track it flies: inside the
+    # checked margin (0.8 x 14.7 m here), too late to leave it, but the flight keeps more
+    # than half the clearance (7.3 m) from it
     route = [((50, 500, 100), (950, 500, 100))]
-    free = fly(scenario(route)).trajectories
+    free = fly(scenario(route), check_fraction=0.8).trajectories
     t_pop = 30.8
     x_now = float(free.loc[np.isclose(free["t"], t_pop), "x"].iloc[0])
     near = free[(free["x"] >= x_now - 20) & (free["x"] <= x_now + 40)]
-    y0 = float(near["y"].max()) + 5.0
+    y0 = float(near["y"].max()) + 9.0
     sc = scenario(route, popups=[{"box": [x_now - 20, y0, 0, x_now + 40, y0 + 50, 300], "t": t_pop}])
-    log = fly(sc)
+    log = fly(sc, check_fraction=0.8)
     margin = kinds(log, "margin")
     assert len(margin) == 1, log.events.to_string()
     assert "pop-up 0" in margin["detail"].iloc[0] and (margin["t_maneuver"] <= 0).all()
     assert len(kinds(log, "unavoidable")) == 0 and len(kinds(log, "replan")) == 0
     s = log.summary
     assert s["all_reached_goal"] and s["collisions"] == 0
-    assert 0 < s["min_clearance_m"] <= 5.0 + 1e-6
+    assert 0.5 * s["clearance_m"] <= s["min_clearance_m"] <= 9.0 + 1e-6
     assert check_trajectories(sc, log.trajectories).empty
