@@ -104,6 +104,7 @@ mission is then reproducible bit for bit from its seed.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass, field
@@ -761,20 +762,13 @@ class MissionSim:
             labels.append(f"moving {k}")
         return items, labels
 
-    def _flight_check(self, u: _UAV, follower_for: Any, path: np.ndarray | None) -> float:
-        """Fly ``follower_for(path)`` (a fresh follower set up as it will really fly
-        ``path``) to the end of ``path`` and return the smallest
-        distance (m) of the flown trajectory to the obstacles ``u`` knows (static and
-        sensed pop-ups, not inflated); 0 when it would touch one.
+    def _flight(self, u: _UAV, f: Any) -> "_Flight":
+        """Fly the follower ``f`` (a copy, consumed) to the end of its path against the
+        obstacles ``u`` knows (static and sensed pop-ups, not inflated).
 
         A planned path is feasible with the clearance, but the guidance law flies a
         sharp corner (or the turn from the current heading into a new path) wider than
         the clearance; this check catches it before the path is used."""
-        return self._flight(u, follower_for(path)).margin
-
-    def _flight(self, u: _UAV, f: Any) -> "_Flight":
-        """Fly the follower ``f`` (a copy, consumed) to the end of its path against the
-        obstacles ``u`` knows (static and sensed pop-ups, not inflated)."""
         boxes = self._known_world(u).box_array
         if boxes.shape[0] == 0:
             return _Flight(math.inf)
@@ -943,8 +937,6 @@ class MissionSim:
         current path (and the pending ones as they take effect), simulated with a copy
         of its follower. Returns (time, remaining path from there, predicted times,
         predicted positions, the follower copy) or None if it arrives first."""
-        import copy
-
         n_steps = max(1, int(math.ceil(budget_s / self.dt - 1e-9)))
         f = copy.deepcopy(u.follower)
         pend = list(u.pending)
@@ -1014,8 +1006,6 @@ class MissionSim:
                            max_turn=self.max_turn, max_slope=self.max_slope)
 
         def follower_for(path: np.ndarray) -> Any:
-            import copy
-
             f = copy.deepcopy(f_pred)
             f.set_path(path)
             return f
@@ -1039,8 +1029,6 @@ class MissionSim:
             # the guidance would fly the new path into a known obstacle (or it is a
             # best-effort path): keep whichever of the new and the current path flies
             # better, touching later if both touch (the contact stays a conflict)
-            import copy
-
             current = self._flight(u, copy.deepcopy(f_pred))
             if not _better_flight(flight, current):
                 adopt = False
@@ -1193,8 +1181,6 @@ class MissionSim:
                 # guidance's flight on the current path stays half the clearance from
                 # the known obstacles (a good flight, as in the flight check), only the
                 # margin is lost: no best-effort replan
-                import copy
-
                 cur = self._flight(u, copy.deepcopy(u.follower))
                 if cur.margin >= 0.5 * self.clearance:
                     if u.margin_note != label:

@@ -20,6 +20,8 @@ under ``out_dir / "mission"`` through :mod:`experiments.io`.
 from __future__ import annotations
 
 import math
+import os
+import sys
 import time
 from pathlib import Path
 from typing import Sequence
@@ -355,14 +357,10 @@ def write_mission_section(
         raise ValueError(f"n_seeds: must be >= 1, got {n_seeds}")
     scale_sizes = ((5,) if quick else (5, 10, 20, 50)) if scale_sizes is None else tuple(scale_sizes)
     wall_clock = (not quick) if wall_clock is None else bool(wall_clock)
-    import os
-
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
     compare_planners = (() if quick else ("pso", "pso-paper")) if compare_planners is None else tuple(compare_planners)
     compare_planners = tuple(p for p in compare_planners if p != planner)
     if progress is None:
-        import sys
-
         progress = sys.stderr.isatty()
     clr = _clearance()
     rel = lambda p: Path(p).relative_to(out_dir).as_posix()  # noqa: E731
