@@ -10,7 +10,7 @@ True
 
 from .base import TRACE_COLUMNS, Budget, Callback, Planner, PlannerBase, PlanResult, PlanStatus, Run
 from .cost import CostModel, breakdown, path_cost, path_costs
-from .problem import Box, MovingBox, Problem, World
+from .problem import MAX_WAYPOINTS, Box, MovingBox, Problem, World
 from .registry import PlannerSpec, available, make, register, spec
 
 __all__ = [
@@ -18,6 +18,7 @@ __all__ = [
     "Box",
     "MovingBox",
     "Problem",
+    "MAX_WAYPOINTS",
     "CostModel",
     "Budget",
     "PlanResult",

@@ -18,7 +18,12 @@ import numpy as np
 
 from .cost import CostModel
 
-__all__ = ["Box", "MovingBox", "World", "Problem"]
+__all__ = ["Box", "MovingBox", "World", "Problem", "MAX_WAYPOINTS"]
+
+#: The largest number of free waypoints a :class:`Problem` accepts. Every command and the
+#: scenario loader check against it, so a typo such as ``--n-waypoints 100000000`` is a
+#: clear error instead of an allocation of gigabytes.
+MAX_WAYPOINTS = 1000
 
 
 def _finite(name: str, *values: float) -> None:
@@ -310,7 +315,7 @@ class Problem:
     start, goal : array_like, shape (3,), metres
     n_waypoints : int
         Number of free intermediate waypoints (>= 1 for waypoint planners; 0 allowed
-        for a straight line).
+        for a straight line), at most :data:`MAX_WAYPOINTS`.
     cost : CostModel
         Eq. 1 gains ``k_c`` (climb) and ``k_d`` (descent).
     clearance : float, metres
@@ -359,8 +364,8 @@ class Problem:
         object.__setattr__(self, "goal", _point("goal", self.goal))
         if isinstance(self.n_waypoints, bool) or not isinstance(self.n_waypoints, (int, np.integer)):
             raise ValueError(f"Problem.n_waypoints: expected an integer, got {self.n_waypoints!r}")
-        if self.n_waypoints < 0:
-            raise ValueError(f"Problem.n_waypoints: must be >= 0, got {self.n_waypoints}")
+        if not 0 <= self.n_waypoints <= MAX_WAYPOINTS:
+            raise ValueError(f"Problem.n_waypoints: must be in [0, {MAX_WAYPOINTS}] (MAX_WAYPOINTS), got {self.n_waypoints}")
         object.__setattr__(self, "n_waypoints", int(self.n_waypoints))
         if not isinstance(self.cost, CostModel):
             raise ValueError(f"Problem.cost: expected a CostModel, got {type(self.cost).__name__}")
