@@ -117,6 +117,7 @@ from planners import Box, Budget, MovingBox, Problem, World, make
 from planners.collision import segments_hit_boxes
 from planners.timed import (
     TimedBox,
+    boxes_at,
     first_contact_time,
     path_times,
     path_tube,
@@ -124,6 +125,7 @@ from planners.timed import (
     timed_box_array,
     timed_contacts,
     timed_violations,
+    world_timed_boxes,
 )
 
 from .scenarios import Scenario
@@ -263,28 +265,6 @@ def _guidance() -> Any:
                     break
         setattr(ns, name, obj)
     return ns
-
-
-def world_timed_boxes(world: World, margin: float = 0.0) -> np.ndarray:
-    """Every obstacle of the *true* world as timed boxes, shape (M, 12).
-
-    Static boxes exist always, pop-ups from their appearance time, moving boxes as
-    :class:`planners.problem.MovingBox` says; all grown by ``margin`` metres.
-    """
-    items: list[TimedBox | MovingBox] = [TimedBox(b) for b in world.obstacles]
-    items += [TimedBox(b, t_on=t) for t, b in world.popups]
-    items += list(world.moving)
-    return timed_box_array(items, margin)
-
-
-def _boxes_at(tb: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
-    """Timed boxes (M, 12) where they are at ``t``: (boxes (M, 6), present (M,) bool)."""
-    if tb.shape[0] == 0:
-        return np.zeros((0, 6)), np.zeros(0, bool)
-    shift = tb[:, 6:9] * (t - tb[:, 9:10])
-    boxes = tb[:, :6] + np.hstack([shift, shift])
-    present = (tb[:, 10] <= t) & (t <= tb[:, 11])
-    return boxes, present
 
 
 def _point_box_distance(p: np.ndarray, boxes: np.ndarray) -> np.ndarray:
@@ -929,7 +909,7 @@ class MissionSim:
         tc, s, j = best
         point = position_at(plan, ts, tc)
         direction = plan[s + 1] - plan[s]
-        boxes, _ = _boxes_at(tb_full[j : j + 1], tc)
+        boxes, _ = boxes_at(tb_full[j : j + 1], tc)
         return tc, point, direction, boxes[0], row_label[j]
 
     def _predict(self, u: _UAV, budget_s: float) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, Any] | None:
@@ -1095,7 +1075,7 @@ class MissionSim:
         # exact check of every step against the true world
         if flying:
             hits = timed_contacts(p0, p1, np.full(len(flying), t0), np.full(len(flying), t1), self._true_tb)
-            boxes_now, present = _boxes_at(self._true_tb, t1)
+            boxes_now, present = boxes_at(self._true_tb, t1)
         for k, u in enumerate(flying):
             self._record(u, inputs[k])
             seg = p1[k] - p0[k]

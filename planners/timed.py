@@ -42,7 +42,7 @@ import numba
 import numpy as np
 
 from .collision import CONTACT_VIOLATION, _slab
-from .problem import Box, MovingBox
+from .problem import Box, MovingBox, World
 
 __all__ = [
     "TimedBox",
@@ -54,6 +54,8 @@ __all__ = [
     "first_contact_time",
     "position_at",
     "TIMED_COLUMNS",
+    "world_timed_boxes",
+    "boxes_at",
 ]
 
 #: Column layout of a timed-box array (shape (M, 12)).
@@ -146,6 +148,36 @@ def timed_box_array(moving: Iterable[TimedBox | MovingBox], margin: float = 0.0)
     """
     rows = [tb.row(margin) for m in moving for tb in _as_timed(m)]
     return np.array(rows, dtype=float).reshape(-1, 12)
+
+
+def world_timed_boxes(world: World, margin: float = 0.0) -> np.ndarray:
+    """Every obstacle of ``world`` in time, as timed boxes, shape (M, 12): the one
+    description of obstacles in time that the mission and the commands share.
+
+    Static boxes exist always, pop-ups from their appearance time, moving boxes as
+    :class:`planners.problem.MovingBox` says; all grown by ``margin`` metres.
+    """
+    items: list[TimedBox | MovingBox] = [TimedBox(b) for b in world.obstacles]
+    items += [TimedBox(b, t_on=t) for t, b in world.popups]
+    items += list(world.moving)
+    return timed_box_array(items, margin)
+
+
+def boxes_at(tb: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """Timed boxes (M, 12) where they are at time ``t``.
+
+    Returns
+    -------
+    boxes : ndarray, shape (M, 6)
+    present : ndarray of bool, shape (M,)
+        Whether each box exists at ``t`` (inside its ``[t_on, t_off]`` window).
+    """
+    if tb.shape[0] == 0:
+        return np.zeros((0, 6)), np.zeros(0, bool)
+    shift = tb[:, 6:9] * (t - tb[:, 9:10])
+    boxes = tb[:, :6] + np.hstack([shift, shift])
+    present = (tb[:, 10] <= t) & (t <= tb[:, 11])
+    return boxes, present
 
 
 def path_times(path: np.ndarray, speed: float, t_start: float = 0.0) -> np.ndarray:
