@@ -24,6 +24,7 @@ COMMANDS = {
     "mission": "mission",
     "bench": "bench",
     "report": "report",
+    "export": "export",
 }
 
 

@@ -1,0 +1,190 @@
+"""Reading the output folder of ``uavplan plan`` or ``uavplan mission`` for export.
+
+A plan folder holds ``path.csv`` and ``result.json``; the scenario is the TOML text under
+``result.json``'s ``"scenario_toml"`` key or, failing that, the file named by its
+``"scenario"`` key. A mission folder holds ``scenario.toml`` and ``trajectories.csv`` (and,
+for the initial plans, ``plans.csv``: see :func:`plans_frame`). The scenario's optional
+``origin`` key is read here with :func:`experiments.geodetic.parse_origin`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+import pandas as pd
+
+from ..geodetic import Origin, parse_origin
+from ..scenarios import Scenario, from_dict
+from .geometry import simplify
+
+__all__ = ["Source", "read_folder", "plans_frame", "PLANS_COLUMNS", "FLOWN_TOLERANCE_M"]
+
+#: the flown track is exported as the fewest waypoints within this distance of it (metres)
+FLOWN_TOLERANCE_M = 1.0
+#: columns of a mission's ``plans.csv``: one row per waypoint of every path planned
+PLANS_COLUMNS = ("uav", "t", "kind", "k", "x", "y", "z")
+#: the ``kind`` of the initial plans in ``plans.csv`` (the mission's ``plan`` event)
+INITIAL_KIND = "plan"
+
+
+@dataclass(frozen=True, eq=False)
+class Source:
+    """What an output folder gives to export.
+
+    Attributes
+    ----------
+    folder : Path
+    scenario : Scenario
+    origin : Origin or None
+        The scenario's ``origin`` key, if it has one.
+    routes : dict of str to ndarray (N, 3)
+        World points per route name, start to goal.
+    turn_radius : float or None
+        Corner radius of the flyable model of the planned routes (``None``: sharp corners).
+    planned : frozenset of str
+        The routes that are waypoint plans (their corners get rounded); the others are flown tracks.
+    notes : tuple of str
+        What could not be exported and why (printed by the command).
+    """
+
+    folder: Path
+    scenario: Scenario
+    origin: Origin | None
+    routes: dict[str, np.ndarray]
+    turn_radius: float | None = None
+    planned: frozenset[str] = frozenset()
+    notes: tuple[str, ...] = field(default=())
+
+
+def _scenario(text: str, source: str) -> tuple[Scenario, Origin | None]:
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{source}: malformed TOML: {exc}") from None
+    raw = data.pop("origin", None)
+    origin = None if raw is None else parse_origin(raw, f"{source}: origin")
+    return from_dict(data, source), origin
+
+
+def _points(frame: pd.DataFrame, source: str) -> np.ndarray:
+    missing = [c for c in "xyz" if c not in frame.columns]
+    if missing:
+        raise ValueError(f"{source}: missing column {missing[0]!r} (expected x, y, z)")
+    try:
+        p = frame[["x", "y", "z"]].to_numpy(dtype=float)
+    except ValueError:
+        raise ValueError(f"{source}: x, y, z must be numbers") from None
+    if len(p) < 2 or not np.isfinite(p).all():
+        raise ValueError(f"{source}: expected at least 2 rows of finite x, y, z, got {len(p)} rows")
+    return p
+
+
+def _csv(path: Path) -> pd.DataFrame:
+    try:
+        return pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not a readable CSV file: {str(exc).splitlines()[0]}") from None
+
+
+def _json(path: Path) -> Mapping[str, Any]:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not a JSON file: {exc}") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a JSON object")
+    return data
+
+
+def _turn_radius(info: Mapping[str, Any], source: str) -> float | None:
+    r = info.get("turn_radius")
+    if r is None:
+        return None
+    if isinstance(r, bool) or not isinstance(r, (int, float)) or not math.isfinite(r) or r < 0:
+        raise ValueError(f"{source}: turn_radius: expected a number >= 0 or null, got {r!r}")
+    return float(r) or None
+
+
+def _read_plan(folder: Path) -> Source:
+    info = _json(folder / "result.json")
+    if isinstance(info.get("scenario_toml"), str):
+        sc, origin = _scenario(info["scenario_toml"], f"{folder / 'result.json'}: scenario_toml")
+    else:
+        name = info.get("scenario")
+        path = Path(name) if isinstance(name, str) else None
+        if path is None or not path.is_file():
+            raise ValueError(f"{folder / 'result.json'}: no 'scenario_toml' key, and its 'scenario' {name!r} is not a "
+                             "scenario file: the scenario (its speed, obstacles and origin) cannot be recovered")
+        sc, origin = _scenario(path.read_text(encoding="utf-8"), str(path))
+    path_csv = folder / "path.csv"
+    routes = {"path": _points(_csv(path_csv), str(path_csv))}
+    return Source(folder, sc, origin, routes, _turn_radius(info, str(folder / "result.json")), frozenset(routes))
+
+
+def plans_frame(plans: Iterable[Mapping[str, Any]]) -> pd.DataFrame:
+    """Every path planned in a mission as rows of :data:`PLANS_COLUMNS` (``plans.csv``).
+
+    Parameters
+    ----------
+    plans : iterable of dict
+        ``{"uav", "t", "kind", "path" (K, 3)}``, as ``MissionLog.plans``.
+    """
+    rows = [(int(p["uav"]), float(p["t"]), str(p["kind"]), k, *map(float, xyz))
+            for p in plans for k, xyz in enumerate(np.asarray(p["path"], dtype=float))]
+    return pd.DataFrame(rows, columns=list(PLANS_COLUMNS))
+
+
+def _read_mission(folder: Path) -> Source:
+    toml = folder / "scenario.toml"
+    try:
+        text = toml.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ValueError(f"{toml}: not a text file") from None
+    sc, origin = _scenario(text, str(toml))
+    traj_csv = folder / "trajectories.csv"
+    traj = _csv(traj_csv)
+    if "uav" not in traj.columns:
+        raise ValueError(f"{traj_csv}: missing column 'uav'")
+    routes: dict[str, np.ndarray] = {}
+    notes: list[str] = []
+    plans_csv = folder / "plans.csv"
+    initial = _csv(plans_csv) if plans_csv.is_file() else None
+    if initial is None:
+        notes.append(f"{plans_csv} is missing: the initial plans (uav{{i}}_initial) are not exported")
+    for uav, g in traj.sort_values(["uav", "t"], kind="stable").groupby("uav", sort=True):
+        i = int(uav)
+        if initial is not None:
+            rows = initial[(initial["uav"] == i) & (initial["kind"] == INITIAL_KIND)].sort_values("k", kind="stable")
+            if len(rows):
+                routes[f"uav{i}_initial"] = _points(rows, f"{plans_csv} (uav {i})")
+        routes[f"uav{i}_flown"] = simplify(_points(g, f"{traj_csv} (uav {i})"), FLOWN_TOLERANCE_M)
+    summary = folder / "summary.json"
+    radius = _turn_radius(_json(summary), str(summary)) if summary.is_file() else None
+    planned = frozenset(n for n in routes if n.endswith("_initial"))
+    return Source(folder, sc, origin, routes, radius, planned, tuple(notes))
+
+
+def read_folder(folder: str | Path) -> Source:
+    """The scenario and routes of a ``uavplan plan`` or ``uavplan mission`` output folder.
+
+    Raises
+    ------
+    ValueError
+        If the folder is neither (the message names the files looked for), or a file in it
+        is malformed, or the scenario cannot be recovered.
+    """
+    d = Path(folder)
+    if not d.is_dir():
+        raise ValueError(f"--from {d}: no such directory")
+    if (d / "path.csv").is_file() and (d / "result.json").is_file():
+        return _read_plan(d)
+    if (d / "scenario.toml").is_file() and (d / "trajectories.csv").is_file():
+        return _read_mission(d)
+    raise ValueError(f"--from {d}: neither a 'uavplan plan' output (path.csv, result.json) "
+                     "nor a 'uavplan mission' output (scenario.toml, trajectories.csv)")
