@@ -32,7 +32,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--from", dest="source", required=True, metavar="DIR", help="output folder of 'uavplan plan' or 'uavplan mission'")
     p.add_argument("--origin", type=_origin, default=None, metavar="LAT,LON,ALT",
                    help="WGS-84 latitude, longitude (degrees) and altitude above mean sea level (m) of the world's "
-                   "(0, 0, 0), x east, y north, z up (default: the scenario's 'origin' key)")
+                   "(0, 0, 0), x east, y north, z up (default: the scenario's 'origin' key); a negative latitude needs "
+                   "the form --origin=-33.9,151.2,3")
     p.add_argument("--firmware", choices=sorted(FIRMWARES), default="ardupilot",
                    help="autopilot: ardupilot ends with RTL, px4 loiters at the goal (default: ardupilot)")
     p.add_argument("--fence", action="store_true",
