@@ -61,7 +61,8 @@ def round_corners(points: np.ndarray, turn_radius: float, step: float = 10.0) ->
 
     Notes
     -----
-    Hook for the flyable model: this is the fillet geometry of
+    The first turn from a start heading (``Problem(start_heading=...)``) is not modelled:
+    the route starts at the start point. Hook for the flyable model: this is the fillet geometry of
     ``Problem(turn_radius=R)`` as documented in ARCHITECTURE.md; once ``planners.flyable``
     is merged, its own arc construction must replace this function so that the exported
     corners are those the planner checked (one definition of the flown geometry).

@@ -112,7 +112,8 @@ def mission_items(route: GeoRoute, firmware: Firmware) -> list[Item]:
         for k in range(1, len(rel))
     ]
     if firmware.end is EndAction.RETURN:
-        items.append(Item(Command.NAV_RETURN_TO_LAUNCH, Frame.MISSION, (None,) * 7))
+        # no position: 0 as QGroundControl writes it (null would load as NaN into the integer lat/lon)
+        items.append(Item(Command.NAV_RETURN_TO_LAUNCH, Frame.MISSION, (None, None, None, None, 0.0, 0.0, 0.0)))
     else:  # loiter at the goal with the autopilot's default radius (param3 = 0)
         items.append(Item(Command.NAV_LOITER_UNLIM, Frame.GLOBAL_RELATIVE_ALT, (None, None, 0.0, None, lat[-1], lon[-1], rel[-1])))
     return [Item(i.command, i.frame, tuple(None if v is None else float(v) for v in i.params)) for i in items]

@@ -73,9 +73,6 @@ def _scenario(text: str, source: str) -> tuple[Scenario, Origin | None]:
 
 
 def _points(frame: pd.DataFrame, source: str) -> np.ndarray:
-    missing = [c for c in "xyz" if c not in frame.columns]
-    if missing:
-        raise ValueError(f"{source}: missing column {missing[0]!r} (expected x, y, z)")
     try:
         p = frame[["x", "y", "z"]].to_numpy(dtype=float)
     except ValueError:
@@ -85,11 +82,16 @@ def _points(frame: pd.DataFrame, source: str) -> np.ndarray:
     return p
 
 
-def _csv(path: Path) -> pd.DataFrame:
+def _csv(path: Path, columns: Iterable[str]) -> pd.DataFrame:
+    """The CSV file, with a clear error when it is malformed or lacks one of ``columns``."""
     try:
-        return pd.read_csv(path)
+        frame = pd.read_csv(path)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: not a readable CSV file: {str(exc).splitlines()[0]}") from None
+    missing = [c for c in columns if c not in frame.columns]
+    if missing:
+        raise ValueError(f"{path}: missing column {missing[0]!r} (expected {', '.join(columns)})")
+    return frame
 
 
 def _json(path: Path) -> Mapping[str, Any]:
@@ -123,7 +125,7 @@ def _read_plan(folder: Path) -> Source:
                              "scenario file: the scenario (its speed, obstacles and origin) cannot be recovered")
         sc, origin = _scenario(path.read_text(encoding="utf-8"), str(path))
     path_csv = folder / "path.csv"
-    routes = {"path": _points(_csv(path_csv), str(path_csv))}
+    routes = {"path": _points(_csv(path_csv, ("x", "y", "z")), str(path_csv))}
     return Source(folder, sc, origin, routes, _turn_radius(info, str(folder / "result.json")), frozenset(routes))
 
 
@@ -148,13 +150,11 @@ def _read_mission(folder: Path) -> Source:
         raise ValueError(f"{toml}: not a text file") from None
     sc, origin = _scenario(text, str(toml))
     traj_csv = folder / "trajectories.csv"
-    traj = _csv(traj_csv)
-    if "uav" not in traj.columns:
-        raise ValueError(f"{traj_csv}: missing column 'uav'")
+    traj = _csv(traj_csv, ("t", "uav", "x", "y", "z"))
     routes: dict[str, np.ndarray] = {}
     notes: list[str] = []
     plans_csv = folder / "plans.csv"
-    initial = _csv(plans_csv) if plans_csv.is_file() else None
+    initial = _csv(plans_csv, PLANS_COLUMNS) if plans_csv.is_file() else None
     if initial is None:
         notes.append(f"{plans_csv} is missing: the initial plans (uav{{i}}_initial) are not exported")
     for uav, g in traj.sort_values(["uav", "t"], kind="stable").groupby("uav", sort=True):

@@ -138,7 +138,7 @@ def test_ardupilot_ends_with_rtl(tmp_path, capsys):
     m = json.loads((tmp_path / "out" / "path.plan").read_text())["mission"]
     assert m["firmwareType"] == 3
     end = m["items"][-1]
-    assert end["command"] == 20 and end["frame"] == 2 and end["params"] == [None] * 7 and "Altitude" not in end
+    assert end["command"] == 20 and end["frame"] == 2 and end["params"] == [None] * 4 + [0.0] * 3 and "Altitude" not in end
 
 
 def test_waypoints_load_with_pymavlink_with_the_same_count_and_coordinates(tmp_path, capsys):
@@ -324,7 +324,16 @@ def test_bad_origin_in_the_scenario_or_a_malformed_folder_exit_2(tmp_path, capsy
     m = mission_folder(tmp_path)
     (m / "trajectories.csv").write_text("t,uav,x\n0,0,1\n")
     _fails(["--from", m, "--out", out], capsys, out, "missing column 'y'")
+    (m / "trajectories.csv").write_text("uav,x,y,z\n0,1,2,3\n")
+    _fails(["--from", m, "--out", out], capsys, out, "missing column 't'")
+    (m / "trajectories.csv").write_text('t,uav,x,y,z\n0,0,1,2,"\n')
+    _fails(["--from", m, "--out", out], capsys, out, "trajectories.csv")
     p = tmp_path / "plan"
+    (p / "result.json").write_text(json.dumps({"scenario_toml": scenario_toml()}))
+    (p / "path.csv").write_text("index,x,y,z\n0,1,2,3\n1,4,nan,6\n")
+    _fails(["--from", p, "--out", out], capsys, out, "finite x, y, z")
+    (p / "result.json").write_text("{not json")
+    _fails(["--from", p, "--out", out], capsys, out, "not a JSON file")
     (p / "result.json").write_text(json.dumps({"scenario": "paper (seed 0)"}))
     _fails(["--from", p, "--out", out], capsys, out, "no 'scenario_toml' key")
 
