@@ -1,0 +1,126 @@
+"""The paper's seeded world generator (Section V): :func:`paper`."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from planners import Box, World
+
+from .model import Scenario, UAVSpec
+
+__all__ = ["paper"]
+
+
+def paper(
+    seed: int = 0, *, n_static: int = 15, n_popups: int = 5, n_uavs: int = 5, size: float = 1000.0,
+    popup_clear: float = 100.0,
+) -> Scenario:
+    """The paper's scenario (Section V), generated from ``seed``.
+
+    1000 m x 1000 m x 600 m; 15 static ground-standing boxes, 5 to 150 m wide and up
+    to 500 m tall; 5 pop-up boxes appearing between 15 s and 60 s near the UAVs'
+    straight routes; 5 UAVs flying west to east at 12 m/s; sensor range 100 m,
+    communication range 250 m. Larger worlds for scale studies through ``size``,
+    ``n_static``, ``n_uavs``.
+
+    Parameters
+    ----------
+    seed : int
+    n_static, n_popups, n_uavs : int
+    size : float, metres
+        Side of the square world.
+    popup_clear : float, metres
+        A pop-up never appears closer than this to a UAV's nominal position (its
+        straight start-goal line flown at 12 m/s, allowing a lag of 30 %): the paper's
+        pop-ups are detected at the sensor range and avoided, not dropped onto a UAV.
+        An obstacle appearing too close to turn is an unavoidable situation (the
+        mission reports it); the default scenarios are built to have none.
+
+    Returns
+    -------
+    Scenario
+    """
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed: expected an integer >= 0, got {seed!r}")
+    rng = np.random.default_rng(np.random.SeedSequence([20070704, int(seed)]))
+    scale = size / 1000.0
+    bounds = ((0.0, size), (0.0, size), (0.0, 600.0))
+    # UAVs: starts on the west edge, goals on the east edge, spread in y, low altitude
+    ys = np.sort(rng.uniform(0.08, 0.92, size=n_uavs)) * size
+    ys = _spread(ys, 40.0 * scale, 0.05 * size, 0.95 * size)
+    yg = _spread(np.sort(rng.uniform(0.08, 0.92, size=n_uavs)) * size, 40.0 * scale, 0.05 * size, 0.95 * size)
+    yg = rng.permutation(yg)
+    zs = rng.uniform(40.0, 100.0, size=n_uavs)
+    zg = rng.uniform(40.0, 100.0, size=n_uavs)
+    starts = [(float(rng.uniform(20, 60) * scale), float(y), float(z)) for y, z in zip(ys, zs)]
+    goals = [(float(size - rng.uniform(20, 60) * scale), float(y), float(z)) for y, z in zip(yg, zg)]
+    keep_out = [np.array(p) for p in starts + goals]
+
+    def clear_of_uavs(b: Box, margin: float = 30.0) -> bool:
+        return all(not b.inflated(margin).contains(p) for p in keep_out)
+
+    statics: list[Box] = []
+    while len(statics) < n_static:
+        x, y = rng.uniform(0.12, 0.88, size=2) * size
+        w, l = rng.uniform(50.0, 150.0, size=2) * max(scale, 1.0) ** 0.0
+        h = rng.uniform(80.0, 500.0)
+        b = Box.from_footprint(float(x), float(y), float(w), float(l), float(h))
+        if clear_of_uavs(b):
+            statics.append(b)
+    popups: list[tuple[float, Box]] = []
+    while len(popups) < n_popups:
+        i = int(rng.integers(n_uavs))
+        f = rng.uniform(0.25, 0.75)
+        s, g = np.array(starts[i]), np.array(goals[i])
+        c = s + f * (g - s) + np.array([*rng.normal(0.0, 25.0, size=2), 0.0])
+        w, l = rng.uniform(40.0, 90.0, size=2)
+        h = rng.uniform(250.0, 450.0)
+        b = Box.from_footprint(float(c[0]), float(c[1]), float(w), float(l), float(h))
+        # appear a little before the UAV would get there on its straight line
+        t_arrive = f * float(np.linalg.norm(g - s)) / 12.0
+        t = float(max(5.0, t_arrive - rng.uniform(12.0, 25.0)))
+        if clear_of_uavs(b) and _clear_of_nominal(b, starts, goals, t, 12.0, popup_clear):
+            popups.append((round(t, 2), b))
+    world = World(bounds, statics, popups=sorted(popups, key=lambda p: p[0]))
+    return Scenario(
+        name="paper",
+        world=world,
+        uavs=tuple(UAVSpec(s, g) for s, g in zip(starts, goals)),
+        seed=int(seed),
+        source=f"paper (seed {seed})",
+    )
+
+
+def _clear_of_nominal(b: Box, starts: Sequence, goals: Sequence, t: float, speed: float, dist: float) -> bool:
+    """Whether box ``b`` is at least ``dist`` from every UAV's nominal position at time
+    ``t``: anywhere on its straight start-goal line between where it would be at 70 %
+    and at 100 % of the distance flown at ``speed`` (a UAV detouring around the static
+    obstacles lags behind its straight-line schedule)."""
+    lo = np.array(b.as_array()[:3])
+    hi = np.array(b.as_array()[3:])
+    for s, g in zip(starts, goals):
+        s, g = np.asarray(s, float), np.asarray(g, float)
+        length = float(np.linalg.norm(g - s))
+        if length == 0.0:
+            continue
+        f1 = min(1.0, speed * t / length)
+        f0 = 0.7 * f1
+        for f in np.linspace(f0, f1, 16):
+            p = s + f * (g - s)
+            d = np.maximum(0.0, np.maximum(lo - p, p - hi))
+            if float(np.sqrt((d * d).sum())) < dist:
+                return False
+    return True
+
+
+def _spread(v: np.ndarray, gap: float, lo: float, hi: float) -> np.ndarray:
+    """Push sorted values apart to at least ``gap`` (keeping them within [lo, hi])."""
+    v = np.clip(np.sort(v), lo, hi)
+    for i in range(1, v.size):
+        v[i] = max(v[i], v[i - 1] + gap)
+    over = v[-1] - hi if v.size else 0.0
+    if over > 0:
+        v -= over
+    return v
