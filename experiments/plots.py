@@ -94,13 +94,66 @@ def draw_world_top(ax, world: World, *, popups: Sequence[tuple[float, Box]] = ()
     return ax
 
 
+#: Seconds of motion shown by the velocity arrow of a moving box in :func:`world_figure`.
+MOVING_ARROW_S = 10.0
+_MOVING_COLOR = "darkorange"
+
+
+def _moving_at_start(m) -> Box:
+    """Where a moving box is at t = 0 (its position at ``t0`` if it is absent then)."""
+    b = m.at(0.0)
+    return m.box if b is None else b
+
+
+def _moving_label(k: int, m) -> str:
+    label = f"moving {k}, {float(np.linalg.norm(m.velocity)):.1f} m/s"
+    return label if m.present_before or m.t0 <= 0 else label + f" from t={m.t0:g}s"
+
+
+def _draw_moving(ax, ax2, moving: Sequence) -> None:
+    """Moving boxes at t = 0 in the 3D view ``ax`` and the top view ``ax2``, each with an
+    arrow of its velocity (:data:`MOVING_ARROW_S` seconds of motion) and a label."""
+    from matplotlib.patches import Rectangle
+
+    for k, m in enumerate(moving):
+        b = _moving_at_start(m)
+        c = (b.lo + b.hi) / 2.0
+        d = np.asarray(m.velocity) * MOVING_ARROW_S
+        ax.add_collection3d(Poly3DCollection(box_faces(b), facecolor=(1.0, 0.55, 0.0, 0.25), edgecolor=_MOVING_COLOR, linewidths=0.8))
+        ax.quiver(c[0], c[1], b.zmax, d[0], d[1], d[2], color=_MOVING_COLOR, arrow_length_ratio=0.25, lw=1.5)
+        ax.text(b.xmax, b.ymin, b.zmax, _moving_label(k, m), color=_MOVING_COLOR, fontsize=7)
+        ax2.add_patch(Rectangle((b.xmin, b.ymin), b.xmax - b.xmin, b.ymax - b.ymin, facecolor=(1.0, 0.55, 0.0, 0.2),
+                                edgecolor=_MOVING_COLOR, lw=1.2, ls="--"))
+        ax2.annotate("", xy=(c[0] + d[0], c[1] + d[1]), xytext=(c[0], c[1]), arrowprops={"arrowstyle": "->", "color": _MOVING_COLOR, "lw": 1.5})
+        ax2.annotate(_moving_label(k, m), (b.xmax, b.ymin), color=_MOVING_COLOR, fontsize=7)
+
+
+def _time_legend(world: World) -> list:
+    """Legend entries for the pop-ups and moving boxes of ``world`` (none without them)."""
+    from matplotlib.patches import Patch
+
+    out = []
+    if world.popups:
+        out.append(Patch(facecolor=(0.9, 0.2, 0.2, 0.35), edgecolor="darkred", hatch="//", label="pop-up (absent before its t)"))
+    if world.moving:
+        out.append(Patch(facecolor=(1.0, 0.55, 0.0, 0.2), edgecolor=_MOVING_COLOR, ls="--",
+                         label=f"moving box at t=0 (arrow: {MOVING_ARROW_S:g} s of motion)"))
+    return out
+
+
 def world_figure(world: World, paths: Sequence[tuple[str, np.ndarray]], *, start=None, goal=None, title: str = ""):
-    """A figure with a 3D view and a top view of the world and the given labelled paths."""
+    """A figure with a 3D view and a top view of the world and the given labelled paths.
+
+    Static boxes are coloured by height; pop-ups are drawn in red (hatched in the top
+    view) with their appearance time; moving boxes where they are at t = 0, dashed
+    orange, with an arrow of their velocity and a label.
+    """
     fig = plt.figure(figsize=(13, 5.5))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
-    draw_world(ax, world)
+    draw_world(ax, world, popups=world.popups)
     ax2 = fig.add_subplot(1, 2, 2)
-    draw_world_top(ax2, world, colorbar=False)
+    draw_world_top(ax2, world, popups=world.popups, colorbar=False)
+    _draw_moving(ax, ax2, world.moving)
     for label, p in paths:
         p = np.asarray(p)
         ax.plot(p[:, 0], p[:, 1], p[:, 2], "-o", ms=3, lw=1.8, label=label)
@@ -110,7 +163,8 @@ def world_figure(world: World, paths: Sequence[tuple[str, np.ndarray]], *, start
             ax.scatter([pt[0]], [pt[1]], [pt[2]], marker=mk, s=80, c="k")
             ax2.scatter([pt[0]], [pt[1]], marker=mk, s=80, c="k", label=lab, zorder=5)
     ax.view_init(elev=28, azim=-60)
-    ax2.legend(fontsize=8, loc="best")
+    handles, _ = ax2.get_legend_handles_labels()
+    ax2.legend(handles=handles + _time_legend(world), fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     if title:
         fig.suptitle(title)
     return fig

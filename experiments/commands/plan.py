@@ -51,7 +51,8 @@ def run(args: argparse.Namespace) -> int:
         overrides["n_waypoints"] = args.n_waypoints
     if args.clearance is not None:
         overrides["clearance"] = args.clearance
-    problem = sc.problem(args.uav, **overrides)
+    problem = sc.problem(args.uav, at_time=0.0, **overrides)
+    known = sc.knowledge(0.0)  # what the problem plans against: static, appeared pop-ups, moving boxes in time
     planner = make(args.planner, seed=args.seed)
     budget = Budget(seconds=args.budget, evaluations=args.evaluations)
     out = ensure_out_dir(args.out)
@@ -59,6 +60,7 @@ def run(args: argparse.Namespace) -> int:
 
     print(f"planner      {args.planner}")
     print(f"scenario     {sc.source}, UAV {args.uav}: {problem.start.tolist()} -> {problem.goal.tolist()}")
+    print(f"obstacles    {known.describe()}")
     print(f"budget       {budget.describe()}")
     print(f"status       {result.status.value}")
     print(f"feasible     {result.feasible}")
@@ -79,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
             "goal": problem.goal.tolist(),
             "n_waypoints": problem.n_waypoints,
             "clearance": problem.clearance,
+            "obstacles": known.to_dict(),
             "budget": {"seconds": budget.seconds, "evaluations": budget.evaluations},
         }
     )
@@ -87,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     from ..plots import anytime_figure, world_figure
 
     title = f"{args.planner}: cost {result.cost:.1f} ({result.status.value}, {budget.describe()})"
-    save_figure(out / "world.png", world_figure(problem.world, [(args.planner, result.path)], start=problem.start, goal=problem.goal, title=title))
+    save_figure(out / "world.png", world_figure(sc.world, [(args.planner, result.path)], start=problem.start, goal=problem.goal, title=title))
     save_figure(out / "anytime.png", anytime_figure([(args.planner, result.trace)], title=f"anytime curve, {sc.source}, UAV {args.uav}"))
     print(f"wrote        {out}/path.csv, result.json, world.png, anytime.png")
     return 0
