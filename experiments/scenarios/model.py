@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, replace
 from typing import Any, Iterable
 
@@ -137,7 +138,7 @@ class Scenario:
         ValueError
             If ``at_time`` is not a finite number.
         """
-        if isinstance(at_time, bool) or not isinstance(at_time, (int, float)) or not math.isfinite(at_time):
+        if isinstance(at_time, bool) or not isinstance(at_time, numbers.Real) or not math.isfinite(at_time):
             raise ValueError(f"at_time: expected a finite number of seconds, got {at_time!r}")
         t = float(at_time)
         w = self.world
