@@ -4,7 +4,7 @@ A plan folder holds ``path.csv`` and ``result.json``; the scenario is the TOML t
 ``result.json``'s ``"scenario_toml"`` key or, failing that, the file named by its
 ``"scenario"`` key. A mission folder holds ``scenario.toml`` and ``trajectories.csv`` (and,
 for the initial plans, ``plans.csv``: see :func:`plans_frame`). The scenario's optional
-``origin`` key is read here with :func:`experiments.geodetic.parse_origin`.
+``origin`` key is read by the scenario loader (:attr:`Scenario.origin`).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from typing import Any, Iterable, Mapping
 import numpy as np
 import pandas as pd
 
-from ..geodetic import Origin, parse_origin
+from ..geodetic import Origin
 from ..scenarios import Scenario, from_dict
 from .geometry import simplify
 
@@ -67,9 +67,8 @@ def _scenario(text: str, source: str) -> tuple[Scenario, Origin | None]:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{source}: malformed TOML: {exc}") from None
-    raw = data.pop("origin", None)
-    origin = None if raw is None else parse_origin(raw, f"{source}: origin")
-    return from_dict(data, source), origin
+    sc = from_dict(data, source)
+    return sc, sc.origin
 
 
 def _points(frame: pd.DataFrame, source: str) -> np.ndarray:

@@ -14,6 +14,8 @@ from typing import Any, Iterable
 
 from planners import Box, CostModel, MovingBox, Problem, World
 
+from ..geodetic import Origin
+
 __all__ = ["ScenarioError", "UAVSpec", "Knowledge", "Scenario", "with_uavs"]
 
 
@@ -107,6 +109,8 @@ class Scenario:
         Obstacle inflation used by planners.
     seed : int or None
         Seed the scenario was generated from (generated scenarios only).
+    origin : experiments.geodetic.Origin or None
+        WGS-84 point of the world's ``(0, 0, 0)`` (x east, y north, z up), if given.
     source : str
         ``"paper (seed S)"``, the packaged scenario's name or the file path.
     """
@@ -123,6 +127,7 @@ class Scenario:
     clearance: float = 0.0
     seed: int | None = None
     source: str = ""
+    origin: Origin | None = None
 
     def knowledge(self, at_time: float = 0.0, *, with_popups: bool = False) -> Knowledge:
         """What a plan made at ``at_time`` (s) knows of the obstacles.

@@ -13,6 +13,7 @@ from typing import Any, Iterable, Mapping
 
 from planners import MAX_WAYPOINTS, Box, CostModel, MovingBox, World
 
+from ..geodetic import parse_origin
 from .model import Scenario, ScenarioError, UAVSpec
 
 __all__ = ["from_dict", "TOP_KEYS", "DEFAULTS"]
@@ -31,6 +32,7 @@ TOP_KEYS: dict[str, type] = {
     "k_c": float,
     "k_d": float,
     "seed": int,
+    "origin": list,
     "obstacle": list,
     "popup": list,
     "moving": list,
@@ -230,4 +232,8 @@ def from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Scenario:
     except ValueError as exc:
         raise r.fail("bounds", str(exc)) from exc
     uavs = _uavs(r, uavs_raw, world, settings["clearance"])
-    return Scenario(name=name, world=world, uavs=tuple(uavs), source=source, **settings)
+    try:
+        origin = parse_origin(data["origin"], f"{source}: origin") if "origin" in data else None
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
+    return Scenario(name=name, world=world, uavs=tuple(uavs), source=source, origin=origin, **settings)

@@ -21,6 +21,8 @@ def to_toml(sc: Scenario) -> str:
     lines = [f"name = {sc.name!r}".replace("'", '"')]
     if sc.seed is not None:
         lines.append(f"seed = {int(sc.seed)}")
+    if sc.origin is not None:
+        lines.append("origin = [" + ", ".join(_fmt(c) for c in sc.origin.as_list()) + "]")
     b = sc.world.bounds
     lines.append("bounds = [" + ", ".join(f"[{_fmt(lo)}, {_fmt(hi)}]" for lo, hi in b) + "]")
     for key in ("speed", "sensor_range", "comm_range", "separation", "clearance"):

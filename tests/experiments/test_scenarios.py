@@ -181,3 +181,18 @@ def test_to_toml_writes_boxes_exactly():
     sc = from_dict({**BASE, "obstacle": [{"box": [0.1, 0.2, 0.3, 100.7, 200.9, 300.0]}]}, "f.toml")
     back = from_dict(tomllib.loads(to_toml(sc)), "g.toml")
     assert back.world.obstacles == (Box(0.1, 0.2, 0.3, 100.7, 200.9, 300.0),)
+
+
+def test_origin_key_is_read_validated_and_written_back(tmp_path):
+    from experiments.scenarios import ScenarioError, from_dict, load, to_toml
+
+    base = {"bounds": [[0, 1000], [0, 1000], [0, 600]], "uav": [{"start": [50, 100, 60], "goal": [950, 500, 60]}]}
+    sc = from_dict({**base, "origin": [47.397742, 8.545594, 488.0]}, "o.toml")
+    assert sc.origin.as_list() == [47.397742, 8.545594, 488.0]
+    f = tmp_path / "back.toml"
+    f.write_text(to_toml(sc))
+    assert load(str(f)).origin == sc.origin
+    assert from_dict(base, "o.toml").origin is None
+    for bad in ([91.0, 8.0, 0.0], [47.0, 181.0, 0.0], [47.0, 8.0], [47.0, float("nan"), 0.0]):
+        with pytest.raises(ScenarioError, match="origin"):
+            from_dict({**base, "origin": bad}, "o.toml")
