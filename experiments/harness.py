@@ -17,6 +17,9 @@ The pieces, in data-flow order:
   context, one run at a time per worker process) and :class:`DaskExecutor`
   (``distributed.Client``; a ``LocalCluster`` with one thread per worker process when
   no scheduler address is given). Scheduling, retries and worker loss are Dask's.
+  The worker processes of both (a ``LocalCluster``'s, not those of a scheduler given by
+  address) exit with the sweep's process, even when it is killed with SIGKILL
+  (:func:`exit_with_parent`).
 * :func:`run_sweep`: skip the tasks already in the store, run the others, insert each
   row in the store as it finishes (one transaction per row), show a progress bar.
 
@@ -28,15 +31,18 @@ workers, cores and machine in the store.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import ctypes
 import hashlib
 import json
 import math
 import multiprocessing
 import os
 import platform
+import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 import tomllib
 import traceback
@@ -66,6 +72,7 @@ __all__ = [
     "sweep_metadata",
     "git_commit",
     "make_executor",
+    "exit_with_parent",
 ]
 
 #: The default planner list of ``compare`` and ``report``, in this order, restricted at
@@ -550,6 +557,69 @@ def _error_row(task: Task, message: str) -> dict[str, Any]:
 # executors
 
 
+#: ``PR_SET_PDEATHSIG`` of ``<linux/prctl.h>``.
+_PR_SET_PDEATHSIG = 1
+
+
+def _kernel_parent_death_signal() -> bool:
+    """Ask Linux to SIGKILL this process when its parent dies (``prctl(PR_SET_PDEATHSIG)``).
+
+    Returns False where that is not available (other systems, no ``prctl`` in libc).
+    """
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def _watch_parent(parent_pid: int, poll_s: float) -> None:
+    while os.getppid() == parent_pid:
+        time.sleep(poll_s)
+    os._exit(1)
+
+
+def exit_with_parent(parent_pid: int, *, kernel_signal: bool = True, poll_s: float = 1.0) -> bool:
+    """Make this worker process exit as soon as ``parent_pid`` is no longer its parent.
+
+    A process whose parent dies (even by SIGKILL, which runs no clean-up) is given to
+    another parent (init or a subreaper), so :func:`os.getppid` changes. Two mechanisms:
+
+    * on Linux, ``prctl(PR_SET_PDEATHSIG, SIGKILL)``: the kernel kills this process
+      when the *thread* that started it ends, even while it is busy in native code
+      that holds the GIL. Only for a process started by a thread that lives as long
+      as its parent process (``kernel_signal``);
+    * everywhere, a daemon thread that checks :func:`os.getppid` every ``poll_s``
+      seconds and calls :func:`os._exit` when it changed.
+
+    Parameters
+    ----------
+    parent_pid : int
+        The pid of the process that started this one (passed by it, not read here,
+        so that a parent that died before this call is noticed).
+    kernel_signal : bool
+        Also use ``PR_SET_PDEATHSIG`` where available.
+    poll_s : float
+        Seconds between the watchdog's checks (> 0).
+
+    Returns
+    -------
+    bool
+        Whether the kernel signal is set (False: the watchdog thread alone).
+    """
+    kernel = _kernel_parent_death_signal() if kernel_signal else False
+    if os.getppid() != parent_pid:  # the parent died before the signal was set
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(parent_pid, float(poll_s)), name="uavplan-parent-watchdog", daemon=True).start()
+    return kernel
+
+
+def _init_pool_worker(parent_pid: int, kernel_signal: bool) -> None:
+    exit_with_parent(parent_pid, kernel_signal=kernel_signal)
+
+
 class LocalExecutor:
     """Worker processes on this machine (``ProcessPoolExecutor``, ``spawn`` context).
 
@@ -561,7 +631,8 @@ class LocalExecutor:
     Notes
     -----
     At most ``4 * workers`` tasks are in flight, so memory does not grow with the
-    sweep. A worker that dies (e.g. a segfault in a native library) breaks the pool:
+    sweep. Workers exit within about a second of this process's death, however it
+    dies (:func:`exit_with_parent`). A worker that dies (e.g. a segfault in a native library) breaks the pool:
     the pool is restarted and the tasks that were in flight are run again one at a
     time, so the task that kills its worker when run alone is recorded as an error row
     and the others get their real results.
@@ -578,7 +649,15 @@ class LocalExecutor:
         self._pool: cf.ProcessPoolExecutor | None = None
 
     def _new_pool(self) -> cf.ProcessPoolExecutor:
-        return cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"))
+        # The pool starts its workers from the thread that submits (this one): the kernel's
+        # parent-death signal follows that thread, so it is used from the main thread only.
+        main = threading.current_thread() is threading.main_thread()
+        return cf.ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_init_pool_worker,
+            initargs=(os.getpid(), main),
+        )
 
     def describe(self) -> dict[str, Any]:
         """``executor``, ``workers`` and ``scheduler`` for the sweep record."""
@@ -672,7 +751,10 @@ class DaskExecutor:
     Tasks are submitted as plain functions (``client.submit(run_task, task)``) with a
     key derived from the task key, at most ``4 * nthreads`` at a time, and collected with
     ``distributed.as_completed``; scheduling, retries and worker loss are Dask's. A
-    task whose workers keep dying (``KilledWorker``) is recorded as an error row.
+    task whose workers keep dying (``KilledWorker``) is recorded as an error row. The
+    workers of a ``LocalCluster`` exit with this process, however it dies
+    (:class:`experiments.dask_worker.ExitWithParent`); those of a scheduler given by
+    address are not this process's to end.
     """
 
     name = "dask"
@@ -697,6 +779,9 @@ class DaskExecutor:
                     n_workers=n, threads_per_worker=1, processes=True, host=host, dashboard_address=None
                 )
                 self.client = Client(self.cluster)
+                from .dask_worker import ExitWithParent
+
+                self.client.register_plugin(ExitWithParent(os.getpid()))
         except (OSError, TimeoutError) as exc:
             if self.cluster is not None:
                 self.cluster.close()

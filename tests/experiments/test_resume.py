@@ -71,7 +71,7 @@ def kill_when_some_rows(proc: subprocess.Popen, db: Path, sig: int, at_least: in
 
 def cleanup(proc: subprocess.Popen) -> None:
     try:
-        os.killpg(proc.pid, signal.SIGKILL)  # the group we started (orphaned pool workers)
+        os.killpg(proc.pid, signal.SIGKILL)  # safety net: the workers exit by themselves (test_orphans.py)
     except ProcessLookupError:
         pass
 
