@@ -45,6 +45,7 @@ __all__ = [
     "anytime_table",
     "table_markdown",
     "fmt3",
+    "fmt_ratio",
     "fmt_rate",
     "TABLE_COLUMNS",
 ]
@@ -266,6 +267,22 @@ def fmt3(x: float) -> str:
     return f"{x:.3g}"
 
 
+def fmt_ratio(x: float) -> str:
+    """A cost ratio with four decimals, so that 1.0006 and 1.0048 differ; ``inf`` as
+    ``inf``, NaN as an em dash.
+
+    Examples
+    --------
+    >>> fmt_ratio(1.00057), fmt_ratio(2.5), fmt_ratio(math.inf), fmt_ratio(math.nan)
+    ('1.0006', '2.5000', 'inf', '—')
+    """
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "—"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return f"{x:.4f}"
+
+
 def fmt_rate(x: float) -> str:
     """A fraction as a percentage (``0.95 -> '95%'``, one decimal below 10 %)."""
     if x is None or (isinstance(x, float) and math.isnan(x)):
@@ -279,7 +296,8 @@ def _budget_label(kind: str, budget: float) -> str:
 
 
 def table_markdown(table: pd.DataFrame) -> str:
-    """The table as Markdown for people: 3 significant digits, rates in %.
+    """The table as Markdown for people: 3 significant digits, ratios with four decimals
+    (:func:`fmt_ratio`), rates in %.
 
     Time columns are in seconds for wall-clock budgets and in evaluations for
     evaluation budgets; a time with ``—`` means no run got there.
@@ -300,7 +318,7 @@ def table_markdown(table: pd.DataFrame) -> str:
             lines.append(
                 f"| {r['planner']} | {_budget_label(kind, r['budget'])} | {int(r['runs'])}{err} | {fmt_rate(r['success_rate'])} | "
                 f"{fmt3(r['cost_median'])} [{fmt3(r['cost_q25'])}, {fmt3(r['cost_q75'])}] | "
-                f"{fmt3(r['ratio_median'])} [{fmt3(r['ratio_q25'])}, {fmt3(r['ratio_q75'])}] | "
+                f"{fmt_ratio(r['ratio_median'])} [{fmt_ratio(r['ratio_q25'])}, {fmt_ratio(r['ratio_q75'])}] | "
                 f"{fmt3(r[f'ttff_median_{suffix}'])} | "
                 f"{fmt_rate(r['within5_rate'])}, {fmt3(r[f'within5_median_{suffix}'])} | "
                 f"{fmt_rate(r['within1_rate'])}, {fmt3(r[f'within1_median_{suffix}'])} |"

@@ -13,6 +13,7 @@ from experiments.tables import (
     anytime_table,
     best_known,
     fmt3,
+    fmt_ratio,
     fmt_rate,
     quantile,
     table_markdown,
@@ -103,7 +104,7 @@ def test_markdown_is_for_people(frame):
     md = table_markdown(anytime_table(frame))
     lines = md.strip().splitlines()
     assert lines[0].startswith("| planner | budget |") and len(lines) == 4
-    assert "| A | 1 s | 4 | 100% | 76.0 [51.5, 102] | 1.02 [1.00, 1.06] | 0.100 | 75%, 0.300 | 50%, 0.275 |" in md
+    assert "| A | 1 s | 4 | 100% | 76.0 [51.5, 102] | 1.0200 [1.0000, 1.0550] | 0.100 | 75%, 0.300 | 50%, 0.275 |" in md
     assert "| B | 1 s | 4 (1 errors) | 50% | inf [90.8, inf] |" in md
     assert "0%, —" in md
 
@@ -132,4 +133,6 @@ def test_time_to_within():
 def test_formatting():
     assert fmt3(1234.5) == "1230" and fmt3(1.0) == "1.00" and fmt3(0.012345) == "0.0123"
     assert fmt3(INF) == "inf" and fmt3(math.nan) == "—" and fmt3(2.5e6) == "2.5e+06"
+    assert fmt_ratio(1.00057) == "1.0006" and fmt_ratio(1.0048) == "1.0048" and fmt_ratio(2.5) == "2.5000"
+    assert fmt_ratio(INF) == "inf" and fmt_ratio(math.nan) == "—"
     assert fmt_rate(0.95) == "95%" and fmt_rate(0.05) == "5.0%" and fmt_rate(0.0) == "0%"
