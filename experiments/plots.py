@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from typing import Iterable, Sequence
 
 import matplotlib
@@ -15,9 +16,24 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 
 from planners import Box, World  # noqa: E402
 
-__all__ = ["box_faces", "draw_world", "draw_world_top", "world_figure", "anytime_figure", "HEIGHT_CMAP"]
+__all__ = [
+    "box_faces",
+    "draw_world",
+    "draw_world_top",
+    "world_figure",
+    "anytime_figure",
+    "note_not_drawn",
+    "path_gap",
+    "same_routes",
+    "path_styles",
+    "NO_FEASIBLE",
+    "HEIGHT_CMAP",
+]
 
 HEIGHT_CMAP = "viridis"
+
+#: The words a figure shows where a run found no feasible path.
+NO_FEASIBLE = "no feasible path"
 
 
 def box_faces(b: Box) -> list[list[tuple[float, float, float]]]:
@@ -116,23 +132,132 @@ def world_figure(world: World, paths: Sequence[tuple[str, np.ndarray]], *, start
     return fig
 
 
+def _along(path: np.ndarray, n: int) -> np.ndarray:
+    """The vertices of a polyline and ``n`` points evenly spaced along it."""
+    p = np.asarray(path, dtype=float).reshape(-1, 3)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    if s[-1] == 0.0:
+        return p
+    u = np.linspace(0.0, s[-1], n)
+    return np.vstack([p, np.column_stack([np.interp(u, s, p[:, k]) for k in range(3)])])
+
+
+def path_gap(a: np.ndarray, b: np.ndarray, *, samples: int = 200) -> float:
+    """The largest distance (m) from a point of either polyline to the other one
+    (symmetric Hausdorff distance, on the vertices and ``samples`` points along each).
+
+    Examples
+    --------
+    >>> a = np.array([[0.0, 0, 0], [10, 0, 0]])
+    >>> path_gap(a, a + [0, 3, 0]), round(path_gap(a, np.array([[0.0, 0, 0], [5, 0, 0], [10, 0, 0]])), 9)
+    (3.0, 0.0)
+    """
+    from guidance.following import polyline_distance
+
+    return float(max(polyline_distance(b, _along(a, samples)).max(), polyline_distance(a, _along(b, samples)).max()))
+
+
+def same_routes(paths: Sequence[tuple[str, np.ndarray]], tol: float) -> dict[str, str]:
+    """Paths that would hide one another in a figure.
+
+    Parameters
+    ----------
+    paths : sequence of (label, ndarray (K, 3))
+        In drawing order.
+    tol : float
+        Metres: two paths closer than this everywhere (:func:`path_gap`) are the same route.
+
+    Returns
+    -------
+    dict
+        For each label whose path is the same route as an earlier one, the first such label.
+    """
+    out: dict[str, str] = {}
+    for i, (label, p) in enumerate(paths):
+        for other, q in paths[:i]:
+            if other not in out and path_gap(p, q) <= tol:
+                out[label] = other
+                break
+    return out
+
+
+def path_styles(n: int) -> list[dict]:
+    """Line style, marker and width of ``n`` paths drawn over one another: widths fall
+    from the first to the last and styles and markers differ, so a path drawn over
+    another one leaves it visible."""
+    styles, markers = ("-", "--", "-.", ":"), ("o", "s", "^", "D", "v", "P", "X", "h", "<", ">")
+    widths = np.linspace(3.6, 1.0, n) if n > 1 else [1.8]
+    return [
+        {"ls": styles[i % len(styles)], "marker": markers[i % len(markers)], "lw": float(widths[i]), "ms": 3.5}
+        for i in range(n)
+    ]
+
+
+def note_not_drawn(ax, lines: Sequence[str], *, alone: bool) -> None:
+    """Say on ``ax`` what is not drawn and why, so that nothing is left out silently.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    lines : sequence of str
+        One line per thing left out (e.g. ``"pso-paper: no feasible path in 200
+        evaluations"``); nothing is written when empty.
+    alone : bool
+        Nothing else is drawn on ``ax``: the note goes large in the middle, otherwise
+        small in the upper right corner (where anytime curves, falling to the right,
+        seldom are).
+    """
+    if not lines:
+        return
+    kw = dict(transform=ax.transAxes, color="darkred", zorder=10, bbox=dict(facecolor="white", edgecolor="darkred", alpha=0.85))
+    width = 48 if alone else 90
+    text = "\n".join(textwrap.fill(line, width, subsequent_indent="  ") for line in lines)
+    if alone:
+        ax.text(0.5, 0.5, text, ha="center", va="center", fontsize=10, **kw)
+    else:
+        ax.text(0.98, 0.97, text, ha="right", va="top", fontsize=7, **kw)
+
+
+def _tried(tr: np.ndarray) -> str:
+    """``"200 evaluations, 0.001 s"``: how long a trace searched."""
+    if tr.shape[0] == 0:
+        return "no evaluation"
+    t, e = tr[-1, 0], tr[-1, 1]
+    return f"{int(e)} evaluations, {t:.3g} s" if np.isfinite(e) and np.isfinite(t) else "no evaluation"
+
+
 def anytime_figure(traces: Sequence[tuple[str, np.ndarray]], *, title: str = "", x: str = "elapsed_s"):
-    """Best cost against time (log axis) for one or more traces (rows t, evals, best)."""
+    """Best cost against time (log axis) for one or more traces (rows t, evals, best).
+
+    A trace without a finite cost is not drawn: the plot says :data:`NO_FEASIBLE` for it
+    (:func:`note_not_drawn`), and has no legend when nothing is drawn.
+    """
     fig, ax = plt.subplots(figsize=(7, 4.2))
     col = 0 if x == "elapsed_s" else 1
+    missing = []
     for label, tr in traces:
-        tr = np.asarray(tr, dtype=float)
+        tr = np.asarray(tr, dtype=float).reshape(-1, 3)
         ok = np.isfinite(tr[:, 2])
         if not ok.any():
+            missing.append(f"{label}: {NO_FEASIBLE} ({_tried(tr)})")
             continue
         xs = np.maximum(tr[ok, col], 1e-6 if col == 0 else 1)
         ax.step(xs, tr[ok, 2], where="post", label=label, lw=1.8)
         ax.plot(xs[:1], tr[ok, 2][:1], "o", ms=4)
+    drawn = len(missing) < len(traces)
     ax.set_xscale("log")
     ax.set_xlabel("computation time (s)" if col == 0 else "path evaluations")
     ax.set_ylabel("best Eq. 1 cost so far")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
+    if drawn:
+        ax.legend()
+    else:  # the axis still spans the time (evaluations) the runs searched
+        xs = np.concatenate([np.asarray(tr, dtype=float).reshape(-1, 3)[:, col] for _, tr in traces] or [np.zeros(0)])
+        xs = xs[np.isfinite(xs) & (xs > 0)]
+        if xs.size:
+            ax.set_xlim(xs.min(), max(xs.max(), 10 * xs.min()))
+        ax.set_yticks([])
+    note_not_drawn(ax, missing, alone=not drawn)
     if title:
         ax.set_title(title)
     return fig

@@ -10,8 +10,10 @@ store) into the files of the ``uavplan compare`` contract: ``runs.csv``,
     rebuilt from the anytime traces of each planner's runs at its largest budget. At
     time t a run's value is its best cost so far over the best-known cost of its
     problem, ``inf`` before its first feasible path; where the median is ``inf`` the
-    line is not drawn, and the band is drawn where both quartiles are finite. The
-    right panel zooms on the last 15 % above the best-known cost.
+    line is not drawn, and the band is drawn where both quartiles are finite. A
+    planner whose median run never has a feasible path is named on the plot with its
+    success rate (never left out silently). The right panel zooms on the last 15 %
+    above the best-known cost.
 ``profiles.png``
     Dolan-Moré performance profiles, one panel per budget: the fraction of runs
     (problem x repetition) whose cost is within a factor tau of the problem's
@@ -20,7 +22,9 @@ store) into the files of the ``uavplan compare`` contract: ``runs.csv``,
     Box plots of that ratio per planner, one panel per budget (feasible runs; the
     success rate is under each planner's name).
 ``gallery.png``
-    The best path of each planner on a few problems, in 3D over the world.
+    The best path of each planner on a few problems, a 3D view and a top view each;
+    the figure names the problems it leaves out and why, and the planners that found
+    no feasible path; planners on the same route are drawn so that both show.
 
 :func:`assemble_report` writes ``REPORT.md`` from Markdown sections.
 """
@@ -42,6 +46,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from .io import save_figure, write_csv, write_text  # noqa: E402
+from .plots import NO_FEASIBLE, note_not_drawn  # noqa: E402
 from .store import parse_path, parse_trace  # noqa: E402
 from .tables import add_ratios, anytime_table, best_known, quantile, table_markdown  # noqa: E402
 
@@ -64,7 +69,7 @@ FIGURES = {
     "anytime_evaluations.png": "The same against path evaluations.",
     "profiles.png": "Performance profiles (Dolan-Moré): fraction of runs within a factor tau of the best-known cost.",
     "boxplots.png": "Cost ratio to the best-known cost per planner and budget (feasible runs; success rate in brackets).",
-    "gallery.png": "Best path of each planner on the problems with the longest detours (best-known cost over the start-goal distance).",
+    "gallery.png": "Best path of each planner on the problems with the longest detours (best-known cost over the start-goal distance), in 3D and from above; the footer names the problems left out, a legend entry 'same route as X' marks paths drawn over one another.",
 }
 
 
@@ -130,23 +135,31 @@ def anytime_figure(frame: pd.DataFrame, best: pd.Series | None = None, *, by: st
     colors = _planner_colors(planners)
     top = 1.1
     curves = []
+    not_drawn = []
+    spans = []  # (first, last) time or evaluation count of each planner's traces
     for p in planners:
         g = df[df["planner"] == p]
         g = g[g["budget"] == g["budget"].max()]
+        b = _budget_label(g["budget_kind"].iloc[0], g["budget"].max())
         traces = [parse_trace(t) for t in g["trace"]]
         xs = np.concatenate([tr[:, col] for tr in traces if tr.shape[0]] or [np.zeros(0)])
         if xs.size == 0:
+            not_drawn.append(f"{p}: no anytime trace ({len(g)} runs at {b})")
             continue
         pos = xs[xs > 0]
         lo = max(float(pos.min()) if pos.size else 1e-5, 1e-6 if col == 0 else 1.0)
         hi = max(float(xs.max()), lo * 10)
+        spans.append((lo, hi))
         grid = np.geomspace(lo, hi, 200)
         m = anytime_matrix(g, grid, column=col)
         q25, med, q75 = _column_quantiles(m, (0.25, 0.5, 0.75))
         finite = np.isfinite(med)
-        if finite.any():
-            top = max(top, float(np.nanmax(med[finite])) * 1.08)
-        curves.append((p, grid, q25, med, q75, _budget_label(g["budget_kind"].iloc[0], g["budget"].max()), len(g)))
+        if not finite.any():
+            share = g["feasible"].astype(bool).mean()
+            not_drawn.append(f"{p}: {NO_FEASIBLE} in the median run ({100 * share:.0f}% of {len(g)} runs at {b} found one)")
+            continue
+        top = max(top, float(np.nanmax(med[finite])) * 1.08)
+        curves.append((p, grid, q25, med, q75, b, len(g)))
     top = min(top, 4.0)
     zoom = 1.15
     for ax, ylim in ((axes[0], (0.98, top)), (axes[1], (0.995, zoom))):
@@ -165,6 +178,12 @@ def anytime_figure(frame: pd.DataFrame, best: pd.Series | None = None, *, by: st
     axes[1].set_title(f"zoom: within {100 * (zoom - 1):.0f} % of best-known")
     if curves:
         axes[1].legend(fontsize=7, loc="upper right")
+        note_not_drawn(axes[0], not_drawn, alone=False)
+    else:  # nothing to draw: both panels say why, over the span the runs searched
+        for ax in axes:
+            note_not_drawn(ax, not_drawn, alone=True)
+            if spans:
+                ax.set_xlim(min(a for a, _ in spans), max(b for _, b in spans))
     fig.suptitle(title or "anytime quality: median over runs, interquartile band")
     fig.tight_layout()
     return fig
@@ -251,27 +270,10 @@ def boxplot_figure(frame: pd.DataFrame, best: pd.Series | None = None):
     return fig
 
 
-def gallery_figure(frame: pd.DataFrame, problems: pd.DataFrame, *, n_problems: int = 4):
-    """The best path of each planner on ``n_problems`` problems, in 3D.
-
-    The problems shown are those whose best-known path makes the longest detour
-    (best-known cost over the start-goal distance), where the planners' routes differ
-    most; problems no run solved come last.
-
-    Parameters
-    ----------
-    frame : DataFrame
-        Runs (``problem, planner, feasible, cost, path``).
-    problems : DataFrame
-        The store's ``problems`` table (scenario text to rebuild the worlds).
-    n_problems : int
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
+def _stored_problems(frame: pd.DataFrame, problems: pd.DataFrame) -> dict[str, Any]:
+    """The :class:`planners.Problem` of each problem of ``frame`` that the store's
+    ``problems`` table holds (the version whose scenario digest the runs name)."""
     from .harness import ProblemSpec
-    from .plots import draw_world
 
     known = set(problems["problem"])
     built = {}
@@ -283,6 +285,65 @@ def gallery_figure(frame: pd.DataFrame, problems: pd.DataFrame, *, n_problems: i
         rec = recs.iloc[-1]
         seed = None if pd.isna(rec["scenario_seed"]) else int(rec["scenario_seed"])
         built[pid] = ProblemSpec(pid, rec["scenario"], seed, int(rec["uav"]), rec["scenario_toml"]).build()
+    return built
+
+
+def _best_paths(frame: pd.DataFrame, pid: str, planners: Sequence[str]) -> tuple[list[tuple[str, np.ndarray, float]], list[str]]:
+    """(planner, path, cost) of each planner's best feasible run on ``pid``, and the
+    planners that ran on it without a feasible path."""
+    g = frame[frame["problem"] == pid]
+    found, none = [], []
+    for p in planners:
+        gp = g[g["planner"] == p]
+        ok = gp[gp["feasible"].astype(bool)]
+        if len(ok):
+            r = ok.loc[ok["cost"].astype(float).idxmin()]
+            found.append((p, parse_path(r["path"]), float(r["cost"])))
+        elif len(gp):
+            none.append(p)
+    return found, none
+
+
+def _left_out_lines(left_out: Sequence[tuple[str, str]], *, width: int = 12) -> list[str]:
+    """Footer lines naming the problems not drawn, grouped by reason (at most ``width`` names each)."""
+    lines = []
+    for why in dict.fromkeys(w for _, w in left_out):
+        ids = [pid for pid, w in left_out if w == why]
+        more = f" and {len(ids) - width} more" if len(ids) > width else ""
+        lines.append(f"not shown ({why}): {', '.join(ids[:width])}{more}")
+    return lines
+
+
+def gallery_figure(frame: pd.DataFrame, problems: pd.DataFrame, *, n_problems: int = 4, same_tol: float = 0.01):
+    """The best path of each planner on ``n_problems`` problems: a 3D view and a top view
+    (the buildings hide paths in 3D) per problem, one row each.
+
+    The problems shown are those whose best-known path makes the longest detour
+    (best-known cost over the start-goal distance), where the planners' routes differ
+    most; problems no run solved come last and are drawn with a note. Nothing is left
+    out silently: the footer names the problems not drawn and why, and each top view
+    names the planners that found no feasible path there. Planners' paths are drawn with
+    falling widths and distinct styles and markers (:func:`experiments.plots.path_styles`);
+    a path within ``same_tol`` of the largest world extent of an earlier planner's
+    everywhere is labelled "same route as" that planner.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        Runs (``problem, planner, feasible, cost, path``).
+    problems : DataFrame
+        The store's ``problems`` table (scenario text to rebuild the worlds).
+    n_problems : int
+    same_tol : float
+        Fraction of the world's largest extent below which two paths are the same route.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from .plots import draw_world, draw_world_top, path_styles, same_routes
+
+    built = _stored_problems(frame, problems)
     best = best_known(frame)
 
     def detour(pid: str) -> float:
@@ -290,31 +351,45 @@ def gallery_figure(frame: pd.DataFrame, problems: pd.DataFrame, *, n_problems: i
         b = best.get(pid, math.nan)
         return float(b) / float(np.linalg.norm(prob.goal - prob.start)) if math.isfinite(b) else -math.inf
 
-    ids = sorted(built, key=lambda pid: (-detour(pid), pid))[:n_problems]
-    n = max(1, len(ids))
-    cols = min(2, n)
-    rows = int(math.ceil(n / cols))
-    fig = plt.figure(figsize=(6.2 * cols, 5.0 * rows))
+    ranked = sorted(built, key=lambda pid: (-detour(pid), pid))
+    ids = ranked[:n_problems]
+    left_out = [(pid, "no scenario in the store") for pid in sorted(set(frame["problem"]) - set(built))]
+    left_out += [(pid, "no feasible path" if detour(pid) == -math.inf else "shorter detours") for pid in ranked[n_problems:]]
+    footer = [f"{len(ids)} of {len(set(frame['problem']))} problems shown, longest detours first"] + _left_out_lines(left_out)
+    rows = max(1, len(ids))
+    fig = plt.figure(figsize=(15.5, 5.0 * rows + 0.25 * len(footer)))
+    grid = fig.add_gridspec(rows, 3, width_ratios=(1.2, 1.0, 0.45), wspace=0.12)
     planners = list(dict.fromkeys(frame["planner"]))
     colors = _planner_colors(planners)
+    style = dict(zip(planners, path_styles(len(planners))))
     for k, pid in enumerate(ids):
         prob = built[pid]
-        ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
+        ax = fig.add_subplot(grid[k, 0], projection="3d")
+        top = fig.add_subplot(grid[k, 1])
         draw_world(ax, prob.world, colorbar=False, alpha=0.35)
-        g = frame[(frame["problem"] == pid) & frame["feasible"].astype(bool)]
-        for p in planners:
-            gp = g[g["planner"] == p]
-            if len(gp) == 0:
-                continue
-            r = gp.loc[gp["cost"].astype(float).idxmin()]
-            path = parse_path(r["path"])
-            ax.plot(path[:, 0], path[:, 1], path[:, 2], "-o", ms=2.5, lw=1.7, color=colors[p], label=f"{p}: {float(r['cost']):.0f}")
-        ax.scatter(*prob.start, marker="^", s=60, c="k")
-        ax.scatter(*prob.goal, marker="*", s=90, c="k")
+        draw_world_top(top, prob.world, colorbar=True)
+        found, none = _best_paths(frame, pid, planners)
+        extent = max(hi - lo for lo, hi in prob.world.bounds)
+        same = same_routes([(p, path) for p, path, _ in found], same_tol * extent)
+        for p, path, cost in found:
+            label = f"{p}: {cost:.0f}" + (f" (same route as {same[p]})" if p in same else "")
+            kw = dict(color=colors[p], **style[p])
+            ax.plot(path[:, 0], path[:, 1], path[:, 2], **kw)
+            top.plot(path[:, 0], path[:, 1], label=label, **kw)
+        for a3, a2, mk, pt, s in ((ax, top, "^", prob.start, 60), (ax, top, "*", prob.goal, 110)):
+            a3.scatter(*pt, marker=mk, s=s, c="k")
+            a2.scatter(pt[0], pt[1], marker=mk, s=s, c="k", zorder=6)
         ax.view_init(elev=30, azim=-65)
-        ax.set_title(f"{pid} (best-known / straight line = {detour(pid):.2f})", fontsize=10)
-        ax.legend(fontsize=7, loc="upper left")
-    fig.suptitle("best path of each planner (legend: Eq. 1 cost)")
+        ratio = "no feasible path" if detour(pid) == -math.inf else f"best-known / straight line = {detour(pid):.4f}"
+        ax.set_title(f"{pid} ({ratio})", fontsize=10)
+        top.set_title("top view", fontsize=10)
+        note_not_drawn(top, [f"{NO_FEASIBLE}: {', '.join(none)}"] if none else [], alone=not found)
+        if found:
+            top.legend(*top.get_legend_handles_labels(), fontsize=7.5, loc="upper left", bbox_to_anchor=(1.32, 1.0),
+                       title="Eq. 1 cost", title_fontsize=8, frameon=False)
+    fig.text(0.01, 0.005, "\n".join(footer), ha="left", va="bottom", fontsize=8)
+    fig.suptitle("best path of each planner (3D and top view; legend: Eq. 1 cost)")
+    fig.subplots_adjust(left=0.02, right=0.98, top=1 - 0.9 / fig.get_figheight(), bottom=(0.35 + 0.14 * len(footer)) / fig.get_figheight())
     return fig
 
 

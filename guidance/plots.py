@@ -9,6 +9,7 @@ import math
 from typing import Any, Sequence
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 
@@ -36,9 +37,12 @@ def trajectory_3d_figure(traj: Any, *, title: str = ""):
     p = traj.positions
     ax.plot(w[:, 0], w[:, 1], w[:, 2], "k--o", lw=1.0, ms=4, label="waypoint path")
     ax.plot(p[:, 0], p[:, 1], p[:, 2], "C0", lw=1.6, label="UAV")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_zlabel("z (m)")
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # few ticks: the 3D projection crowds them
+        axis.set_major_locator(matplotlib.ticker.MaxNLocator(nbins=5, steps=[1, 2, 2.5, 5, 10]))
+    ax.tick_params(labelsize=8, pad=1)
+    ax.set_xlabel("x (m)", labelpad=4)
+    ax.set_ylabel("y (m)", labelpad=4)
+    ax.set_zlabel("z (m)", labelpad=4)
     ax.legend(loc="upper left")
     ax.set_title(title or "UAV 3D path")
     return fig
