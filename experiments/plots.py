@@ -6,6 +6,7 @@ import textwrap
 from typing import Iterable, Sequence
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 
@@ -23,6 +24,7 @@ __all__ = [
     "world_figure",
     "anytime_figure",
     "note_not_drawn",
+    "quiet_minor_log_labels",
     "path_gap",
     "same_routes",
     "path_styles",
@@ -218,6 +220,15 @@ def note_not_drawn(ax, lines: Sequence[str], *, alone: bool) -> None:
         ax.text(0.98, 0.97, text, ha="right", va="top", fontsize=7, **kw)
 
 
+def quiet_minor_log_labels(ax) -> None:
+    """No labels on the minor ticks of a log x axis that spans a decade or more (its
+    major ticks are labelled then); matplotlib labels them below about two decades,
+    where they run into one another."""
+    lo, hi = ax.get_xlim()
+    if lo > 0 and hi >= 10 * lo:
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+
+
 def _tried(tr: np.ndarray) -> str:
     """``"200 evaluations, 0.001 s"``: how long a trace searched."""
     if tr.shape[0] == 0:
@@ -258,6 +269,7 @@ def anytime_figure(traces: Sequence[tuple[str, np.ndarray]], *, title: str = "",
             ax.set_xlim(xs.min(), max(xs.max(), 10 * xs.min()))
         ax.set_yticks([])
     note_not_drawn(ax, missing, alone=not drawn)
+    quiet_minor_log_labels(ax)
     if title:
         ax.set_title(title)
     return fig

@@ -46,7 +46,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from .io import save_figure, write_csv, write_text  # noqa: E402
-from .plots import NO_FEASIBLE, note_not_drawn  # noqa: E402
+from .plots import NO_FEASIBLE, note_not_drawn, quiet_minor_log_labels  # noqa: E402
 from .store import parse_path, parse_trace  # noqa: E402
 from .tables import add_ratios, anytime_table, best_known, quantile, table_markdown  # noqa: E402
 
@@ -173,6 +173,8 @@ def anytime_figure(frame: pd.DataFrame, best: pd.Series | None = None, *, by: st
         ax.axhline(1.0, color="k", lw=0.6, ls=":")
         ax.set_xlabel("computation time (s)" if col == 0 else "path evaluations")
         ax.grid(True, which="both", alpha=0.3)
+    for ax in axes:
+        quiet_minor_log_labels(ax)
     axes[0].set_ylabel("best cost so far / best-known cost")
     axes[0].set_title("all")
     axes[1].set_title(f"zoom: within {100 * (zoom - 1):.0f} % of best-known")
@@ -224,7 +226,10 @@ def profile_figure(frame: pd.DataFrame, best: pd.Series | None = None):
         ax.set_ylim(0, 1.02)
         ax.grid(True, which="both", alpha=0.3)
     axes[0][0].set_ylabel("fraction of runs with ratio <= tau")
-    axes[0][-1].legend(fontsize=8, loc="lower right")
+    if budgets:
+        axes[0][-1].legend(fontsize=8, loc="lower right")
+    else:
+        note_not_drawn(axes[0][0], [f"{NO_FEASIBLE} in any run"], alone=True)
     fig.suptitle("performance profiles")
     fig.tight_layout()
     return fig

@@ -154,3 +154,26 @@ def test_same_routes_and_styles():
     st = path_styles(5)
     assert len({(s["ls"], s["marker"]) for s in st}) == 5
     assert all(x["lw"] > y["lw"] for x, y in zip(st, st[1:]))
+
+
+def test_profiles_without_any_feasible_run_say_so(runs):
+    from experiments.report import profile_figure
+
+    frame, _ = runs
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the empty legend used to warn
+        fig = profile_figure(frame.assign(feasible=False, cost=math.inf))
+    (ax,) = fig.axes
+    assert ax.get_legend() is None and [words(t) for t in ax.texts] == [f"{NO_FEASIBLE} in any run"]
+
+
+def test_anytime_minor_tick_labels_are_quiet_over_a_decade_or_more():
+    tr = np.array([[1.5e-4, 10, 5.0], [9e-3, 100, 4.0]])
+    fig = anytime_figure([("a", tr)])
+    fig.canvas.draw()
+    (ax,) = fig.axes
+    assert [t.get_text() for t in ax.get_xticklabels(minor=True) if t.get_text()] == []
+    assert [t.get_text() for t in ax.get_xticklabels() if t.get_text()]  # the decade is labelled
+    short = anytime_figure([("a", np.array([[2e-3, 10, 5.0], [5e-3, 100, 4.0]]))])  # under a decade: minor labels kept
+    short.canvas.draw()
+    assert [t.get_text() for t in short.axes[0].get_xticklabels(minor=True) if t.get_text()]
