@@ -632,10 +632,10 @@ class LocalExecutor:
     -----
     At most ``4 * workers`` tasks are in flight, so memory does not grow with the
     sweep. Workers exit within about a second of this process's death, however it
-    dies (:func:`exit_with_parent`). A worker that dies (e.g. a segfault in a native library) breaks the pool:
-    the pool is restarted and the tasks that were in flight are run again one at a
-    time, so the task that kills its worker when run alone is recorded as an error row
-    and the others get their real results.
+    dies (:func:`exit_with_parent`). A worker that dies (e.g. a segfault in a native
+    library) breaks the pool: the pool is restarted and the tasks that were in flight
+    are run again one at a time, so the task that kills its worker when run alone is
+    recorded as an error row and the others get their real results.
     """
 
     name = "local"
