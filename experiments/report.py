@@ -46,7 +46,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from .io import save_figure, write_csv, write_text  # noqa: E402
-from .plots import NO_FEASIBLE, note_not_drawn, quiet_minor_log_labels  # noqa: E402
+from .plots import NO_FEASIBLE, note_not_drawn, path_styles, quiet_minor_log_labels  # noqa: E402
 from .store import parse_path, parse_trace  # noqa: E402
 from .tables import add_ratios, anytime_table, best_known, quantile, table_markdown  # noqa: E402
 
@@ -133,6 +133,7 @@ def anytime_figure(frame: pd.DataFrame, best: pd.Series | None = None, *, by: st
     fig, axes = plt.subplots(1, 2, figsize=(13, 4.8))
     planners = list(dict.fromkeys(df["planner"]))
     colors = _planner_colors(planners)
+    styles = dict(zip(planners, path_styles(len(planners))))
     top = 1.1
     curves = []
     not_drawn = []
@@ -167,7 +168,9 @@ def anytime_figure(frame: pd.DataFrame, best: pd.Series | None = None, *, by: st
             c = colors[p]
             ok = np.isfinite(q25) & np.isfinite(q75)  # the band only where both quartiles exist
             ax.fill_between(grid[ok], q25[ok], q75[ok], color=c, alpha=0.15, lw=0)
-            ax.plot(grid, np.where(np.isfinite(med), med, np.nan), color=c, lw=1.8, label=f"{p} ({n} runs at {b})")
+            st = styles[p]  # curves on top of one another (e.g. all at 1.0) both show
+            ax.plot(grid, np.where(np.isfinite(med), med, np.nan), color=c, ls=st["ls"], lw=0.7 * st["lw"] + 0.5,
+                    label=f"{p} ({n} runs at {b})")
         ax.set_xscale("log")
         ax.set_ylim(*ylim)
         ax.axhline(1.0, color="k", lw=0.6, ls=":")
