@@ -177,3 +177,12 @@ def test_anytime_minor_tick_labels_are_quiet_over_a_decade_or_more():
     short = anytime_figure([("a", np.array([[2e-3, 10, 5.0], [5e-3, 100, 4.0]]))])  # under a decade: minor labels kept
     short.canvas.draw()
     assert [t.get_text() for t in short.axes[0].get_xticklabels(minor=True) if t.get_text()]
+
+
+def test_compare_anytime_curves_on_one_another_both_show(runs):
+    frame, _ = runs
+    fig = compare_anytime_figure(pd.concat([frame, renamed(frame, "pso", "copy")], ignore_index=True))
+    for ax in fig.axes:
+        a, b = [ln for ln in ax.get_lines() if not ln.get_label().startswith("_")]
+        assert np.array_equal(a.get_ydata(), b.get_ydata(), equal_nan=True)
+        assert a.get_linestyle() != b.get_linestyle() and a.get_linewidth() > b.get_linewidth()
