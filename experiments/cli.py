@@ -3,16 +3,21 @@
 Each sub-command lives in its own module under :mod:`experiments.commands` and
 provides ``add_parser(subparsers) -> argparse.ArgumentParser`` whose parser has a
 ``func(args) -> int`` default. Bad input anywhere (a ``ValueError``, including
-:class:`experiments.scenarios.ScenarioError`, or an argparse error) exits with status
-2 and one line on standard error, never a traceback.
+:class:`experiments.scenarios.ScenarioError`, an argparse error, or an ``OSError`` such
+as :class:`experiments.io.OutputError` for an unwritable ``--out``) exits with status 2
+and one line on standard error, ``uavplan COMMAND: error: ...``, never a traceback. A
+folder that a failing command created for ``--out`` and left empty is removed.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from typing import Sequence
+
+from .io import first_missing, remove_if_left_empty
 
 __all__ = ["main", "build_parser", "COMMANDS", "UsageError"]
 
@@ -28,12 +33,31 @@ COMMANDS = {
 
 
 class UsageError(ValueError):
-    """Bad command-line input: reported in one line, exit status 2."""
+    """Bad command-line input: reported in one line, exit status 2.
+
+    Attributes
+    ----------
+    prog : str
+        The (sub-)command whose arguments were wrong, ``"uavplan plan"``.
+    """
+
+    def __init__(self, message: str, prog: str = "uavplan") -> None:
+        super().__init__(message)
+        self.prog = prog
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, status 2
-        raise UsageError(f"{self.prog}: {message}")
+        raise UsageError(message, self.prog)
+
+
+def _one_line(exc: BaseException) -> str:
+    """The message of ``exc`` in one line: ``PATH: REASON`` for an ``OSError`` from the system."""
+    if isinstance(exc, OSError) and exc.strerror:
+        text = f"{exc.filename}: {exc.strerror}" if exc.filename else exc.strerror
+    else:
+        text = str(exc)
+    return text.splitlines()[0] if text.strip() else type(exc).__name__
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -57,19 +81,46 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``uavplan`` console script; returns the exit status."""
     parser = build_parser()
+    prog = parser.prog
     try:
         args = parser.parse_args(argv)
         if not getattr(args, "func", None):
             parser.print_help(sys.stderr)
             return 2
-        return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError, NotADirectoryError, PermissionError) as exc:
-        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        print(f"uavplan: error: {msg}", file=sys.stderr)
+        prog = f"{parser.prog} {args.command}"
+        return _run(args)
+    except UsageError as exc:
+        print(f"{exc.prog}: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # `uavplan ... | head`: the reader left, nothing more to say
+        _silence_stdout()
+        return 1
+    except (ValueError, OSError) as exc:
+        print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("uavplan: interrupted", file=sys.stderr)
+        print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+
+
+def _run(args: argparse.Namespace) -> int:
+    """Run the sub-command; on an exception remove the ``--out`` folders it created and left empty."""
+    out = getattr(args, "out", None)
+    top = first_missing(out) if out else None
+    try:
+        return int(args.func(args) or 0)
+    except BaseException:
+        if out:
+            remove_if_left_empty(out, top)
+        raise
+
+
+def _silence_stdout() -> None:
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # no real file descriptor (captured output)
+        pass
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -19,18 +19,19 @@ path) reads back as ``inf``; in the JSON columns (``path``, ``trace``, ``params`
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import sqlite3
 import time
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 
-from .io import write_csv
+from .io import OutputError, write_csv
 
 __all__ = ["ResultsStore", "RUN_COLUMNS", "parse_trace", "parse_path", "SCHEMA_VERSION"]
 
@@ -163,12 +164,23 @@ class ResultsStore:
             self._con.execute("PRAGMA journal_mode=WAL")
             self._con.execute("PRAGMA synchronous=NORMAL")
             self._create()
+        except sqlite3.OperationalError as exc:  # cannot open or write: a read-only folder, a full disk
+            raise OutputError(f"cannot write {self.path}: {exc}") from exc
         except sqlite3.DatabaseError as exc:
             raise ValueError(f"results store {self.path}: not a usable SQLite database ({exc})") from exc
 
+    @contextlib.contextmanager
+    def _transaction(self) -> Iterator[sqlite3.Connection]:
+        """One committed transaction; a failure to write is an :class:`experiments.io.OutputError`."""
+        try:
+            with self._con:
+                yield self._con
+        except sqlite3.OperationalError as exc:
+            raise OutputError(f"cannot write {self.path}: {exc}") from exc
+
     # -- schema -------------------------------------------------------------------------
     def _create(self) -> None:
-        with self._con:
+        with self._transaction():
             self._con.execute(
                 "CREATE TABLE IF NOT EXISTS runs (" + ", ".join(f"{c} {t}" for c, t in RUN_COLUMNS) + ")"
             )
@@ -205,7 +217,7 @@ class ResultsStore:
             (p["problem"], p["scenario_digest"], p["scenario"], p.get("scenario_seed"), p["uav"], p["scenario_toml"])
             for p in problems
         ]
-        with self._con:
+        with self._transaction():
             self._con.executemany("INSERT OR IGNORE INTO problems VALUES (?, ?, ?, ?, ?, ?)", rows)
 
     def problems(self) -> pd.DataFrame:
@@ -249,7 +261,7 @@ class ResultsStore:
             values["sweep_id"] = sweep_id
         values.setdefault("finished_at", _iso_now())
         args = [_sql_value(values.get(c)) for c in _RUN_NAMES]
-        with self._con:
+        with self._transaction():
             cur = self._con.execute(
                 f"INSERT OR IGNORE INTO runs ({', '.join(_RUN_NAMES)}) VALUES ({', '.join('?' * len(_RUN_NAMES))})",
                 args,
@@ -259,7 +271,7 @@ class ResultsStore:
     def delete(self, keys: Iterable[str]) -> int:
         """Delete runs by key (e.g. to retry failed ones); returns how many were deleted."""
         keys = list(keys)
-        with self._con:
+        with self._transaction():
             cur = self._con.executemany("DELETE FROM runs WHERE key = ?", [(k,) for k in keys])
         return cur.rowcount if keys else 0
 
@@ -303,7 +315,7 @@ class ResultsStore:
             raise ValueError(f"ResultsStore.start_sweep: unknown fields {unknown}")
         values.setdefault("started_at", _iso_now())
         cols = list(values)
-        with self._con:
+        with self._transaction():
             cur = self._con.execute(
                 f"INSERT INTO sweeps ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))})",
                 [_sql_value(values[c]) for c in cols],
@@ -317,7 +329,7 @@ class ResultsStore:
         if unknown:
             raise ValueError(f"ResultsStore.finish_sweep: unknown fields {unknown}")
         sets = ", ".join(f"{k} = ?" for k in fields)
-        with self._con:
+        with self._transaction():
             self._con.execute(f"UPDATE sweeps SET {sets} WHERE id = ?", [*map(_sql_value, fields.values()), sweep_id])
 
     def sweeps(self) -> pd.DataFrame:

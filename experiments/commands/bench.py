@@ -20,7 +20,7 @@ from planners.collision import CONTACT_VIOLATION
 from planners.reference import evaluate_reference
 
 from ..io import ensure_out_dir, write_csv, write_json
-from .common import pos_float, pos_int
+from .common import nonneg_int, pos_float, pos_int
 
 __all__ = ["add_parser", "run", "bench_world", "numpy_evaluate", "measure"]
 
@@ -36,7 +36,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--segments", type=pos_int, default=6, help="segments per path (default: 6)")
     p.add_argument("--batch", type=pos_int, default=1000, help="paths per batch (default: 1000)")
     p.add_argument("--seconds", type=pos_float, default=1.0, help="time per measurement (default: 1)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random world and paths")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="seed of the random world and paths")
     p.add_argument("--out", default="out/bench", help="output directory (default: out/bench)")
     p.set_defaults(func=run)
     return p
@@ -91,6 +91,7 @@ def measure(fn, n_paths: int, seconds: float) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
+    out = ensure_out_dir(args.out)  # writable, before measuring
     rng = np.random.default_rng(args.seed)
     world = bench_world(args.boxes, rng)
     start, goal = np.array([20.0, 100.0, 60.0]), np.array([980.0, 900.0, 60.0])
@@ -129,7 +130,6 @@ def run(args: argparse.Namespace) -> int:
             f"{r['paths']:32s} {r['compiled_paths_per_s']:12,.0f} {r['numpy_paths_per_s']:10,.0f} "
             f"{r['python_loop_paths_per_s']:10,.0f} {r['ratio_compiled_to_python']:9.0f} {r['ratio_compiled_to_numpy']:8.1f}"
         )
-    out = ensure_out_dir(args.out)
     write_csv(out / "bench.csv", frame)
     write_json(
         out / "bench.json",

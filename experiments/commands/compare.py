@@ -3,7 +3,7 @@
 Every (problem, planner, budget, repetition) is one task; a problem is one UAV's start
 and goal in one scenario. Finished runs go into ``OUT/store.sqlite`` as they finish,
 so a sweep killed at any moment keeps them, and the same command run again does only
-what is missing. Then ``runs.csv``, ``table.csv``, ``table.md`` and the figures are
+what is missing and what ended in an error. Then ``runs.csv``, ``table.csv``, ``table.md`` and the figures are
 written beside the store.
 """
 
@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import shlex
 import signal
@@ -20,43 +19,9 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-from .common import name_list, pos_int
+from .common import evaluations_list, name_list, pos_int, seconds_list
 
 __all__ = ["add_parser", "run", "seconds_list", "evaluations_list", "seed_list", "parse_params", "terminate_as_interrupt", "config_from_args", "execute", "command_line", "fairness_warnings"]
-
-
-def seconds_list(text: str) -> list[float]:
-    """argparse type: comma-separated wall-clock budgets, each a finite number > 0."""
-    parts = [p.strip() for p in text.split(",") if p.strip()]
-    if not parts:
-        raise argparse.ArgumentTypeError("expected a comma-separated list of seconds, e.g. 0.1,0.5,2")
-    out = []
-    for p in parts:
-        try:
-            v = float(p)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number of seconds, got {p!r}") from None
-        if not math.isfinite(v) or v <= 0:
-            raise argparse.ArgumentTypeError(f"budgets must be finite numbers of seconds > 0, got {p!r}")
-        out.append(v)
-    return out
-
-
-def evaluations_list(text: str) -> list[int]:
-    """argparse type: comma-separated evaluation budgets, each an integer >= 1."""
-    parts = [p.strip() for p in text.split(",") if p.strip()]
-    if not parts:
-        raise argparse.ArgumentTypeError("expected a comma-separated list of evaluation counts, e.g. 2000,8000")
-    out = []
-    for p in parts:
-        try:
-            v = int(p)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer number of evaluations, got {p!r}") from None
-        if v < 1:
-            raise argparse.ArgumentTypeError(f"evaluation budgets must be integers >= 1, got {p!r}")
-        out.append(v)
-    return out
 
 
 def seed_list(text: str) -> list[int]:
@@ -121,7 +86,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--executor", choices=["local", "dask"], default="local", help="local process pool (default) or a Dask cluster")
     p.add_argument("--workers", type=pos_int, default=None, help="worker processes (default: the number of cores)")
     p.add_argument("--scheduler", default=None, help="tcp://HOST:PORT of a Dask scheduler (default with --executor dask: a LocalCluster)")
-    p.add_argument("--retry-errors", action="store_true", help="run again the tasks stored with status 'error'")
+    p.add_argument("--retry-errors", action=argparse.BooleanOptionalAction, default=True,
+                   help="run again the tasks stored with status 'error' (a run that raised or whose worker died); "
+                   "the default, --no-retry-errors keeps them")
     p.add_argument("--no-figures", action="store_true", help="write the tables only")
     p.add_argument("--progress", choices=["auto", "on", "off"], default="auto", help="progress bar (default: auto, only on a terminal)")
     p.add_argument("--out", default="out/compare", help="output directory (default: out/compare)")
@@ -200,6 +167,8 @@ def config_from_args(args: argparse.Namespace):
     else:
         kind, budgets = "seconds", args.budgets if args.budgets is not None else [0.1, 0.5, 2.0]
     problems = make_problems(args.scenarios, args.scenario_seeds)
+    for spec in problems:
+        spec.build()  # a waypoint count beyond planners.MAX_WAYPOINTS: bad input, not a failed run per task
     config = ExperimentConfig(
         problems=tuple(problems),
         planners=tuple(planners),
@@ -229,15 +198,19 @@ def fairness_warnings(config, executor) -> list[str]:
 
 
 def execute(config, out, *, executor: str, workers: int | None, scheduler: str | None, command: str,
-            progress: bool | None, retry_errors: bool = False, figures: bool = True, desc: str = "compare",
+            progress: bool | None, retry_errors: bool = True, figures: bool = True, desc: str = "compare",
             store_name: str = "store.sqlite", n_gallery: int = 4) -> dict:
     """Run the sweep of ``config`` into ``out`` and write the contract files.
+
+    Runs stored with status ``"error"`` are run again unless ``retry_errors`` is False.
 
     Returns
     -------
     dict
         ``summary`` (:class:`experiments.harness.SweepSummary`), plus the entries of
-        :func:`experiments.report.write_compare_outputs`, and ``executor`` info.
+        :func:`experiments.report.write_compare_outputs`, ``executor`` info and
+        ``n_errors``, the runs of ``config`` in the store with status ``"error"`` after
+        the sweep (retried or not).
     """
     from ..harness import make_executor, run_sweep
     from ..report import write_compare_outputs
@@ -245,15 +218,12 @@ def execute(config, out, *, executor: str, workers: int | None, scheduler: str |
 
     from ..io import ensure_out_dir
 
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out}: exists and is not a directory")
-    ex = make_executor(executor, workers=workers, scheduler=scheduler)  # before any file is written
-    info = ex.describe()
-    for msg in fairness_warnings(config, ex):
-        print(f"uavplan: warning: {msg}", file=sys.stderr)
+    out = ensure_out_dir(out)  # writable, before the executor starts and any run
+    ex = make_executor(executor, workers=workers, scheduler=scheduler)
     try:
-        ensure_out_dir(out)
+        info = ex.describe()
+        for msg in fairness_warnings(config, ex):
+            print(f"uavplan: warning: {msg}", file=sys.stderr)
         with ResultsStore(out / store_name) as store:
             try:
                 with terminate_as_interrupt():
@@ -268,11 +238,13 @@ def execute(config, out, *, executor: str, workers: int | None, scheduler: str |
         ex.close()
     res["summary"] = summary
     res["executor"] = info
+    res["n_errors"] = int((res["frame"]["status"] == "error").sum())
     return res
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``uavplan compare``."""
+    """Run ``uavplan compare``; exit status 1 when a run of the sweep ended in an error (a planner
+    that raised or a worker that died; a status such as ``no_feasible_found`` is not an error)."""
     config = config_from_args(args)
     out = Path(args.out)
     progress = {"auto": None, "on": True, "off": False}[args.progress]
@@ -295,4 +267,12 @@ def run(args: argparse.Namespace) -> int:
     )
     print(res["markdown"], end="")
     print(f"wrote {out}/store.sqlite, " + ", ".join(res["files"]))
+    n_err = res["n_errors"]
+    if n_err:
+        print(
+            f"uavplan compare: error: {n_err} of {s.n_tasks} runs ended in an error; their messages are in the "
+            f"'message' column of {out}/runs.csv (status 'error'); run the same command again to retry them",
+            file=sys.stderr,
+        )
+        return 1
     return 0

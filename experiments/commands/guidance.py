@@ -55,11 +55,11 @@ def run(args: argparse.Namespace) -> int:
     """Run the requested guidance experiments; returns the exit status."""
     modes = [m for m, on in (("fig3", args.case == "fig3"), ("sweep", args.sweep), ("laws", args.compare_laws)) if on]
     if not modes:
-        raise ValueError("uavplan guidance: choose at least one of --case fig3, --sweep, --compare-laws")
+        raise ValueError("choose at least one of --case fig3, --sweep, --compare-laws")
     if args.quick and not args.sweep:
-        raise ValueError("uavplan guidance: --quick only applies to --sweep")
+        raise ValueError("--quick only applies to --sweep")
     if args.dt > 0.5:
-        raise ValueError(f"uavplan guidance: --dt {args.dt} s is too coarse for the guidance loop (use <= 0.5 s)")
+        raise ValueError(f"--dt {args.dt} s is too coarse for the guidance loop (use <= 0.5 s)")
     gains = Gains(K1=args.K1, K2=args.K2, R1=args.R1, R2=args.R2)
     params = UAVParams(
         V=args.speed,
@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
         max_descent=math.radians(args.max_descent),
     )
     if args.case == "fig3" and math.degrees(math.atan2(200.0, math.hypot(200.0, 200.0))) >= args.max_climb:
-        raise ValueError(f"uavplan guidance: the Fig. 3 segment climbs at 35.3 deg, above --max-climb {args.max_climb}")
+        raise ValueError(f"the Fig. 3 segment climbs at 35.3 deg, above --max-climb {args.max_climb}")
     out = ensure_out_dir(args.out)
     several = len(modes) > 1
 

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import argparse
 import math
+import time
 
 from ..io import ensure_out_dir, save_figure, write_csv, write_json, write_text
-from .common import nonneg_int, pos_float, pos_int
+from .common import budget_seconds, nonneg_int, pos_float, pos_int
 
 __all__ = ["add_parser", "run"]
 
@@ -36,7 +37,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         help="reproducible clock: a replan gets R * T_m evaluations and an initial plan R * initial-budget "
         "(default: wall clock, a replan gets T_m seconds of real time)",
     )
-    p.add_argument("--initial-budget", type=pos_float, default=10.0,
+    p.add_argument("--initial-budget", type=budget_seconds, default=10.0,
                    help="budget of each initial plan at the base in seconds (paper: 60; default: 10)")
     p.add_argument("--dt", type=pos_float, default=0.1, help="simulation step in seconds (default: 0.1)")
     p.add_argument("--time-limit", type=pos_float, default=None, help="simulated time limit in seconds (default: 3x the longest straight flight + 60)")
@@ -55,11 +56,25 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``uavplan mission``; returns the exit status (0 when every UAV reached its goal, 1 otherwise)."""
+    t0 = time.perf_counter()
+    from ..mission import run_mission
+
+    sc = _scenario(args)
+    out = ensure_out_dir(args.out)  # writable, before the mission flies
+    log = run_mission(
+        sc, args.planner, seed=args.seed, evaluation_rate=args.evaluation_rate, initial_budget_s=args.initial_budget,
+        dt=args.dt, time_limit=args.time_limit,
+    )
+    files = _write(log, sc, out, frames=args.frames)
+    _print_summary(log, sc, args, files, out, wall_command=time.perf_counter() - t0)
+    return 0 if log.summary["all_reached_goal"] else 1
+
+
+def _scenario(args: argparse.Namespace):
+    """The scenario the arguments ask for, validated (every UAV's problem can be built) before any work."""
     from planners import available
 
-    from ..mission import run_mission
-    from ..mission_plots import mission_animation, mission_figure, replan_figure
-    from ..scenarios import load, paper, to_toml
+    from ..scenarios import load, paper
 
     if args.planner not in available():
         raise ValueError(f"unknown planner {args.planner!r} (available: {', '.join(available())})")
@@ -78,27 +93,40 @@ def run(args: argparse.Namespace) -> int:
         sc = paper(args.seed, **gen)
     else:
         sc = load(args.scenario, seed=args.seed)
-    out = ensure_out_dir(args.out)
-    log = run_mission(
-        sc, args.planner, seed=args.seed, evaluation_rate=args.evaluation_rate, initial_budget_s=args.initial_budget,
-        dt=args.dt, time_limit=args.time_limit,
-    )
-    s = log.summary
+    for i in range(len(sc.uavs)):
+        sc.problem(i)  # a waypoint count beyond planners.MAX_WAYPOINTS, a start in an obstacle: ValueError
+    return sc
+
+
+def _write(log, sc, out, *, frames: int) -> list[str]:
+    """Write the contract files and figures of ``log`` into ``out``; returns the names written."""
+    from ..mission_plots import mission_animation, mission_figure, replan_figure
+    from ..scenarios import to_toml
+
     write_text(out / "scenario.toml", to_toml(sc))
     write_csv(out / "trajectories.csv", log.trajectories)
     write_csv(out / "events.csv", log.events)
-    write_json(out / "summary.json", s)
+    write_json(out / "summary.json", log.summary)
     save_figure(out / "mission.png", mission_figure(log))
+    files = ["scenario.toml", "trajectories.csv", "events.csv", "summary.json", "mission.png"]
     n_replans = len([p for p in log.plans if p["kind"] != "plan"])
     for k in range(min(3, n_replans)):
         save_figure(out / f"replan_{k}.png", replan_figure(log, k))
-    if args.frames:
-        mission_animation(log, out / "mission.gif", frames=args.frames)
+        files.append(f"replan_{k}.png")
+    if frames:
+        mission_animation(log, out / "mission.gif", frames=frames)
+        files.append("mission.gif")
+    return files
 
+
+def _print_summary(log, sc, args: argparse.Namespace, files: list[str], out, *, wall_command: float) -> None:
+    s = log.summary
     print(f"scenario      {sc.source or sc.name}: {len(sc.uavs)} UAVs, {len(sc.world.obstacles)} static, "
           f"{len(sc.world.popups)} pop-ups, {len(sc.world.moving)} moving")
     print(f"planner       {args.planner}, clock {s['clock']}, initial budget {args.initial_budget:g} s")
-    print(f"status        {s['status']} at t = {s['sim_time_s']:.1f} s (wall {s['wall_s']:.2f} s, planner {s['planner_wall_s']:.2f} s)")
+    print(f"status        {s['status']} at simulated t = {s['sim_time_s']:.1f} s")
+    print(f"wall          {s['wall_s']:.2f} s planning and flying (planner {s['planner_wall_s']:.2f} s), "
+          f"{wall_command:.2f} s for the whole command with files and figures")
     print(f"replans       {s['replans']} ({s['unavoidable']} unavoidable situations)")
     print(f"collisions    {s['collisions']}, separation losses {s['separation_losses']}")
     mc = s["min_clearance_m"]
@@ -106,6 +134,4 @@ def run(args: argparse.Namespace) -> int:
     for u in s["uavs"]:
         arr = f"{u['arrival_time_s']:.1f} s" if u["arrival_time_s"] is not None else "-"
         print(f"  A{u['uav'] + 1}: {u['status']:9s} arrival {arr:>8s}, length {u['path_length_m']:7.1f} m, replans {u['replans']}")
-    print(f"wrote         {out}/scenario.toml, trajectories.csv, events.csv, summary.json, mission.png"
-          + (", mission.gif" if args.frames else ""))
-    return 0 if s["all_reached_goal"] else 1
+    print(f"wrote         {out}/" + ", ".join(files))

@@ -12,7 +12,7 @@ from planners import Budget, make
 
 from ..io import ensure_out_dir, save_figure, write_csv, write_json
 from ..scenarios import load
-from .common import nonneg_float, nonneg_int
+from .common import budget_seconds, evaluation_count, fmt_point, nonneg_float, nonneg_int, waypoint_count
 
 __all__ = ["add_parser", "run"]
 
@@ -26,12 +26,15 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "and anytime.png (best cost against time).",
     )
     p.add_argument("--scenario", default="paper", help="'paper' or a scenario TOML file (default: paper)")
-    p.add_argument("--seed", type=nonneg_int, default=0, help="scenario and planner seed (default: 0)")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="planner seed, and the scenario's unless --scenario-seed is given (default: 0)")
+    p.add_argument("--scenario-seed", type=nonneg_int, default=None, metavar="S",
+                   help="seed of the generated world, apart from the planner's (default: --seed)")
     p.add_argument("--uav", type=nonneg_int, default=0, help="0-based UAV index (default: 0)")
     p.add_argument("--planner", default="pso", help="planner name (see `uavplan plan --list`; default: pso)")
-    p.add_argument("--budget", type=nonneg_float, default=1.0, help="wall-clock budget in seconds (default: 1)")
-    p.add_argument("--evaluations", type=nonneg_int, default=None, help="evaluation budget (ends the run first if reached first)")
-    p.add_argument("--n-waypoints", type=nonneg_int, default=None, help="free waypoints (default: the scenario's, 5)")
+    p.add_argument("--budget", type=budget_seconds, default=1.0, help="wall-clock budget in seconds, > 0 (default: 1)")
+    p.add_argument("--evaluations", type=evaluation_count, default=None, help="evaluation budget, >= 1 (ends the run first if reached first)")
+    p.add_argument("--n-waypoints", type=waypoint_count, default=None,
+                   help="free waypoints, 0 (the straight line) to planners.MAX_WAYPOINTS (default: the scenario's, 5)")
     p.add_argument("--clearance", type=nonneg_float, default=None, help="obstacle inflation in metres (default: the scenario's)")
     p.add_argument("--list", action="store_true", help="list the available planners and exit")
     p.add_argument("--out", default="out/plan", help="output directory (default: out/plan)")
@@ -45,7 +48,8 @@ def run(args: argparse.Namespace) -> int:
     if args.list:
         print("\n".join(available()))
         return 0
-    sc = load(args.scenario, seed=args.seed)
+    scenario_seed = args.seed if args.scenario_seed is None else args.scenario_seed
+    sc = load(args.scenario, seed=scenario_seed)
     overrides = {}
     if args.n_waypoints is not None:
         overrides["n_waypoints"] = args.n_waypoints
@@ -54,11 +58,11 @@ def run(args: argparse.Namespace) -> int:
     problem = sc.problem(args.uav, **overrides)
     planner = make(args.planner, seed=args.seed)
     budget = Budget(seconds=args.budget, evaluations=args.evaluations)
-    out = ensure_out_dir(args.out)
+    out = ensure_out_dir(args.out)  # writable, before the planner runs
     result = planner.solve(problem, budget)
 
     print(f"planner      {args.planner}")
-    print(f"scenario     {sc.source}, UAV {args.uav}: {problem.start.tolist()} -> {problem.goal.tolist()}")
+    print(f"scenario     {sc.source}, UAV {args.uav}: {fmt_point(problem.start)} -> {fmt_point(problem.goal)}")
     print(f"budget       {budget.describe()}")
     print(f"status       {result.status.value}")
     print(f"feasible     {result.feasible}")
@@ -73,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
     info.update(
         {
             "scenario": sc.source,
+            "scenario_seed": scenario_seed,
             "seed": args.seed,
             "uav": args.uav,
             "start": problem.start.tolist(),

@@ -157,8 +157,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``uavplan report``."""
     from ..consistency import consistency_table
     from ..harness import ExperimentConfig, build_tasks, default_planners, make_problems
-    from ..io import write_csv
-    from ..io import save_figure
+    from ..io import ensure_out_dir, save_figure, write_csv
     from ..report import FIGURES, assemble_report, consistency_figure
     from .compare import command_line, execute
 
@@ -200,9 +199,7 @@ def run(args: argparse.Namespace) -> int:
         root_seed=1,
     )
     build_tasks(config)  # every planner can be made: fail before writing anything
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out}: exists and is not a directory")
+    out = ensure_out_dir(args.out)  # writable, before any run
     progress = {"auto": None, "on": True, "off": False}[args.progress]
     command = command_line()
     if config.budget_kind == "seconds":
@@ -316,6 +313,6 @@ def run(args: argparse.Namespace) -> int:
     )
     print(f"wrote {out}/REPORT.md ({t_total:.0f} s: sweeps {t_sweeps:.0f} s)")
     if failed:
-        print(f"uavplan: error: report section(s) {', '.join(failed)} failed (see REPORT.md)", file=sys.stderr)
+        print(f"uavplan report: error: report section(s) {', '.join(failed)} failed (see REPORT.md)", file=sys.stderr)
         return 1
     return 0

@@ -15,10 +15,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from experiments import harness
 from experiments.cli import main
+from experiments.io import OutputError
+from experiments.store import ResultsStore
 from planners import MAX_WAYPOINTS, make, register
 
 SCENARIO = """
@@ -291,6 +294,17 @@ def test_an_empty_out_folder_created_by_a_failing_command_is_removed(tmp_path, c
     assert not (tmp_path / "new").exists()
 
 
+def test_a_store_that_cannot_be_written_names_the_file(tmp_path):
+    import sqlite3
+
+    path = tmp_path / "store.sqlite"
+    with ResultsStore(path) as store:
+        store._con.close()
+        store._con = sqlite3.connect(f"file:{path}?mode=ro", uri=True)  # as on a read-only mount
+        with pytest.raises(OutputError, match=f"cannot write {path}: attempt to write a readonly database"):
+            store.insert({"key": "k", "status": "converged"})
+
+
 # -- compare: failed runs ---------------------------------------------------------------------
 
 
@@ -313,8 +327,6 @@ def test_compare_exits_1_when_a_run_raised_and_reruns_it(tmp_path, capsys, scena
             "--seeds", "1", "--workers", "1", "--no-figures", "--out", str(out)]
     line = check_one_line(capsys, argv, "1 of 2 runs ended in an error", status=1)
     assert "runs.csv" in line and "message" in line
-    import pandas as pd
-
     runs = pd.read_csv(out / "runs.csv")
     assert sorted(runs["status"] == "error") == [False, True]
     assert "unknown planner" in runs.loc[runs["status"] == "error", "message"].iloc[0]
@@ -324,7 +336,6 @@ def test_compare_exits_1_when_a_run_raised_and_reruns_it(tmp_path, capsys, scena
     assert "2 already stored, 0 run now" in capsys.readouterr().out
 
 
-@pytest.mark.slow
 def test_compare_exits_1_when_a_worker_crashed_and_a_rerun_finishes(tmp_path, capsys, scenario, monkeypatch):
     flag = tmp_path / "die"
     flag.write_text("")
@@ -337,8 +348,6 @@ def test_compare_exits_1_when_a_worker_crashed_and_a_rerun_finishes(tmp_path, ca
     flag.unlink()
     assert main(argv) == 0, capsys.readouterr().err
     assert "1 already stored, 1 run now (0 failed)" in capsys.readouterr().out
-    import pandas as pd
-
     assert not (pd.read_csv(out / "runs.csv")["status"] == "error").any()
 
 
@@ -350,3 +359,4 @@ def test_no_feasible_path_is_not_an_error(tmp_path, capsys):
     rc = main(["compare", "--scenarios", str(f), *FAST["compare"], "--out", str(out)])
     assert rc == 0, capsys.readouterr().err
     assert "0 failed" in capsys.readouterr().out
+    assert list(pd.read_csv(out / "runs.csv")["status"]) == ["no_feasible_found"]

@@ -22,7 +22,7 @@ def one_line_error(capsys, argv, match):
     assert rc == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
-    assert lines[0].startswith("uavplan: error:") and match in lines[0], lines[0]
+    assert lines[0].startswith(f"uavplan {argv[0]}: error:") and match in lines[0], lines[0]
     assert "Traceback" not in err
 
 
@@ -30,8 +30,8 @@ def one_line_error(capsys, argv, match):
     "extra, match",
     [
         (["--planners", "pso,warp-drive"], "unknown planner 'warp-drive'"),
-        (["--budgets", "0.5,-1"], "budgets must be finite numbers of seconds > 0"),
-        (["--evaluation-budgets", "-200"], "evaluation budgets must be integers >= 1"),
+        (["--budgets", "0.5,-1"], "--budgets: must be a finite number of seconds > 0"),
+        (["--evaluation-budgets", "-200"], "--evaluation-budgets: must be an integer number of evaluations >= 1"),
         (["--budgets", "1", "--evaluation-budgets", "200"], "not allowed with argument"),
         (["--scenarios", "no/such/file.toml"], "no such scenario file"),
         (["--seeds", "0"], "must be >= 1"),

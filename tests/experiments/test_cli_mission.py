@@ -69,6 +69,11 @@ def test_mission_cli_writes_the_contract_files(tmp_path, scenario_file, capsys):
     assert 0 < replan.t_maneuver < replan.t_collide and np.isclose(replan.budget_s, replan.t_maneuver)
     printed = capsys.readouterr().out
     assert "completed" in printed and "replans" in printed
+    wrote = [line for line in printed.splitlines() if line.startswith("wrote")]
+    written = sorted(p.name for p in out.iterdir())
+    assert len(wrote) == 1 and sorted(wrote[0].split("/", )[-1].split(", ")) == written  # every file, replan_*.png too
+    wall = [line for line in printed.splitlines() if line.startswith("wall")][0]
+    assert "planning and flying" in wall and "whole command with files and figures" in wall
 
 
 def test_mission_cli_scaled_world(tmp_path):
@@ -98,7 +103,7 @@ def test_mission_cli_generated_world_options(tmp_path):
         (["--scenario", "missing.toml"], "no such scenario file"),
         (["--planner", "nope"], "unknown planner"),
         (["--evaluation-rate", "-5"], "must be"),
-        (["--initial-budget", "0"], "must be > 0"),
+        (["--initial-budget", "0"], "must be a finite number of seconds > 0"),
         (["--dt", "nan"], "must be"),
         (["--seed", "-1"], "must be >= 0"),
         (["--scenario", "SCEN", "--uavs", "3"], "generated scenario only"),

@@ -108,7 +108,7 @@ def test_bad_scenario_files(tmp_path, case, capsys):
     "args,expected",
     [
         (["plan", "--planner", "nope"], "unknown planner 'nope'"),
-        (["plan", "--budget", "-1"], "must be a finite number >= 0"),
+        (["plan", "--budget", "-1"], "must be a finite number of seconds > 0"),
         (["plan", "--evaluations", "x"], "expected an integer"),
         (["plan", "--scenario", "missing.toml"], "no such scenario file"),
         (["plan", "--uav", "9"], "out of range"),
@@ -149,3 +149,28 @@ def test_help_of_every_command():
     for cmd in ("plan", "bench"):
         r = run_cli(cmd, "--help")
         assert r.returncode == 0 and "--out" in r.stdout
+
+
+def test_plan_seeds_the_world_apart_from_the_planner(tmp_path, capsys):
+    import numpy as np
+
+    from planners import Budget, make
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    common = ["plan", "--uav", "2", "--planner", "pso", "--evaluations", "300", "--budget", "60"]
+    assert main([*common, "--scenario-seed", "1", "--seed", "5", "--out", str(a)]) == 0
+    printed = capsys.readouterr().out
+    info = json.loads((a / "result.json").read_text())
+    assert (info["scenario_seed"], info["seed"]) == (1, 5)
+    problem = paper(1).problem(2)
+    assert info["start"] == problem.start.tolist() and info["goal"] == problem.goal.tolist()
+    expected = make("pso", seed=5).solve(problem, Budget(seconds=60, evaluations=300))
+    assert np.array_equal(np.array(info["path"]), expected.path)  # the planner got seed 5, the world seed 1
+    assert main([*common, "--seed", "1", "--out", str(b)]) == 0  # --seed alone seeds both
+    capsys.readouterr()
+    info_b = json.loads((b / "result.json").read_text())
+    assert (info_b["scenario_seed"], info_b["seed"]) == (1, 1) and info_b["start"] == info["start"]
+    assert info_b["path"] != info["path"]
+    # coordinates on the console with one decimal, not 15 digits
+    x, y, z = problem.start
+    assert f"UAV 2: ({x:.1f}, {y:.1f}, {z:.1f}) -> " in printed
