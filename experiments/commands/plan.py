@@ -43,6 +43,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``uavplan plan``: validate, check --out, solve, write the files, then print the summary."""
     from planners import available
 
     if args.list:
@@ -60,6 +61,8 @@ def run(args: argparse.Namespace) -> int:
     budget = Budget(seconds=args.budget, evaluations=args.evaluations)
     out = ensure_out_dir(args.out)  # writable, before the planner runs
     result = planner.solve(problem, budget)
+    info = {"scenario": sc.source, "scenario_seed": scenario_seed, "seed": args.seed, "uav": args.uav}
+    _write(out, args.planner, problem, budget, result, info)
 
     print(f"planner      {args.planner}")
     print(f"scenario     {sc.source}, UAV {args.uav}: {fmt_point(problem.start)} -> {fmt_point(problem.goal)}")
@@ -69,17 +72,21 @@ def run(args: argparse.Namespace) -> int:
     print(f"cost         {result.cost:.3f}" if math.isfinite(result.cost) else "cost         inf")
     print(f"evaluations  {result.evaluations}")
     print(f"wall         {result.wall_s:.3f} s")
+    print(f"wrote        {out}/path.csv, result.json, world.png, anytime.png")
+    return 0
+
+
+def _write(out, name: str, problem, budget: Budget, result, info: dict) -> None:
+    """Write path.csv, result.json (``info`` and the problem's settings beside the result), world.png, anytime.png."""
+    from ..plots import anytime_figure, world_figure
 
     frame = pd.DataFrame(result.path, columns=["x", "y", "z"])
     frame.insert(0, "index", np.arange(len(frame)))
     write_csv(out / "path.csv", frame)
-    info = result.to_dict()
-    info.update(
+    record = result.to_dict()
+    record.update(info)
+    record.update(
         {
-            "scenario": sc.source,
-            "scenario_seed": scenario_seed,
-            "seed": args.seed,
-            "uav": args.uav,
             "start": problem.start.tolist(),
             "goal": problem.goal.tolist(),
             "n_waypoints": problem.n_waypoints,
@@ -87,12 +94,8 @@ def run(args: argparse.Namespace) -> int:
             "budget": {"seconds": budget.seconds, "evaluations": budget.evaluations},
         }
     )
-    write_json(out / "result.json", info)
-
-    from ..plots import anytime_figure, world_figure
-
-    title = f"{args.planner}: cost {result.cost:.1f} ({result.status.value}, {budget.describe()})"
-    save_figure(out / "world.png", world_figure(problem.world, [(args.planner, result.path)], start=problem.start, goal=problem.goal, title=title))
-    save_figure(out / "anytime.png", anytime_figure([(args.planner, result.trace)], title=f"anytime curve, {sc.source}, UAV {args.uav}"))
-    print(f"wrote        {out}/path.csv, result.json, world.png, anytime.png")
-    return 0
+    write_json(out / "result.json", record)
+    title = f"{name}: cost {result.cost:.1f} ({result.status.value}, {budget.describe()})"
+    save_figure(out / "world.png", world_figure(problem.world, [(name, result.path)], start=problem.start, goal=problem.goal, title=title))
+    where = f"{info['scenario']}, UAV {info['uav']}"
+    save_figure(out / "anytime.png", anytime_figure([(name, result.trace)], title=f"anytime curve, {where}"))
