@@ -29,8 +29,12 @@ __all__ = [
 ]
 
 
-class OutputError(OSError):
-    """A result file or output folder that cannot be written; the message names the path and the reason."""
+class OutputError(OSError, ValueError):
+    """A result file or output folder that cannot be written; the message names the path and the reason.
+
+    An ``OSError`` (it is one) and a ``ValueError``, so that callers that reported a bad ``--out``
+    as a ``ValueError`` before it existed keep doing so.
+    """
 
 
 def _reason(exc: OSError) -> str:
