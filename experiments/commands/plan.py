@@ -11,8 +11,8 @@ import pandas as pd
 from planners import Budget, make
 
 from ..io import ensure_out_dir, save_figure, write_csv, write_json
-from ..scenarios import load
-from .common import nonneg_float, nonneg_int
+from ..scenarios import load, to_toml
+from .common import budget_seconds, evaluation_count, fmt_point, nonneg_float, nonneg_int, waypoint_count
 
 __all__ = ["add_parser", "run"]
 
@@ -26,12 +26,15 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "and anytime.png (best cost against time).",
     )
     p.add_argument("--scenario", default="paper", help="'paper' or a scenario TOML file (default: paper)")
-    p.add_argument("--seed", type=nonneg_int, default=0, help="scenario and planner seed (default: 0)")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="planner seed, and the scenario's unless --scenario-seed is given (default: 0)")
+    p.add_argument("--scenario-seed", type=nonneg_int, default=None, metavar="S",
+                   help="seed of the generated world, apart from the planner's (default: --seed)")
     p.add_argument("--uav", type=nonneg_int, default=0, help="0-based UAV index (default: 0)")
     p.add_argument("--planner", default="pso", help="planner name (see `uavplan plan --list`; default: pso)")
-    p.add_argument("--budget", type=nonneg_float, default=1.0, help="wall-clock budget in seconds (default: 1)")
-    p.add_argument("--evaluations", type=nonneg_int, default=None, help="evaluation budget (ends the run first if reached first)")
-    p.add_argument("--n-waypoints", type=nonneg_int, default=None, help="free waypoints (default: the scenario's, 5)")
+    p.add_argument("--budget", type=budget_seconds, default=1.0, help="wall-clock budget in seconds, > 0 (default: 1)")
+    p.add_argument("--evaluations", type=evaluation_count, default=None, help="evaluation budget, >= 1 (ends the run first if reached first)")
+    p.add_argument("--n-waypoints", type=waypoint_count, default=None,
+                   help="free waypoints, 0 (the straight line) to planners.MAX_WAYPOINTS (default: the scenario's, 5)")
     p.add_argument("--clearance", type=nonneg_float, default=None, help="obstacle inflation in metres (default: the scenario's)")
     p.add_argument("--list", action="store_true", help="list the available planners and exit")
     p.add_argument("--out", default="out/plan", help="output directory (default: out/plan)")
@@ -40,12 +43,14 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``uavplan plan``: validate, check --out, solve, write the files, then print the summary."""
     from planners import available
 
     if args.list:
         print("\n".join(available()))
         return 0
-    sc = load(args.scenario, seed=args.seed)
+    scenario_seed = args.seed if args.scenario_seed is None else args.scenario_seed
+    sc = load(args.scenario, seed=scenario_seed)
     overrides = {}
     if args.n_waypoints is not None:
         overrides["n_waypoints"] = args.n_waypoints
@@ -55,11 +60,13 @@ def run(args: argparse.Namespace) -> int:
     known = sc.knowledge(0.0)  # what the problem plans against: static, appeared pop-ups, moving boxes in time
     planner = make(args.planner, seed=args.seed)
     budget = Budget(seconds=args.budget, evaluations=args.evaluations)
-    out = ensure_out_dir(args.out)
+    out = ensure_out_dir(args.out)  # writable, before the planner runs
     result = planner.solve(problem, budget)
+    info = {"scenario": sc.source, "scenario_seed": scenario_seed, "seed": args.seed, "uav": args.uav}
+    written = _write(out, args.planner, sc, problem, known, budget, result, info)
 
     print(f"planner      {args.planner}")
-    print(f"scenario     {sc.source}, UAV {args.uav}: {problem.start.tolist()} -> {problem.goal.tolist()}")
+    print(f"scenario     {sc.source}, UAV {args.uav}: {fmt_point(problem.start)} -> {fmt_point(problem.goal)}")
     print(f"obstacles    {known.describe()}")
     print(f"budget       {budget.describe()}")
     print(f"status       {result.status.value}")
@@ -67,30 +74,36 @@ def run(args: argparse.Namespace) -> int:
     print(f"cost         {result.cost:.3f}" if math.isfinite(result.cost) else "cost         inf")
     print(f"evaluations  {result.evaluations}")
     print(f"wall         {result.wall_s:.3f} s")
+    print(f"wrote        {out}/{', '.join(written)}")
+    return 0
+
+
+def _write(out, name: str, sc, problem, known, budget: Budget, result, info: dict) -> list[str]:
+    """Write path.csv, result.json (``info``, the problem's settings and the scenario beside the result),
+    world.png, anytime.png and, with the ``viz`` extra, world.html."""
+    from ..plots import anytime_figure, world_figure
+    from ..views import world_html
 
     frame = pd.DataFrame(result.path, columns=["x", "y", "z"])
     frame.insert(0, "index", np.arange(len(frame)))
     write_csv(out / "path.csv", frame)
-    info = result.to_dict()
-    info.update(
+    record = result.to_dict()
+    record.update(info)
+    record.update(
         {
-            "scenario": sc.source,
-            "seed": args.seed,
-            "uav": args.uav,
             "start": problem.start.tolist(),
             "goal": problem.goal.tolist(),
             "n_waypoints": problem.n_waypoints,
             "clearance": problem.clearance,
             "obstacles": known.to_dict(),
+            "scenario_toml": to_toml(sc),  # what `uavplan export` reads back (speed, world, origin)
             "budget": {"seconds": budget.seconds, "evaluations": budget.evaluations},
         }
     )
-    write_json(out / "result.json", info)
-
-    from ..plots import anytime_figure, world_figure
-
-    title = f"{args.planner}: cost {result.cost:.1f} ({result.status.value}, {budget.describe()})"
-    save_figure(out / "world.png", world_figure(sc.world, [(args.planner, result.path)], start=problem.start, goal=problem.goal, title=title))
-    save_figure(out / "anytime.png", anytime_figure([(args.planner, result.trace)], title=f"anytime curve, {sc.source}, UAV {args.uav}"))
-    print(f"wrote        {out}/path.csv, result.json, world.png, anytime.png")
-    return 0
+    write_json(out / "result.json", record)
+    title = f"{name}: cost {result.cost:.1f} ({result.status.value}, {budget.describe()})"
+    save_figure(out / "world.png", world_figure(sc.world, [(name, result.path)], start=problem.start, goal=problem.goal, title=title))
+    where = f"{info['scenario']}, UAV {info['uav']}"
+    save_figure(out / "anytime.png", anytime_figure([(name, result.trace)], title=f"anytime curve, {where}"))
+    page = world_html(sc.world, {name: result.path}, out / "world.html", title=title, start=problem.start, goal=problem.goal)
+    return ["path.csv", "result.json", "world.png", "anytime.png"] + (["world.html", "plotly.min.js"] if page else [])
