@@ -20,6 +20,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
+from ..ompl_db import export_store, ompl_db_path
 from .common import name_list, pos_int
 
 __all__ = ["add_parser", "run", "seconds_list", "evaluations_list", "seed_list", "parse_params", "terminate_as_interrupt", "config_from_args", "execute", "command_line", "fairness_warnings"]
@@ -125,6 +126,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--no-figures", action="store_true", help="write the tables only")
     p.add_argument("--progress", choices=["auto", "on", "off"], default="auto", help="progress bar (default: auto, only on a terminal)")
     p.add_argument("--out", default="out/compare", help="output directory (default: out/compare)")
+    p.add_argument("--ompl-db", type=ompl_db_path, default=None, metavar="FILE", help="also write the runs of runs.csv as an OMPL benchmark database (SQLite) that Planner Arena opens")
     p.set_defaults(func=run)
     return p
 
@@ -295,4 +297,6 @@ def run(args: argparse.Namespace) -> int:
     )
     print(res["markdown"], end="")
     print(f"wrote {out}/store.sqlite, " + ", ".join(res["files"]))
+    if args.ompl_db is not None:
+        print(f"wrote {export_store(out / 'store.sqlite', args.ompl_db)} (OMPL benchmark database)")
     return 0
