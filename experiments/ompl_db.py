@@ -276,10 +276,13 @@ def _experiment_values(g: pd.DataFrame, info: dict[str, Any], setup: str | None)
     ]
 
 
+def _columns(props: tuple[tuple[str, str], ...]) -> str:
+    return ", ".join(f"{n} {t}" for n, t in props)
+
+
 def _fill(con: sqlite3.Connection, runs: pd.DataFrame, problems: pd.DataFrame | None,
           sweeps: pd.DataFrame | None) -> None:
-    cols = lambda props: ", ".join(f"{n} {t}" for n, t in props)  # noqa: E731
-    con.executescript(_SCHEMA.format(runs=cols(RUN_PROPERTIES), progress=cols(PROGRESS_PROPERTIES)))
+    con.executescript(_SCHEMA.format(runs=_columns(RUN_PROPERTIES), progress=_columns(PROGRESS_PROPERTIES)))
     con.executescript(_VIEWS)
     con.executemany("INSERT INTO enums VALUES (?, ?, ?)", [("status", i, d) for i, d in enumerate(STATUS_DESCRIPTIONS)])
     setups = {} if problems is None or not len(problems) else dict(zip(problems["problem"], problems["scenario_toml"]))
