@@ -24,6 +24,7 @@ import sys
 import time
 from pathlib import Path
 
+from ..stats import stats_markdown
 from .common import name_list, pos_int
 
 __all__ = ["add_parser", "run", "default_setup", "optional_section", "consistency_markdown"]
@@ -306,6 +307,7 @@ def run(args: argparse.Namespace) -> int:
         [
             ("Run", header),
             ("Anytime quality", sweep_md),
+            ("Statistics", stats_markdown(res["frame"], res["best"], planners=planners)),
             ("Consistency (the paper's 48 of 50 runs)", cons_md),
             *other,
             ("Reproduce", reproduce),

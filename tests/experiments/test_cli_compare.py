@@ -115,7 +115,7 @@ def test_report_quick(tmp_path, capsys):
     captured = capsys.readouterr()
     assert rc == 0, captured.err
     text = (out / "REPORT.md").read_text()
-    for heading in ("## Run", "## Anytime quality", "## Consistency", "## Guidance", "## Mission", "## Reproduce"):
+    for heading in ("## Run", "## Anytime quality", "## Statistics", "Friedman", "## Consistency", "## Guidance", "## Mission", "## Reproduce"):
         assert heading in text
     assert "git commit" in text and "cores" in text and "workers" in text and "wall time" in text
     assert "| pso | 600 evals |" in text
