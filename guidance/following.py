@@ -36,8 +36,11 @@ from typing import Any, Protocol
 import numpy as np
 import pandas as pd
 
+from . import kernel
+from .kernel import NP, PY
 from .law import Gains, PursuitLOS, segment_errors, to_controls
 from .model import UAVParams, rk4_step
+from .tracking import Track
 
 __all__ = [
     "Law",
@@ -96,19 +99,30 @@ def _switch(p_state: np.ndarray, index: np.ndarray, done: np.ndarray, wps: np.nd
     """Advance ``index``/``done`` in place by the switching rule (vectorized)."""
     n, k = wps.shape[0], wps.shape[1]
     rows = np.arange(n)
+    x, y, z = p_state[:, 0], p_state[:, 1], p_state[:, 2]
     for _ in range(k):
         a = wps[rows, index - 1]
         b = wps[rows, index]
-        ab = b - a
-        length = np.sqrt(np.einsum("ij,ij->i", ab, ab))
-        along = np.einsum("ij,ij->i", p_state[:, :3] - a, ab) / np.where(length > 1e-9, length, 1.0)
-        dist = np.linalg.norm(p_state[:, :3] - b, axis=1)
-        reached = ~done & ((dist <= radius) | (along >= length) | (length <= 1e-9))
+        hit = kernel.passed_waypoint(NP, x, y, z, a[:, 0], a[:, 1], a[:, 2], b[:, 0], b[:, 1], b[:, 2], radius)
+        reached = ~done & hit
         if not reached.any():
             return
         last = reached & (index >= k - 1)
         done |= last
         index[reached & ~last] += 1
+
+
+def _switch_py(s: Any, index: int, wps: list, radius: float) -> tuple[int, bool]:
+    """The switching rule for one UAV in plain floats: ``(index, done)``."""
+    k = len(wps)
+    for _ in range(k):
+        a, b = wps[index - 1], wps[index]
+        if not kernel.passed_waypoint(PY, s[0], s[1], s[2], a[0], a[1], a[2], b[0], b[1], b[2], radius):
+            return index, False
+        if index >= k - 1:
+            return index, True
+        index += 1
+    return index, False
 
 
 def _controls(law: Law, state: np.ndarray, index: np.ndarray, wps: np.ndarray, params: UAVParams):
@@ -120,86 +134,6 @@ def _controls(law: Law, state: np.ndarray, index: np.ndarray, wps: np.ndarray, p
     a_v = np.broadcast_to(np.asarray(a_v, dtype=float), (state.shape[0],))
     phi, eta = to_controls(a_h, a_v, state[:, 4], params)
     return np.stack([phi, eta], axis=1), np.stack([a_h, a_v], axis=1)
-
-
-# -- scalar fast path for one UAV flown by the paper's law (same arithmetic as the vectorized
-#    functions of guidance.law / guidance.model, without numpy's per-call overhead; the tests
-#    check that both paths give the same trajectory) ------------------------------------------
-_TWO_PI = 2.0 * math.pi
-
-
-def _wrap(a: float) -> float:
-    return math.pi - math.fmod(math.fmod(math.pi - a, _TWO_PI) + _TWO_PI, _TWO_PI)
-
-
-def _frame_scalar(s, a, b):
-    abx, aby, abz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
-    hor = math.hypot(abx, aby)
-    psi_s = math.atan2(aby, abx) if hor > 1e-9 else s[3]
-    theta_s = math.atan2(abz, hor)
-    cps, sps, cts, sts = math.cos(psi_s), math.sin(psi_s), math.cos(theta_s), math.sin(theta_s)
-    rx, ry, rz = s[0] - a[0], s[1] - a[1], s[2] - a[2]
-    along = (rx * cps + ry * sps) * cts + rz * sts
-    e_h = -rx * sps + ry * cps
-    e_v = -(rx * cps + ry * sps) * sts + rz * cts
-    return along, math.sqrt(hor * hor + abz * abz), e_h, e_v, psi_s
-
-
-def _bounded_scalar(k_gain: float, chi: float, r: float, e: float) -> float:
-    k = k_gain * chi
-    return k * math.tanh(r * e / k) if k > 0 else r * e
-
-
-def _pursuit_los_scalar(s, a, b, g: Gains) -> tuple[float, float]:
-    _, _, e_h, e_v, psi_s = _frame_scalar(s, a, b)
-    bpx, bpy, bpz = b[0] - s[0], b[1] - s[1], b[2] - s[2]
-    bh = math.hypot(bpx, bpy)
-    lam_h = math.atan2(bpy, bpx) if bh > 1e-9 else psi_s
-    lam_v = math.atan2(bpz, bh)
-    a_h = -g.K1 * _wrap(s[3] - lam_h) - _bounded_scalar(g.K1, g.los_limit, g.R1, e_h)
-    a_v = -g.K2 * (s[4] - lam_v) - _bounded_scalar(g.K2, g.los_limit, g.R2, e_v)
-    return a_h, a_v
-
-
-def _to_controls_scalar(a_h: float, a_v: float, theta: float, p: UAVParams) -> tuple[float, float]:
-    hi = p.V * (p.max_climb - theta) / p.pitch_limit_tau
-    lo = p.V * (-p.max_descent - theta) / p.pitch_limit_tau
-    a_v = min(max(a_v, lo), hi)
-    gc = p.g * math.cos(theta)
-    eta = min(max(1.0 + a_v / gc, p.eta_min), p.eta_max)
-    phi = min(max(math.atan2(a_h, eta * gc), -p.max_bank), p.max_bank)
-    return phi, eta
-
-
-def _rk4_scalar(s, phi: float, eta: float, dt: float, p: UAVParams):
-    V, g = p.V, p.g
-    rate = (g / V) * math.tan(phi) * eta
-
-    def f(x):
-        ct = math.cos(x[4])
-        return (V * math.cos(x[3]) * ct, V * math.sin(x[3]) * ct, V * math.sin(x[4]), rate, (g * ct / V) * (eta - 1.0))
-
-    k1 = f(s)
-    k2 = f([s[i] + 0.5 * dt * k1[i] for i in range(5)])
-    k3 = f([s[i] + 0.5 * dt * k2[i] for i in range(5)])
-    k4 = f([s[i] + dt * k3[i] for i in range(5)])
-    return [s[i] + (dt / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(5)]
-
-
-def _switch_scalar(s, index: int, wps, radius: float) -> tuple[int, bool]:
-    k = len(wps)
-    for _ in range(k):
-        a, b = wps[index - 1], wps[index]
-        abx, aby, abz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
-        length = math.sqrt(abx * abx + aby * aby + abz * abz)
-        along = ((s[0] - a[0]) * abx + (s[1] - a[1]) * aby + (s[2] - a[2]) * abz) / (length if length > 1e-9 else 1.0)
-        dist = math.sqrt((s[0] - b[0]) ** 2 + (s[1] - b[1]) ** 2 + (s[2] - b[2]) ** 2)
-        if not (dist <= radius or along >= length or length <= 1e-9):
-            return index, False
-        if index >= k - 1:
-            return index, True
-        index += 1
-    return index, False
 
 
 @dataclass(frozen=True, eq=False)
@@ -271,9 +205,14 @@ class PathFollower:
         and pitch of the first segment (pitch clipped to the limits).
     law : Law, optional
         Another guidance law (:mod:`guidance.laws`); by default the paper's
-        :class:`guidance.law.PursuitLOS` with ``gains``.
+        :class:`guidance.law.PursuitLOS` with ``gains``. Not with ``turn_radius``.
     t0 : float, s
         Initial time.
+    turn_radius : float, m, optional
+        ``None`` (default): fly the polyline with the paper's law (module notes).
+        A radius ``R``: fly the rounded geometry of ``planners.Problem(turn_radius=R)``
+        starting with a turn from the current heading (:mod:`guidance.tracking`);
+        :meth:`set_path` rebuilds it from the heading at that moment.
 
     Attributes
     ----------
@@ -289,11 +228,13 @@ class PathFollower:
         Last applied ``[phi, eta]``.
     accelerations : ndarray (2,)
         Last commanded ``[a_h, a_v]``.
+    track : guidance.tracking.Track or None
+        The tracked geometry (with ``turn_radius``).
 
     Raises
     ------
     ValueError
-        On malformed waypoints or state.
+        On malformed waypoints or state, or a turn radius below the minimum.
     """
 
     def __init__(
@@ -305,14 +246,28 @@ class PathFollower:
         *,
         law: Law | None = None,
         t0: float = 0.0,
+        turn_radius: float | None = None,
     ) -> None:
         if not isinstance(gains, Gains):
             raise ValueError(f"PathFollower: gains must be a Gains, got {type(gains).__name__}")
         if not isinstance(params, UAVParams):
             raise ValueError(f"PathFollower: params must be a UAVParams, got {type(params).__name__}")
+        if turn_radius is not None:
+            from planners.flyable import check_turn_radius
+
+            if law is not None:
+                raise ValueError("PathFollower: a comparison law flies polylines only (turn_radius=None)")
+            turn_radius = check_turn_radius(turn_radius)
+            if turn_radius < params.min_turn_radius:
+                raise ValueError(
+                    f"PathFollower: turn_radius {turn_radius:g} m is below the minimum turn radius "
+                    f"{params.min_turn_radius:.2f} m of these UAVParams (plan with headroom, e.g. 1.2 x)"
+                )
         self.gains = gains
         self.params = params
+        self.turn_radius = turn_radius
         self.law: Law = law if law is not None else PursuitLOS(gains)
+        self._scalar = type(self.law) is PursuitLOS  # the paper's law in plain floats (about 20x faster)
         self.radius = gains.acceptance(params)
         w = as_waypoints(waypoints)
         if state is None:
@@ -321,8 +276,9 @@ class PathFollower:
             state = np.r_[w[0], float(err.psi_s), th]
         self.state = state
         self.t = float(t0)
-        self.controls = np.array([0.0, 1.0])
-        self.accelerations = np.zeros(2)
+        self._u = (0.0, 1.0)
+        self._acc = (0.0, 0.0)
+        self.track: Track | None = None
         self.set_path(w)
 
     @property
@@ -342,6 +298,20 @@ class PathFollower:
         self._state = s
 
     @property
+    def controls(self) -> np.ndarray:
+        """Last applied ``[phi, eta]`` (a new array)."""
+        return np.array(self._u)
+
+    @controls.setter
+    def controls(self, value: Any) -> None:
+        self._u = tuple(float(v) for v in np.asarray(value, dtype=float).reshape(2))
+
+    @property
+    def accelerations(self) -> np.ndarray:
+        """Last commanded ``[a_h, a_v]`` (a new array)."""
+        return np.array(self._acc)
+
+    @property
     def waypoints(self) -> np.ndarray:
         """The current path, shape (K, 3) (read-only copy)."""
         w = self._wps[0].copy()
@@ -353,7 +323,8 @@ class PathFollower:
 
         The UAV continues from its current state toward the first waypoint of the new
         path that it has not yet reached by the switching rule (usually
-        ``new_waypoints[1]`` when ``new_waypoints[0]`` is the current position).
+        ``new_waypoints[1]`` when ``new_waypoints[0]`` is the current position). With a
+        turn radius the new geometry starts with a turn from the current heading.
 
         Raises
         ------
@@ -365,6 +336,11 @@ class PathFollower:
         self._wpl = w.tolist()
         self._index = np.array([1])
         self._done = np.array([False])
+        if self.turn_radius is not None:
+            self.track = Track(w, self.turn_radius, float(self._state[3]), self.params)
+            self._done[0] = self.track.advance(float(self._state[0]), float(self._state[1]))
+            self._index[0] = self.track.index
+            return
         _switch(self.state[None], self._index, self._done, self._wps, np.array([self.radius]))
 
     @property
@@ -377,8 +353,22 @@ class PathFollower:
         """Whether the last waypoint has been reached."""
         return bool(self._done[0])
 
+    def _accelerations_py(self, s: list[float]) -> tuple[float, float]:
+        if self.track is not None:
+            return self.track.accelerations(s, self.gains, self.params.V)
+        i = int(self._index[0])
+        a, b = self._wpl[i - 1], self._wpl[i]
+        g = self.law.gains
+        return kernel.pursuit_los(PY, s[0], s[1], s[2], s[3], s[4], a[0], a[1], a[2], b[0], b[1], b[2],
+                                  g.K1, g.K2, g.R1, g.R2, g.los_limit)
+
     def command(self) -> np.ndarray:
         """The input ``[phi, eta]`` the law asks for in the current state (no step)."""
+        if self._scalar:
+            s = self._state.tolist()
+            a_h, a_v = self._accelerations_py(s)
+            phi, eta, _, _ = kernel.controls(PY, a_h, a_v, s[4], self.params)
+            return np.array([phi, eta])
         u, _ = _controls(self.law, self.state[None], self._index, self._wps, self.params)
         return u[0]
 
@@ -398,31 +388,31 @@ class PathFollower:
             and ``u`` is the last applied input.
         """
         dt = _check_dt(dt)
-        if self.done:
-            return self.state.copy(), self.controls.copy()
-        if type(self.law) is PursuitLOS:  # the common case, in plain floats (about 20x faster)
-            s = self.state.tolist()
-            i = int(self._index[0])
-            w = self._wpl
-            law = self.law
-            a_h, a_v = _pursuit_los_scalar(s, w[i - 1], w[i], law.gains)
-            phi, eta = _to_controls_scalar(a_h, a_v, s[4], self.params)
-            s = _rk4_scalar(s, phi, eta, dt, self.params)
+        if self._done[0]:
+            return self._state.copy(), np.array(self._u)
+        p = self.params
+        if self._scalar:
+            s = self._state.tolist()
+            a_h, a_v = self._accelerations_py(s)
+            phi, eta, _, _ = kernel.controls(PY, a_h, a_v, s[4], p)
+            s = kernel.rk4(PY, s[0], s[1], s[2], s[3], s[4], phi, eta, dt, p.V, p.g)
             self._state = np.array(s)
             self.t += dt
-            self.controls = np.array([phi, eta])
-            self.accelerations = np.array([a_h, a_v])
-            i, done = _switch_scalar(s, i, w, self.radius)
-            self._index[0] = i
-            self._done[0] = done
-            return self.state.copy(), self.controls.copy()
-        u, acc = _controls(self.law, self.state[None], self._index, self._wps, self.params)
-        self.state = rk4_step(self.state, u[0], dt, self.params)
+            self._u = (phi, eta)
+            self._acc = (a_h, a_v)
+            if self.track is not None:
+                self._done[0] = self.track.advance(s[0], s[1])
+                self._index[0] = self.track.index
+            else:
+                self._index[0], self._done[0] = _switch_py(s, int(self._index[0]), self._wpl, self.radius)
+            return self._state.copy(), np.array(self._u)
+        u, acc = _controls(self.law, self.state[None], self._index, self._wps, p)
+        self.state = rk4_step(self.state, u[0], dt, p)
         self.t += dt
-        self.controls = u[0]
-        self.accelerations = acc[0]
+        self._u = (float(u[0, 0]), float(u[0, 1]))
+        self._acc = (float(acc[0, 0]), float(acc[0, 1]))
         _switch(self.state[None], self._index, self._done, self._wps, np.array([self.radius]))
-        return self.state.copy(), self.controls.copy()
+        return self.state.copy(), np.array(self._u)
 
 
 def follow(
@@ -437,6 +427,7 @@ def follow(
     t_max: float | None = None,
     law: Law | None = None,
     start: Any = None,
+    turn_radius: float | None = None,
 ) -> Trajectory:
     """Fly ``waypoints`` with the pursuit + LOS law (or ``law``) from the first waypoint.
 
@@ -458,12 +449,16 @@ def follow(
         A comparison law from :mod:`guidance.laws` instead of the paper's.
     start : array_like (3,), optional
         Initial position (default ``waypoints[0]``).
+    turn_radius : float, m, optional
+        Fly the rounded geometry of ``planners.Problem(turn_radius=turn_radius,
+        start_heading=heading)`` with the tracker of :mod:`guidance.tracking` instead of
+        the polyline (``None``, the default, flies the polyline as the paper does).
 
     Returns
     -------
     Trajectory
-        Sampled at ``t = 0, dt, 2 dt, ...`` until the last waypoint is reached or
-        ``t_max``; ``reached`` tells which.
+        Sampled at ``t = 0, dt, 2 dt, ...`` until the last waypoint is reached (the end
+        of the geometry with ``turn_radius``) or ``t_max``; ``reached`` tells which.
 
     Raises
     ------
@@ -475,6 +470,9 @@ def follow(
     >>> traj = follow([[0, 0, 0], [200, 200, 200]], speed=12.0, gains=Gains(K1=10.0, K2=10.0))
     >>> list(traj.to_frame().columns)
     ['t', 'x', 'y', 'z', 'psi', 'theta', 'phi', 'eta']
+    >>> traj = follow([[0, 0, 100], [200, 0, 100], [200, 200, 100]], turn_radius=17.6, heading=0.0, dt=0.05)
+    >>> traj.reached
+    True
     """
     w = as_waypoints(waypoints)
     p = (params or UAVParams()).replace(V=float(speed))
@@ -487,26 +485,26 @@ def follow(
         t_max = 2.0 * float(np.linalg.norm(np.diff(w, axis=0), axis=1).sum()) / p.V + 60.0
     if not (math.isfinite(float(t_max)) and t_max > 0):
         raise ValueError(f"follow: t_max must be a positive number of seconds, got {t_max!r}")
-    f = PathFollower(w, gains, p, np.r_[p0, float(heading), float(pitch)], law=law)
+    f = PathFollower(w, gains, p, np.r_[p0, float(heading), float(pitch)], law=law, turn_radius=turn_radius)
     n_max = int(math.ceil(float(t_max) / dt))
-    states = [f.state.copy()]
+    states = [f.state]
     idx = [f.index]
-    ctrl: list[np.ndarray] = []
-    acc: list[np.ndarray] = []
+    ctrl: list[tuple[float, float]] = []
+    acc: list[tuple[float, float]] = []
     for _ in range(n_max):
         if f.done:
             break
         f.step(dt)
-        ctrl.append(f.controls.copy())
-        acc.append(f.accelerations.copy())
-        states.append(f.state.copy())
+        ctrl.append(f._u)
+        acc.append(f._acc)
+        states.append(f.state)
         idx.append(f.index)
     if ctrl:
         ctrl.append(ctrl[-1])
         acc.append(acc[-1])
     else:
-        ctrl.append(f.command())
-        acc.append(np.zeros(2))
+        ctrl.append(tuple(f.command()))
+        acc.append((0.0, 0.0))
     n = len(states)
     return Trajectory(
         t=np.arange(n) * dt,
@@ -516,7 +514,7 @@ def follow(
         index=np.array(idx, dtype=int),
         waypoints=w,
         reached=f.done,
-        law=getattr(f.law, "name", type(f.law).__name__),
+        law="flyable tracker" if turn_radius is not None else getattr(f.law, "name", type(f.law).__name__),
     )
 
 

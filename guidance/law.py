@@ -67,6 +67,8 @@ from typing import Any
 
 import numpy as np
 
+from . import kernel
+from .kernel import NP
 from .model import UAVParams
 
 __all__ = [
@@ -76,6 +78,7 @@ __all__ = [
     "segment_errors",
     "pursuit_los_accelerations",
     "to_controls",
+    "asked_controls",
     "applied_accelerations",
     "PursuitLOS",
 ]
@@ -83,8 +86,7 @@ __all__ = [
 
 def wrap_angle(a: np.ndarray | float) -> np.ndarray:
     """Wrap angles to ``(-pi, pi]`` (radians)."""
-    a = np.asarray(a, dtype=float)
-    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+    return NP.wrap(a)
 
 
 def _num(name: str, v: Any, *, lo: float = 0.0, strict: bool = False) -> float:
@@ -199,28 +201,16 @@ def segment_errors(state: np.ndarray, a: np.ndarray, b: np.ndarray) -> SegmentEr
     -----
     A segment with no horizontal extent (vertical) has no heading; its heading is
     taken as the UAV's own heading so that the horizontal deviation is zero.
+    The arithmetic is :func:`guidance.kernel.segment_frame` and
+    :func:`guidance.kernel.line_of_sight`.
     """
     s = np.asarray(state, dtype=float)
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
-    p = s[..., :3]
-    psi = s[..., 3]
-    theta = s[..., 4]
-    ab = b - a
-    hor = np.hypot(ab[..., 0], ab[..., 1])
-    length = np.sqrt(hor**2 + ab[..., 2] ** 2)
-    psi_s = np.where(hor > 1e-9, np.arctan2(ab[..., 1], ab[..., 0]), psi)
-    theta_s = np.arctan2(ab[..., 2], hor)
-    cps, sps = np.cos(psi_s), np.sin(psi_s)
-    cts, sts = np.cos(theta_s), np.sin(theta_s)
-    r = p - a
-    along = (r[..., 0] * cps + r[..., 1] * sps) * cts + r[..., 2] * sts
-    e_h = -r[..., 0] * sps + r[..., 1] * cps
-    e_v = -(r[..., 0] * cps + r[..., 1] * sps) * sts + r[..., 2] * cts
-    bp = b - p
-    bh = np.hypot(bp[..., 0], bp[..., 1])
-    lam_h = np.where(bh > 1e-9, np.arctan2(bp[..., 1], bp[..., 0]), psi_s)
-    lam_v = np.arctan2(bp[..., 2], bh)
+    x, y, z, psi, theta = (s[..., i] for i in range(5))
+    ends = (a[..., 0], a[..., 1], a[..., 2], b[..., 0], b[..., 1], b[..., 2])
+    e_h, e_v, along, length, psi_s, theta_s = kernel.segment_frame(NP, x, y, z, psi, *ends)
+    lam_h, lam_v = kernel.line_of_sight(NP, x, y, z, ends[3], ends[4], ends[5], psi_s)
     return SegmentErrors(
         e_h=e_h,
         e_v=e_v,
@@ -233,15 +223,6 @@ def segment_errors(state: np.ndarray, a: np.ndarray, b: np.ndarray) -> SegmentEr
         psi_err=wrap_angle(psi - psi_s),
         theta_err=theta - theta_s,
     )
-
-
-def _bounded(gain_k: Any, los_limit: Any, gain_r: Any, e: np.ndarray) -> np.ndarray:
-    """``K chi tanh(R e / (K chi))`` (slope R at 0, magnitude < K chi); ``R e`` if K = 0."""
-    k = np.asarray(gain_k, dtype=float) * np.asarray(los_limit, dtype=float)
-    r = np.asarray(gain_r, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        bounded = k * np.tanh(r * e / np.where(k > 0, k, 1.0))
-    return np.where(k > 0, bounded, r * e)
 
 
 def pursuit_los_accelerations(
@@ -268,13 +249,15 @@ def pursuit_los_accelerations(
     -------
     a_h, a_v : ndarray, shape (N,)
         ``a_h`` positive turns left (increases ``psi``), ``a_v`` positive pitches up.
+        Computed by :func:`guidance.kernel.pursuit_los`.
     """
-    err = segment_errors(state, a, b)
     s = np.asarray(state, dtype=float)
-    psi, theta = s[..., 3], s[..., 4]
-    a_h = -np.asarray(K1) * wrap_angle(psi - err.lambda_h) - _bounded(K1, los_limit, R1, err.e_h)
-    a_v = -np.asarray(K2) * (theta - err.lambda_v) - _bounded(K2, los_limit, R2, err.e_v)
-    return a_h, a_v
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    g = [np.asarray(v, dtype=float) for v in (K1, K2, R1, R2, los_limit)]
+    return kernel.pursuit_los(
+        NP, *(s[..., i] for i in range(5)), a[..., 0], a[..., 1], a[..., 2], b[..., 0], b[..., 1], b[..., 2], *g
+    )
 
 
 def to_controls(
@@ -297,20 +280,27 @@ def to_controls(
         ``eta = clip(1 + a_v' / (g cos theta), eta_min, eta_max)`` with ``a_v'`` the
         envelope-protected vertical acceleration, then
         ``phi = clip(atan2(a_h, eta g cos theta), -max_bank, max_bank)``.
-        The derivation from Eqs. 10-11 is in the module docstring.
+        The derivation from Eqs. 10-11 is in the module docstring; the arithmetic is
+        :func:`guidance.kernel.controls`.
     """
-    theta = np.asarray(theta, dtype=float)
-    a_h = np.asarray(a_h, dtype=float)
-    a_v = np.asarray(a_v, dtype=float)
-    V, g = params.V, params.g
-    tau = params.pitch_limit_tau
-    hi = V * (params.max_climb - theta) / tau
-    lo = V * (-params.max_descent - theta) / tau
-    a_v = np.clip(a_v, lo, hi)
-    gc = g * np.cos(theta)
-    eta = np.clip(1.0 + a_v / gc, params.eta_min, params.eta_max)
-    phi = np.clip(np.arctan2(a_h, eta * gc), -params.max_bank, params.max_bank)
+    phi, eta, _, _ = kernel.controls(
+        NP, np.asarray(a_h, dtype=float), np.asarray(a_v, dtype=float), np.asarray(theta, dtype=float), params
+    )
     return phi, eta
+
+
+def asked_controls(a_h: np.ndarray, a_v: np.ndarray, theta: np.ndarray, params: UAVParams) -> tuple[np.ndarray, np.ndarray]:
+    """The bank and load factor the law asks for, before the bank and load-factor clipping.
+
+    Returns
+    -------
+    phi_cmd, eta_cmd : ndarray
+        As :func:`to_controls` computes them on the way (after the envelope protection).
+    """
+    _, _, phi_cmd, eta_cmd = kernel.controls(
+        NP, np.asarray(a_h, dtype=float), np.asarray(a_v, dtype=float), np.asarray(theta, dtype=float), params
+    )
+    return phi_cmd, eta_cmd
 
 
 def applied_accelerations(phi: np.ndarray, eta: np.ndarray, theta: np.ndarray, params: UAVParams) -> tuple[np.ndarray, np.ndarray]:

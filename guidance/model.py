@@ -34,6 +34,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .kernel import NP, derivative, rk4
+
 __all__ = ["UAVParams", "dynamics", "rk4_step", "simulate_open_loop", "STATE_NAMES", "INPUT_NAMES"]
 
 #: Names of the five states, in order.
@@ -178,17 +180,12 @@ def dynamics(t: float, x: np.ndarray, u: np.ndarray, params: UAVParams | Mapping
     V, g = _vg(params)
     x = np.asarray(x, dtype=float)
     u = np.asarray(u, dtype=float)
-    psi = x[..., 3]
-    theta = x[..., 4]
     phi = u[..., 0]
     eta = u[..., 1]
-    ct = np.cos(theta)
+    rates = derivative(NP, x[..., 3], x[..., 4], (g / V) * np.tan(phi) * eta, eta, V, g)
     out = np.empty(np.broadcast_shapes(x.shape, u.shape[:-1] + (5,)))
-    out[..., 0] = V * np.cos(psi) * ct
-    out[..., 1] = V * np.sin(psi) * ct
-    out[..., 2] = V * np.sin(theta)
-    out[..., 3] = (g / V) * np.tan(phi) * eta
-    out[..., 4] = (g * ct / V) * (eta - 1.0)
+    for i in range(5):
+        out[..., i] = rates[i]
     return out
 
 
@@ -207,7 +204,8 @@ def rk4_step(x: np.ndarray, u: np.ndarray, dt: float, params: UAVParams | Mappin
     Returns
     -------
     ndarray, shape of ``x``
-        The state after ``dt`` seconds.
+        The state after ``dt`` seconds (:func:`guidance.kernel.rk4`, the one RK4 of
+        the package).
 
     Raises
     ------
@@ -216,12 +214,14 @@ def rk4_step(x: np.ndarray, u: np.ndarray, dt: float, params: UAVParams | Mappin
     """
     if not (isinstance(dt, (int, float, np.floating, np.integer)) and math.isfinite(dt) and dt > 0):
         raise ValueError(f"rk4_step: dt must be a positive finite number, got {dt!r}")
+    V, g = _vg(params)
     x = np.asarray(x, dtype=float)
-    k1 = dynamics(0.0, x, u, params)
-    k2 = dynamics(0.0, x + 0.5 * dt * k1, u, params)
-    k3 = dynamics(0.0, x + 0.5 * dt * k2, u, params)
-    k4 = dynamics(0.0, x + dt * k3, u, params)
-    return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    u = np.asarray(u, dtype=float)
+    new = rk4(NP, *(x[..., i] for i in range(5)), u[..., 0], u[..., 1], float(dt), V, g)
+    out = np.empty(np.broadcast_shapes(x.shape, u.shape[:-1] + (5,)))
+    for i in range(5):
+        out[..., i] = new[i]
+    return out
 
 
 def simulate_open_loop(

@@ -52,7 +52,7 @@ import numpy as np
 import pandas as pd
 
 from .following import BatchResult, as_waypoints, polyline_distance, simulate_batch
-from .law import Gains, applied_accelerations, segment_errors
+from .law import Gains, applied_accelerations, asked_controls, segment_errors
 from .laws import PursuitLOSBatch
 from .model import UAVParams
 
@@ -165,18 +165,6 @@ def corner_set(
     return cases
 
 
-def _asked(acc: np.ndarray, theta: np.ndarray, params: UAVParams) -> tuple[np.ndarray, np.ndarray]:
-    """Load factor and bank the law asks for, before the eta and bank clipping."""
-    a_h, a_v = acc[..., 0], acc[..., 1]
-    V, tau = params.V, params.pitch_limit_tau
-    a_v = np.clip(a_v, V * (-params.max_descent - theta) / tau, V * (params.max_climb - theta) / tau)
-    gc = params.g * np.cos(theta)
-    eta_cmd = 1.0 + a_v / gc
-    eta = np.clip(eta_cmd, params.eta_min, params.eta_max)
-    bank_cmd = np.arctan2(a_h, eta * gc)
-    return eta_cmd, bank_cmd
-
-
 def corner_metrics(res: BatchResult, i: int, channel: str, params: UAVParams, *, band: float = 1.0, hold: float = 3.0) -> dict[str, float]:
     """The metrics of UAV ``i`` of a batch run (module docstring).
 
@@ -214,7 +202,7 @@ def corner_metrics(res: BatchResult, i: int, channel: str, params: UAVParams, *,
         overshoot = float(max(0.0, np.max(-sgn * e)))
     ctrl = res.controls[:n, i]
     acc = res.accelerations[:n, i]
-    eta_cmd, bank_cmd = _asked(acc, st[:, 4], params)
+    bank_cmd, eta_cmd = asked_controls(acc[:, 0], acc[:, 1], st[:, 4], params)
     ah, av = applied_accelerations(ctrl[:, 0], ctrl[:, 1], st[:, 4], params)
     sat = (np.abs(eta_cmd - ctrl[:, 1]) > 1e-9) | (np.abs(bank_cmd - ctrl[:, 0]) > 1e-9)
     return {
