@@ -353,20 +353,24 @@ class PathFollower:
         """Whether the last waypoint has been reached."""
         return bool(self._done[0])
 
-    def _accelerations_py(self, s: list[float]) -> tuple[float, float]:
+    def _accelerations_py(self, s: list[float], dt: float) -> tuple[float, float]:
         if self.track is not None:
-            return self.track.accelerations(s, self.gains, self.params.V)
+            return self.track.accelerations(s, self.gains, self.params.V, dt)
         i = int(self._index[0])
         a, b = self._wpl[i - 1], self._wpl[i]
         g = self.law.gains
         return kernel.pursuit_los(PY, s[0], s[1], s[2], s[3], s[4], a[0], a[1], a[2], b[0], b[1], b[2],
                                   g.K1, g.K2, g.R1, g.R2, g.los_limit)
 
-    def command(self) -> np.ndarray:
-        """The input ``[phi, eta]`` the law asks for in the current state (no step)."""
+    def command(self, dt: float = 0.1) -> np.ndarray:
+        """The input ``[phi, eta]`` the law asks for in the current state (no step).
+
+        ``dt`` is the step the input would be held for (it matters only with a turn
+        radius, at the end of a piece).
+        """
         if self._scalar:
             s = self._state.tolist()
-            a_h, a_v = self._accelerations_py(s)
+            a_h, a_v = self._accelerations_py(s, dt)
             phi, eta, _, _ = kernel.controls(PY, a_h, a_v, s[4], self.params)
             return np.array([phi, eta])
         u, _ = _controls(self.law, self.state[None], self._index, self._wps, self.params)
@@ -393,7 +397,7 @@ class PathFollower:
         p = self.params
         if self._scalar:
             s = self._state.tolist()
-            a_h, a_v = self._accelerations_py(s)
+            a_h, a_v = self._accelerations_py(s, dt)
             phi, eta, _, _ = kernel.controls(PY, a_h, a_v, s[4], p)
             s = kernel.rk4(PY, s[0], s[1], s[2], s[3], s[4], phi, eta, dt, p.V, p.g)
             self._state = np.array(s)

@@ -74,6 +74,7 @@ __all__ = [
     "arc_errors",
     "kink_terms",
     "track_accelerations",
+    "geometry_distance",
 ]
 
 #: Vertical acceleration budget (in g) for smoothing a slope increase (pull-up).
@@ -281,9 +282,20 @@ class Track:
                 return True
             self.piece += 1
 
-    def accelerations(self, s: Any, gains: Any, V: float) -> tuple[float, float]:
-        """The law's ``(a_h, a_v)`` for the state ``s`` (five floats) on the current piece."""
+    def accelerations(self, s: Any, gains: Any, V: float, dt: float) -> tuple[float, float]:
+        """The law's ``(a_h, a_v)`` for the state ``s`` (five floats) on the current piece.
+
+        The input is held for ``dt``: when the piece ends within the step, the curvature
+        fed forward is the mean over the step's horizontal distance (so the turn starts
+        and ends at the tangent points, not up to a step late).
+        """
         p, prog, e_h, psi_t, kappa = self._progress(s[0], s[1])
+        step = V * math.cos(s[4]) * dt
+        rest = p.length_h - prog
+        if rest < step and self.piece < self._last:
+            q = self.pieces[self.piece + 1]
+            rest = max(rest, 0.0)
+            kappa = (kappa * rest + (q.turn / q.r if q.is_arc else 0.0) * (step - rest)) / step
         sg = p.s0 + prog
         z_ref, slope, curv = p.z0 + p.slope * prog, p.slope, 0.0
         for k in self.kinks:
@@ -292,3 +304,33 @@ class Track:
                 z_ref, slope, curv = z_ref + dz, slope + dslope, curv + dcurv
         return track_accelerations(kernel.PY, s[2], s[3], s[4], psi_t, e_h, kappa, z_ref, slope, curv,
                                    gains.K1, gains.K2, gains.R1, gains.R2, gains.los_limit, V)
+
+
+def geometry_distance(geometry: Any, points: Any, *, overrun: float = 0.0, tol: float = 0.005) -> np.ndarray:
+    """Distance (m) of each point to a flown geometry (:class:`planners.flyable.FlyablePath`).
+
+    Parameters
+    ----------
+    geometry : FlyablePath
+    points : array_like (n, 3)
+    overrun : float, m
+        Length by which the geometry is extended straight beyond its end (along its end
+        course and slope), so that the last step of a flight, which passes the end by up
+        to ``V dt``, counts by its cross-track distance and not by the overrun.
+    tol : float, m
+        Densification tolerance of the arcs (:meth:`FlyablePath.densify`).
+
+    Returns
+    -------
+    ndarray (n,)
+    """
+    from .following import polyline_distance
+
+    w = geometry.densify(tol)
+    if overrun > 0 and geometry.pieces:
+        last = geometry.pieces[-1]
+        h = last.heading0 + last.sweep
+        slope = (last.z1 - last.z0) / last.length_h if last.length_h > 0 else 0.0
+        d = np.array([math.cos(h), math.sin(h), slope])
+        w = np.vstack([w, w[-1] + overrun * d / np.linalg.norm(d)])
+    return polyline_distance(w, points)

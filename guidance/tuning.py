@@ -72,6 +72,13 @@ __all__ = [
     "FIG3_WAYPOINTS",
     "fig3",
     "settling_time",
+    "flyable_corner_set",
+    "default_turn_radius",
+    "tracking_metrics",
+    "evaluate_tracking",
+    "FLYABLE_TURNS_DEG",
+    "FLYABLE_SLOPE_DEG",
+    "TURN_RADIUS_FACTOR",
 ]
 
 #: Horizontal turn angles of the standard corner set (degrees).
@@ -102,6 +109,8 @@ class CornerCase:
         turn at the bank limit is part of the manoeuvre there, not a tuning failure;
         :func:`meets_limits` does not hold the bank against such cases (the
         simulation includes the saturation, so the deviation still counts).
+    start_heading : float or None, rad
+        The UAV's initial heading; ``None``: aligned with the first segment.
     """
 
     name: str
@@ -109,12 +118,14 @@ class CornerCase:
     channel: str
     recoverable: bool = True
     bank_may_saturate: bool = False
+    start_heading: float | None = None
 
     @property
     def start_state(self) -> np.ndarray:
-        """Aligned start: first waypoint, heading and pitch of the first segment."""
+        """The start: first waypoint, pitch of the first segment, heading ``start_heading`` or the segment's."""
         err = segment_errors(np.r_[self.waypoints[0], 0.0, 0.0], self.waypoints[0], self.waypoints[1])
-        return np.r_[self.waypoints[0], float(err.psi_s), float(err.theta_s)]
+        psi = float(err.psi_s) if self.start_heading is None else float(self.start_heading)
+        return np.r_[self.waypoints[0], psi, float(err.theta_s)]
 
 
 def corner_set(
@@ -397,14 +408,144 @@ def recommend(summary: pd.DataFrame) -> pd.Series:
     return near.sort_values(["max_dev", "settle"]).iloc[0]
 
 
+#: Turn angles (degrees) of the corner set the tracker is judged on (:func:`flyable_corner_set`).
+FLYABLE_TURNS_DEG = (30.0, 60.0, 90.0, 120.0, 150.0)
+#: Slope (degrees) of the climbs and descents of :func:`flyable_corner_set`.
+FLYABLE_SLOPE_DEG = 20.0
+#: Turn radius headroom of the tracker's corner set: ``R = 1.2 x`` the minimum turn radius.
+TURN_RADIUS_FACTOR = 1.2
+
+
+def flyable_corner_set(
+    params: UAVParams = UAVParams(),
+    *,
+    angles_deg: Sequence[float] = FLYABLE_TURNS_DEG,
+    slope_deg: float = FLYABLE_SLOPE_DEG,
+    lead: float = 120.0,
+    runout: float = 300.0,
+    altitude: float = 300.0,
+) -> list[CornerCase]:
+    """The corners the tracker of the rounded geometry is judged on (:mod:`guidance.tracking`).
+
+    Level left turns of ``angles_deg`` and one right turn of 90 degrees; straight corners
+    into and out of a climb and a descent of ``slope_deg``; 90-degree turns into and out
+    of that climb and descent; and a first turn of 180 degrees from the start heading
+    (the UAV heads away from the first waypoint, then turns 90 degrees there). Every
+    case starts on its geometry (at the first waypoint, with the start heading and the
+    first segment's pitch).
+
+    The slope: a change of slope ``dm`` at a corner must be smoothed by the tracker
+    (the load factor limits the pitch rate), which costs a vertical deviation growing
+    like ``dm^2`` (:mod:`guidance.tracking`); 20 degrees keeps it within the 2 m bound
+    with a turn at ``1.2 x`` the minimum radius; 30 and 40 degree slope changes in a turn
+    deviate more (see the README).
+    """
+    cases = []
+    h = altitude
+    for ang in list(angles_deg) + [-90.0]:
+        t = math.radians(float(ang))
+        w = np.array([[0.0, 0.0, h], [lead, 0.0, h], [lead + runout * math.cos(t), runout * math.sin(t), h]])
+        name = f"turn {ang:g} deg" if ang > 0 else f"right turn {-ang:g} deg"
+        cases.append(CornerCase(name, w, "horizontal", True, abs(float(ang)) > 90.0))
+    c = math.tan(math.radians(float(slope_deg)))
+    sd = f"{float(slope_deg):g} deg"
+    for label, z1, z2 in (("level to climb", 0.0, runout * c), ("level to descent", 0.0, -runout * c),
+                          ("climb to level", lead * c, lead * c), ("descent to level", -lead * c, -lead * c)):
+        straight = np.array([[0.0, 0.0, h], [lead, 0.0, h + z1], [lead + runout, 0.0, h + z1 + (z2 if z1 == 0 else 0.0)]])
+        turned = np.array([[0.0, 0.0, h], [lead, 0.0, h + z1], [lead, runout, h + z1 + (z2 if z1 == 0 else 0.0)]])
+        cases.append(CornerCase(f"{label} {sd}", straight, "vertical"))
+        cases.append(CornerCase(f"turn 90 deg, {label} {sd}", turned, "horizontal"))
+    w = np.array([[0.0, 0.0, h], [lead + 30.0, 0.0, h], [lead + 30.0, runout, h]])
+    cases.append(CornerCase("first turn 180 deg", w, "horizontal", True, True, start_heading=math.pi))
+    return cases
+
+
+def default_turn_radius(params: UAVParams = UAVParams()) -> float:
+    """The turn radius the tracker's corner set is flown with: ``1.2 x`` the minimum turn radius (m)."""
+    return TURN_RADIUS_FACTOR * params.min_turn_radius
+
+
+def tracking_metrics(case: CornerCase, gains: Gains, params: UAVParams, turn_radius: float, *, dt: float = 0.1) -> dict[str, Any]:
+    """Fly ``case`` on its rounded geometry (radius ``turn_radius``) with the tracker; the metrics.
+
+    Returns
+    -------
+    dict
+        ``max_dev`` (worst distance from the planned geometry, m; the last step's overrun
+        past the end is not counted, :func:`guidance.tracking.geometry_distance`),
+        ``rms_dev``, ``peak_bank`` (deg, asked for), ``peak_eta``, ``min_eta`` (asked
+        for), ``saturated`` (fraction of steps with an input clipped), ``reached``.
+    """
+    from .following import follow
+    from .tracking import geometry_distance
+
+    x0 = case.start_state
+    tr = follow(case.waypoints, params.V, gains, dt, float(x0[3]), float(x0[4]), params=params, turn_radius=turn_radius)
+    from planners.flyable import flyable_path
+
+    geo = flyable_path(case.waypoints, turn_radius, float(x0[3]))
+    dist = geometry_distance(geo, tr.positions, overrun=2.0 * params.V * dt)
+    bank_cmd, eta_cmd = asked_controls(tr.accelerations[:, 0], tr.accelerations[:, 1], tr.states[:, 4], params)
+    sat = (np.abs(eta_cmd - tr.controls[:, 1]) > 1e-9) | (np.abs(bank_cmd - tr.controls[:, 0]) > 1e-9)
+    return {
+        "max_dev": float(dist.max()),
+        "rms_dev": float(np.sqrt(np.mean(dist**2))),
+        "peak_bank": float(np.degrees(np.abs(bank_cmd[:-1]).max())),
+        "peak_eta": float(eta_cmd[:-1].max()),
+        "min_eta": float(eta_cmd[:-1].min()),
+        "saturated": float(sat[:-1].mean()),
+        "reached": bool(tr.reached),
+    }
+
+
+def evaluate_tracking(
+    gain_sets: Sequence[Gains],
+    params: UAVParams = UAVParams(),
+    *,
+    turn_radius: float | None = None,
+    cases: Sequence[CornerCase] | None = None,
+    dt: float = 0.1,
+) -> pd.DataFrame:
+    """Fly the tracker's corner set (:func:`flyable_corner_set`) with every gain set.
+
+    Parameters
+    ----------
+    gain_sets : sequence of Gains
+    params : UAVParams
+    turn_radius : float, m, optional
+        Default :func:`default_turn_radius` (1.2 x the minimum).
+    cases : sequence of CornerCase, optional
+    dt : float, s
+        The mission's step (0.1 s) by default.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (gain set, case): ``set, K1, K2, R1, R2, case, turn_radius`` and the
+        :func:`tracking_metrics`.
+    """
+    r = default_turn_radius(params) if turn_radius is None else float(turn_radius)
+    cases = flyable_corner_set(params) if cases is None else list(cases)
+    gs = list(gain_sets)
+    if not gs:
+        raise ValueError("evaluate_tracking: no gain sets given")
+    rows = []
+    for j, g in enumerate(gs):
+        for case in cases:
+            m = tracking_metrics(case, g, params, r, dt=dt)
+            rows.append({"set": j, "K1": g.K1, "K2": g.K2, "R1": g.R1, "R2": g.R2, "case": case.name, "turn_radius": r, **m})
+    return pd.DataFrame(rows)
+
+
 def deviation_margin(
     gains: Gains = Gains(),
     params: UAVParams = UAVParams(),
     *,
     cases: Sequence[CornerCase] | None = None,
     dt: float = 0.05,
+    turn_radius: float | None = None,
 ) -> float:
-    """Worst deviation (m) from the waypoint polyline over the standard corner set.
+    """Worst deviation (m) from the planned path over the standard corner set.
 
     Parameters
     ----------
@@ -412,14 +553,20 @@ def deviation_margin(
     params : UAVParams
     cases : sequence of CornerCase, optional
         Default :func:`corner_set` (turns up to 120 degrees, climbs and descents at
-        the limits).
+        the limits), or :func:`flyable_corner_set` with ``turn_radius``.
     dt : float, s
+    turn_radius : float, m, optional
+        ``None``: the polyline law's deviation from the waypoint polyline. A radius:
+        the tracker's deviation from the rounded geometry of
+        ``Problem(turn_radius=turn_radius)`` (for this kinematic model: no wind, no roll lag).
 
     Returns
     -------
     float
         The clearance to give :class:`planners.Problem` for these gains.
     """
+    if turn_radius is not None:
+        return float(evaluate_tracking([gains], params, turn_radius=turn_radius, cases=cases, dt=dt)["max_dev"].max())
     per = evaluate_gains([gains], params, cases=cases, dt=dt)
     return float(per["max_dev"].max())
 
