@@ -55,7 +55,9 @@ from typing import Any
 import control
 import numpy as np
 
+from . import kernel
 from .following import PathFollower
+from .tracking import track_accelerations
 from .law import Gains, pursuit_los_accelerations, segment_errors, to_controls, wrap_angle
 from .model import STATE_NAMES, UAVParams, dynamics
 
@@ -67,6 +69,8 @@ __all__ = [
     "analyze",
     "measured_settling",
     "segment_frame",
+    "tracker_system",
+    "analyze_tracker",
 ]
 
 
@@ -386,4 +390,98 @@ def analyze(
             curves["y_nl"] = m["y"]
         out[ch] = rec
         out["_curves"][ch] = curves
+    return out
+
+
+# -- the tracker of the rounded geometry (guidance.tracking) -------------------------------
+
+
+def tracker_system(gains: Gains, params: UAVParams, *, curvature: float = 0.0, slope: float = 0.0,
+                   name: str = "uav_tracker") -> control.NonlinearIOSystem:
+    """Model (Eq. 4) plus the tracker's law on one piece, in path coordinates, as a ``control.nlsys``.
+
+    On a piece of constant horizontal curvature ``kappa`` (0 on a line, ``+-1 / R`` on an
+    arc) and constant slope ``m`` the UAV's place relative to the path is time-invariant
+    (Frenet coordinates): with progress rate ``s' = V cos(theta) cos(psi_e) / (1 - kappa e_h)``,
+
+        e_h'   = V cos(theta) sin(psi_e)
+        psi_e' = psi' - kappa s'
+        e_v'   = cos(gamma) (V sin(theta) - m s')
+
+    with ``psi'`` and ``theta'`` those of Eq. 4 under the tracker's inputs
+    (:func:`guidance.tracking.track_accelerations` and :func:`guidance.kernel.controls`,
+    the same functions the follower flies). Steady flight on the piece,
+    ``(e_h, psi_e, e_v, theta) = (0, 0, 0, atan m)``, is an equilibrium thanks to the
+    feed-forward. Linearized, the horizontal channel is
+    ``e_h'' = -(K1 / V_c) e_h' - (R1 + kappa^2 V_c^2) e_h`` (``V_c = V cos gamma``): the arc
+    stiffens it by ``(V_c / R)^2`` and so lowers its damping.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        States ``e_h, psi_e, e_v, theta``; inputs ``r_h, r_v`` (the path shifted left and
+        up, m); outputs ``e_h, e_v``.
+    """
+    gamma = math.atan(slope)
+    cg = math.cos(gamma)
+    g = gains
+    V = params.V
+
+    def updfcn(t, x, u, prm):
+        e_h, psi_e, e_v, theta = (float(v) for v in x)
+        a_h, a_v = track_accelerations(kernel.PY, e_v / cg, psi_e, theta, 0.0, e_h - float(u[0]), curvature,
+                                       float(u[1]) / cg, slope, 0.0, g.K1, g.K2, g.R1, g.R2, g.los_limit, V)
+        phi, eta, _, _ = kernel.controls(kernel.PY, a_h, a_v, theta, params)
+        _, _, _, psi_dot, theta_dot = kernel.derivative(kernel.PY, psi_e, theta, (params.g / V) * math.tan(phi) * eta,
+                                                        eta, V, params.g)
+        ct = math.cos(theta)
+        s_dot = V * ct * math.cos(psi_e) / (1.0 - curvature * e_h)
+        return np.array([V * ct * math.sin(psi_e), psi_dot - curvature * s_dot,
+                         cg * (V * math.sin(theta) - slope * s_dot), theta_dot])
+
+    def outfcn(t, x, u, prm):
+        return np.array([x[0], x[2]])
+
+    return control.nlsys(updfcn, outfcn, states=["e_h", "psi_e", "e_v", "theta"], inputs=["r_h", "r_v"],
+                         outputs=["e_h", "e_v"], name=name)
+
+
+def analyze_tracker(gains: Gains = Gains(), params: UAVParams = UAVParams(), *, curvature: float = 0.0,
+                    slope: float = 0.0) -> dict[str, Any]:
+    """Linearize the tracker on a line (``curvature=0``) or an arc (``curvature=+-1/R``).
+
+    Returns
+    -------
+    dict
+        ``curvature``, ``slope``, ``equilibrium_residual`` (largest state rate at the
+        equilibrium: 0 up to rounding), ``coupling`` (largest off-channel entry of ``A``),
+        and for ``horizontal`` (``e_h, psi_e``) and ``vertical`` (``e_v, theta``): ``poles``,
+        ``stable``, ``damping_ratio``, ``natural_frequency`` (rad/s), ``settling_time_linear``
+        (s, 2 %), ``overshoot_linear`` (%).
+    """
+    sys = tracker_system(gains, params, curvature=curvature, slope=slope)
+    x0 = np.array([0.0, 0.0, 0.0, math.atan(slope)])
+    residual = float(np.abs(sys.dynamics(0.0, x0, np.zeros(2))).max())
+    lin = control.linearize(sys, x0, np.zeros(2))
+    A, B, C = np.asarray(lin.A), np.asarray(lin.B), np.asarray(lin.C)
+    h, v = [0, 1], [2, 3]
+    out: dict[str, Any] = {
+        "curvature": float(curvature),
+        "slope": float(slope),
+        "equilibrium_residual": residual,
+        "coupling": float(max(np.abs(A[np.ix_(h, v)]).max(), np.abs(A[np.ix_(v, h)]).max())),
+    }
+    for ch, idx, j in (("horizontal", h, 0), ("vertical", v, 1)):
+        s = control.ss(A[np.ix_(idx, idx)], B[np.ix_(idx, [j])], C[np.ix_([j], idx)], 0.0)
+        wn, zeta, poles = control.damp(s, doprint=False)
+        stable = bool(np.max(np.real(np.asarray(poles))) < -1e-9)
+        info = control.step_info(s) if stable else {"SettlingTime": math.inf, "Overshoot": math.nan}
+        out[ch] = {
+            "poles": [[float(p.real), float(p.imag)] for p in np.asarray(poles)],
+            "stable": stable,
+            "damping_ratio": float(np.min(zeta)),
+            "natural_frequency": float(np.sqrt(np.prod(np.abs(np.asarray(poles))))),
+            "settling_time_linear": float(info["SettlingTime"]),
+            "overshoot_linear": float(info["Overshoot"]),
+        }
     return out

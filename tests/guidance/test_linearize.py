@@ -99,3 +99,38 @@ def test_los_alone_is_undamped_and_reported_as_never_settling():
         np.testing.assert_allclose(sorted(abs(p[1]) for p in r["poles"]), [math.sqrt(0.5)] * 2, rtol=1e-6)
         assert max(abs(p[0]) for p in r["poles"]) < 1e-6
         assert math.isnan(r["settling_time_nonlinear"])
+
+
+@pytest.mark.parametrize("curvature, slope", [(0.0, 0.0), (1 / 17.6, 0.0), (-1 / 17.6, 0.0), (1 / 17.6, 0.364), (0.0, -0.364)])
+def test_tracker_linearization_matches_the_frenet_prediction(curvature, slope):
+    """Horizontal: s^2 + (K1 / V_c) s + R1 + kappa^2 V_c^2; vertical: s^2 + (K2 / V) s + R2."""
+    from guidance.linearize import analyze_tracker
+
+    g, p = Gains(), UAVParams()
+    a = analyze_tracker(g, p, curvature=curvature, slope=slope)
+    assert a["equilibrium_residual"] < 1e-12  # steady flight on the piece is an equilibrium (feed-forward)
+    vc = p.V * math.cos(math.atan(slope))
+    want_h = np.sort_complex(np.roots([1.0, g.K1 / vc, g.R1 + (curvature * vc) ** 2]))
+    want_v = np.sort_complex(np.roots([1.0, g.K2 / p.V, g.R2]))
+    got_h = np.sort_complex(np.array([complex(*q) for q in a["horizontal"]["poles"]]))
+    got_v = np.sort_complex(np.array([complex(*q) for q in a["vertical"]["poles"]]))
+    np.testing.assert_allclose(got_h, want_h, atol=1e-5)
+    np.testing.assert_allclose(got_v, want_v, atol=1e-5)
+
+
+def test_tracker_on_a_line_settles_as_its_linearization_predicts():
+    import control
+
+    from guidance import PathFollower
+    from guidance.linearize import analyze_tracker, tracker_system
+
+    g, p = Gains(), UAVParams()
+    lin = control.linearize(tracker_system(g, p), np.zeros(4), np.zeros(2))
+    t = np.arange(0, 300) * 0.02
+    resp = control.forced_response(lin, T=t, U=np.zeros((2, len(t))), X0=[-1.0, 0.0, 0.0, 0.0])
+    f = PathFollower([[0, 0, 100], [5000, 0, 100]], g, p, [0.0, -1.0, 100.0, 0.0, 0.0], turn_radius=17.6)
+    e = [-1.0]
+    for _ in range(len(t) - 1):
+        e.append(f.step(0.02)[0][1])
+    np.testing.assert_allclose(np.array(e), np.asarray(resp.outputs)[0], atol=0.02)
+    assert analyze_tracker(g, p)["horizontal"]["stable"]
