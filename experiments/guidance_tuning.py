@@ -30,6 +30,7 @@ from guidance.tuning import (
     sweep,
 )
 from guidance.laws import PursuitLOSBatch
+from guidance.tuning import default_turn_radius, evaluate_tracking, flyable_corner_set
 
 from .io import ensure_out_dir, save_figure, write_csv, write_json, write_text
 
@@ -37,6 +38,7 @@ __all__ = [
     "run_fig3",
     "run_sweep",
     "run_compare",
+    "run_tracking",
     "linearization_table",
     "linearization_grid",
     "markdown_table",
@@ -205,8 +207,90 @@ def _pole_rows(params: UAVParams, K_values: Sequence[float], R_values: Sequence[
     return pd.DataFrame(rows)
 
 
-def run_sweep(out: Path, params: UAVParams = UAVParams(), *, quick: bool = False, dt: float = 0.05, dpi: int = 120) -> dict[str, Any]:
+def _tracking_figure(gains: Gains, params: UAVParams, turn_radius: float, names: Sequence[str], dt: float):
+    """Plan views (and one side view) of the tracker on some corners: geometry against flight."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from guidance import follow
+    from guidance.tracking import geometry_distance
+    from planners.flyable import flyable_path
+
+    cases = {c.name: c for c in flyable_corner_set(params)}
+    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 4.2))
+    for ax, name in zip(np.atleast_1d(axes), names):
+        c = cases[name]
+        x0 = c.start_state
+        tr = follow(c.waypoints, params.V, gains, dt, float(x0[3]), float(x0[4]), params=params, turn_radius=turn_radius)
+        geo = flyable_path(c.waypoints, turn_radius, float(x0[3]))
+        dense = geo.densify(0.01)
+        dev = geometry_distance(geo, tr.positions, overrun=2.0 * params.V * dt).max()
+        side = c.channel == "vertical"
+        i, j = (0, 2) if side else (0, 1)
+        ax.plot(c.waypoints[:, i], c.waypoints[:, j], ":", color="0.6", label="waypoints")
+        ax.plot(dense[:, i], dense[:, j], "-", color="C0", lw=3, alpha=0.5, label=f"geometry (R = {turn_radius:.1f} m)")
+        ax.plot(tr.positions[:, i], tr.positions[:, j], "-", color="C3", lw=1, label="flown")
+        ax.set_title(f"{name}: worst {dev:.2f} m", fontsize=9)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("z (m)" if side else "y (m)")
+        ax.set_aspect("equal", adjustable="datalim")
+    np.atleast_1d(axes)[0].legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def run_tracking(
+    out: Path, gains: Gains = Gains(), params: UAVParams = UAVParams(), *, turn_radius: float | None = None,
+    dt: float = 0.1, dpi: int = 120,
+) -> dict[str, Any]:
+    """The tracker of the rounded geometry on its corner set; its linearization on a line and on arcs.
+
+    Writes ``tracking.csv`` and ``tracking.md`` (per corner: worst and RMS deviation from the
+    planned geometry, asked-for bank and load factor), ``tracking_linearization.json``
+    (line, left and right arc, climbing arc: poles, damping ratio, natural frequency,
+    linear settling time) and ``tracking.png``. The bound is for the kinematic model
+    (no wind, no roll lag).
+
+    Returns
+    -------
+    dict
+        ``per_case`` (DataFrame), ``margin`` (worst deviation, m), ``turn_radius``,
+        ``linearization``, ``files``.
+    """
+    from guidance.linearize import analyze_tracker
+
+    out = ensure_out_dir(out)
+    r = default_turn_radius(params) if turn_radius is None else float(turn_radius)
+    per = evaluate_tracking([gains], params, turn_radius=r, dt=dt).drop(columns=["set"])
+    cols = ["case", "max_dev", "rms_dev", "peak_bank", "min_eta", "peak_eta", "saturated", "reached"]
+    write_csv(out / "tracking.csv", per)
+    write_text(out / "tracking.md", markdown_table(per[cols], digits=3))
+    slope = math.tan(math.radians(20.0))
+    lin = {name: analyze_tracker(gains, params, curvature=k, slope=m)
+           for name, k, m in (("line", 0.0, 0.0), ("left arc", 1.0 / r, 0.0), ("right arc", -1.0 / r, 0.0),
+                              ("left arc climbing 20 deg", 1.0 / r, slope))}
+    write_json(out / "tracking_linearization.json", {
+        "turn_radius_m": r, "speed": params.V, "gains": gains.as_dict(),
+        "note": "tracker linearized in path (Frenet) coordinates about steady flight on the piece; "
+                "horizontal e_h'' = -(K1/Vc) e_h' - (R1 + (Vc/R)^2) e_h on an arc",
+        **lin})
+    names = ["turn 150 deg", "first turn 180 deg", "turn 90 deg, level to descent 20 deg", "level to descent 20 deg"]
+    save_figure(out / "tracking.png", _tracking_figure(gains, params, r, names, dt), dpi=dpi)
+    files = ["tracking.csv", "tracking.md", "tracking_linearization.json", "tracking.png"]
+    return {"per_case": per, "margin": float(per["max_dev"].max()), "turn_radius": r, "linearization": lin, "files": files}
+
+
+def run_sweep(
+    out: Path, params: UAVParams = UAVParams(), *, quick: bool = False, dt: float = 0.05, dpi: int = 120,
+    turn_radius: float | None = None,
+) -> dict[str, Any]:
     """The gain sweep over the corner set; write tables and figures.
+
+    Every gain set is also flown with the tracker of the rounded geometry (radius
+    ``turn_radius``, default 1.2 x the minimum): ``track_dev`` in ``sweep.csv``, and the
+    recommended gains' :func:`run_tracking` files.
 
     Writes ``sweep.csv`` (one row per gain set), ``sweep_cases.csv`` (per case),
     ``limits.csv``/``limits.md`` (the gain sets that meet the limits), ``recommended.json``
@@ -222,10 +306,11 @@ def run_sweep(out: Path, params: UAVParams = UAVParams(), *, quick: bool = False
 
     out = ensure_out_dir(out)
     k1s, k2s, rs = QUICK_GRID if quick else SWEEP_GRID
-    summary, per = sweep(k1s, k2s, rs, params, dt=dt)
+    r = default_turn_radius(params) if turn_radius is None else float(turn_radius)
+    summary, per = sweep(k1s, k2s, rs, params, dt=dt, turn_radius=r)
     write_csv(out / "sweep.csv", summary)
     write_csv(out / "sweep_cases.csv", per)
-    cols = ["K1", "K2", "R1", "R2", "settle", "max_dev", "overshoot", "peak_eta", "min_eta", "peak_bank", "ts_h", "zeta_h", "ts_v", "zeta_v"]
+    cols = ["K1", "K2", "R1", "R2", "settle", "max_dev", "track_dev", "overshoot", "peak_eta", "min_eta", "peak_bank", "ts_h", "zeta_h", "ts_v", "zeta_v"]
     ok = summary[summary["meets_limits"]].sort_values(["settle", "max_dev"])[cols]
     write_csv(out / "limits.csv", ok)
     write_text(out / "limits.md", markdown_table(ok))
@@ -247,6 +332,12 @@ def run_sweep(out: Path, params: UAVParams = UAVParams(), *, quick: bool = False
             "linear": {k: float(rec[k]) for k in ("ts_h", "ts_v", "zeta_h", "zeta_v", "wn_h", "wn_v") if k in rec},
             "rule": "shortest worst-case corner settling among the gain sets within the limits; ties (5 %) by smaller deviation",
             "cases": rec_cases.to_dict(orient="records"),
+            "tracking": {
+                "turn_radius_m": r,
+                "deviation_margin_m": float(rec["track_dev"]),
+                "note": "worst distance from the rounded geometry of Problem(turn_radius=R) over the flyable corner set, "
+                        "tracker at the mission step 0.1 s; kinematic model, no wind, no roll lag",
+            },
         },
     )
     r_mid = float(rec["R1"])
@@ -264,8 +355,11 @@ def run_sweep(out: Path, params: UAVParams = UAVParams(), *, quick: bool = False
     law = PursuitLOSBatch(g.K1, g.K2, g.R1, g.R2, g.los_limit)
     batch = fly_corners(law, params, cases, 1, dt=dt, switch_radius=g.acceptance(params))
     save_figure(out / "corners.png", corners_figure(batch, cases, title=f"recommended gains K1 = {g.K1:g}, K2 = {g.K2:g}, R = {g.R1:g}: margin {margin:.1f} m"), dpi=dpi)
-    files = ["sweep.csv", "sweep_cases.csv", "limits.csv", "limits.md", "recommended.json", "heatmap.png", "pole_map.png", "step_responses.png", "corners.png"]
-    return {"summary": summary, "per_case": per, "limits": ok, "recommended": rec, "gains": g, "margin": margin, "files": files}
+    trk = run_tracking(out, g, params, turn_radius=r, dpi=dpi)
+    files = ["sweep.csv", "sweep_cases.csv", "limits.csv", "limits.md", "recommended.json", "heatmap.png", "pole_map.png",
+             "step_responses.png", "corners.png"] + trk["files"]
+    return {"summary": summary, "per_case": per, "limits": ok, "recommended": rec, "gains": g, "margin": margin,
+            "tracking": trk, "files": files}
 
 
 def run_compare(out: Path, gains: Gains = Gains(), params: UAVParams = UAVParams(), *, dt: float = 0.05, dpi: int = 120) -> dict[str, Any]:
@@ -301,7 +395,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         print(f"guidance_tuning: error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2
-    print(json.dumps({"fig3": f3["metrics"], "recommended": sw["gains"].as_dict(), "margin_m": sw["margin"]}, indent=2))
+    print(json.dumps({"fig3": f3["metrics"], "recommended": sw["gains"].as_dict(), "margin_m": sw["margin"],
+                      "tracking_margin_m": sw["tracking"]["margin"], "turn_radius_m": sw["tracking"]["turn_radius"]}, indent=2))
     print(markdown_table(cmp_["table"]))
     return 0
 

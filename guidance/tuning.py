@@ -316,6 +316,7 @@ def sweep(
     band: float = 1.0,
     linear: bool = True,
     cases: Sequence[CornerCase] | None = None,
+    turn_radius: float | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Sweep ``K1 x K2 x R`` (``R1 = R2 = R``) over the corner set.
 
@@ -331,6 +332,10 @@ def sweep(
         segment, no nonlinear measurement) for the predicted settling time,
         overshoot, damping ratio and natural frequency per channel.
     cases : sequence of CornerCase, optional
+    turn_radius : float, m, optional
+        Also fly each gain set with the tracker of the rounded geometry on
+        :func:`flyable_corner_set` (radius ``turn_radius``) and add its worst and RMS
+        deviation from the geometry as ``track_dev`` and ``track_rms``.
 
     Returns
     -------
@@ -363,6 +368,10 @@ def sweep(
     agg = agg.reset_index()
     per = per.drop(columns="settle_r")
     agg["meets_limits"] = [meets_limits(per[per["set"] == j]) for j in agg["set"]]
+    if turn_radius is not None:
+        tr = evaluate_tracking(grid, params, turn_radius=turn_radius).groupby("set")
+        agg["track_dev"] = tr["max_dev"].max().to_numpy()
+        agg["track_rms"] = tr["rms_dev"].mean().to_numpy()
     if linear:
         from .linearize import analyze
 

@@ -41,8 +41,15 @@ def test_sweep_and_compare_from_the_command_line(tmp_path):
     assert len(summary) == 18 and summary["meets_limits"].any()
     rec = json.loads((out / "sweep" / "recommended.json").read_text())
     assert rec["deviation_margin_m"] > 0 and {"K1", "K2", "R1", "R2"} <= set(rec["gains"])
-    for f in ("heatmap.png", "pole_map.png", "corners.png", "limits.md"):
+    for f in ("heatmap.png", "pole_map.png", "corners.png", "limits.md", "tracking.png", "tracking.md"):
         assert (out / "sweep" / f).exists()
+    # the sweep carries over to the tracker of the rounded geometry: its deviation per gain set and the bound
+    assert summary["track_dev"].notna().all()
+    assert rec["tracking"]["deviation_margin_m"] <= 2.0 < rec["deviation_margin_m"]
+    tracking = pd.read_csv(out / "sweep" / "tracking.csv")
+    assert tracking["max_dev"].max() <= 2.0 and len(tracking) == 15
+    lin = json.loads((out / "sweep" / "tracking_linearization.json").read_text())
+    assert lin["left arc"]["horizontal"]["damping_ratio"] < lin["line"]["horizontal"]["damping_ratio"]
     laws = pd.read_csv(out / "laws" / "laws.csv")
     assert {"law", "rms_xtrack", "max_xtrack", "settle", "effort", "peak_eta"} <= set(laws.columns)
     assert len(laws) >= 5 and (out / "laws" / "laws.png").exists()
