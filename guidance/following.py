@@ -1,7 +1,23 @@
-"""Path following: fly a waypoint polyline with a guidance law on the 5-state model.
+"""Path following: fly a waypoint path with a guidance law on the 5-state model.
 
-Waypoint switching
-------------------
+Two geometries
+--------------
+``turn_radius=None`` (the default) flies the waypoint *polyline* with the paper's
+pursuit + LOS law (or a comparison law), switching waypoints as below: this is the
+paper's follower, kept bit for bit. ``turn_radius=R`` flies the *rounded geometry* of
+``planners.Problem(turn_radius=R)`` (corners rounded with radius ``R``, a first turn
+from the UAV's heading) with the tracker of :mod:`guidance.tracking`, which switches
+pieces at the tangent points and feeds the arcs' curvature forward; on the standard
+corners it stays within 2 m of the geometry (for this kinematic model: no wind, no
+roll lag; :func:`guidance.tuning.evaluate_tracking`).
+
+Both are one implementation: the law, the conversion to inputs and the RK4 step are
+the functions of :mod:`guidance.kernel`, evaluated on floats for one UAV
+(:class:`PathFollower`, the mission's step) and on arrays for a batch
+(:func:`simulate_batch`).
+
+Waypoint switching (polylines)
+------------------------------
 The UAV flies toward waypoint ``index`` along the segment from waypoint ``index - 1``.
 It switches to the next waypoint as soon as either
 
@@ -24,7 +40,9 @@ mission simulation needs. :func:`follow` is a loop over :meth:`PathFollower.step
 with one vectorized law call per step; the tuning sweeps use it.
 
 The control is computed at the start of each step and held for the step
-(zero-order hold), then the state is advanced with RK4 (:func:`guidance.model.rk4_step`).
+(zero-order hold), then the state is advanced with RK4 (:func:`guidance.kernel.rk4`).
+:func:`simulate_batch` flies polylines; the tracker's sweeps fly :class:`PathFollower`
+per case (:func:`guidance.tuning.evaluate_tracking`).
 """
 
 from __future__ import annotations
