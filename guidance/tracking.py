@@ -257,6 +257,12 @@ class Track:
         self.piece = 0
         self._last = len(self.pieces) - 1
 
+    def __deepcopy__(self, memo: dict) -> "Track":
+        """A copy that shares the (immutable) geometry, pieces and kinks; only the place on it is its own."""
+        other = object.__new__(Track)
+        other.__dict__.update(self.__dict__)
+        return other
+
     @property
     def index(self) -> int:
         """The waypoint being flown to."""
