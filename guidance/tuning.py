@@ -40,6 +40,17 @@ before the mission the gains are fixed, this deviation is computed, and
 path whose segments avoid the inflated boxes is flown clear of the real ones
 (as long as its corners are no sharper than the corner set's; for a given path
 :func:`path_margin` flies that very path).
+
+The tracker of the rounded geometry
+-----------------------------------
+With ``Problem(turn_radius=R)`` the planned path is the rounded geometry and the UAV
+flies it with the tracker of :mod:`guidance.tracking`. :func:`flyable_corner_set` is its
+corner set (turns 30-150 degrees and a right turn, corners into and out of 20-degree
+climbs and descents, straight and in a turn, a first turn of 180 degrees from the start
+heading), :func:`evaluate_tracking` flies it (per case: the worst distance from the
+geometry, not from the polyline), and ``deviation_margin(..., turn_radius=R)`` is its
+worst case: at most 2 m at ``R = 1.2 x`` the minimum turn radius and 12 m/s, for this
+kinematic model (no wind, no roll lag). ``sweep(..., turn_radius=R)`` adds it per gain set.
 """
 
 from __future__ import annotations
@@ -485,13 +496,13 @@ def tracking_metrics(case: CornerCase, gains: Gains, params: UAVParams, turn_rad
         ``rms_dev``, ``peak_bank`` (deg, asked for), ``peak_eta``, ``min_eta`` (asked
         for), ``saturated`` (fraction of steps with an input clipped), ``reached``.
     """
+    from planners.flyable import flyable_path
+
     from .following import follow
     from .tracking import geometry_distance
 
     x0 = case.start_state
     tr = follow(case.waypoints, params.V, gains, dt, float(x0[3]), float(x0[4]), params=params, turn_radius=turn_radius)
-    from planners.flyable import flyable_path
-
     geo = flyable_path(case.waypoints, turn_radius, float(x0[3]))
     dist = geometry_distance(geo, tr.positions, overrun=2.0 * params.V * dt)
     bank_cmd, eta_cmd = asked_controls(tr.accelerations[:, 0], tr.accelerations[:, 1], tr.states[:, 4], params)
