@@ -120,3 +120,32 @@ def test_track_index_names_the_waypoint_flown_to():
     t = Track(w, R, 0.0, P)
     idx = [p.index for p in t.pieces]
     assert idx == sorted(idx) and idx[0] == 1 and idx[-1] == 3
+
+
+def test_the_tracker_functions_give_the_same_numbers_on_floats_and_on_arrays():
+    """One implementation for one UAV (math) and a batch (numpy)."""
+    from guidance import kernel
+    from guidance.tracking import arc_errors, kink_terms, line_errors, track_accelerations
+
+    rng = np.random.default_rng(3)
+    n = 50
+    x, y, z = rng.normal(0, 30, (3, n))
+    psi, theta = rng.uniform(-3, 3, n), rng.uniform(-0.6, 0.6, n)
+    turn = rng.choice([-1.0, 1.0], n)
+    ks, dm, hw = rng.normal(0, 5, n), rng.normal(0, 0.3, n), rng.uniform(0, 10, n)
+    batch = [
+        line_errors(kernel.NP, x, y, 1.0, 2.0, 0.6, 0.8),
+        arc_errors(kernel.NP, x, y, 3.0, -2.0, 17.6, turn, 0.3),
+        kink_terms(kernel.NP, x, ks, dm, hw),
+        track_accelerations(kernel.NP, z, psi, theta, 0.2, y, turn / 17.6, 1.0, dm, dm / 10, 10.0, 10.0, 0.5, 0.5, 1.0, 12.0),
+    ]
+    for i in range(n):
+        one = [
+            line_errors(kernel.PY, x[i], y[i], 1.0, 2.0, 0.6, 0.8),
+            arc_errors(kernel.PY, x[i], y[i], 3.0, -2.0, 17.6, turn[i], 0.3),
+            kink_terms(kernel.PY, x[i], ks[i], dm[i], hw[i]),
+            track_accelerations(kernel.PY, z[i], psi[i], theta[i], 0.2, y[i], turn[i] / 17.6, 1.0, dm[i], dm[i] / 10,
+                                10.0, 10.0, 0.5, 0.5, 1.0, 12.0),
+        ]
+        for b, o in zip(batch, one):
+            np.testing.assert_allclose([v[i] for v in b], o, rtol=1e-12, atol=1e-12)
