@@ -117,15 +117,12 @@ def scaled_scenario(n_uavs: int, seed: int = 0) -> Scenario:
 
 
 def _clearance() -> float:
-    """The planning clearance MissionSim would choose (computed once per study)."""
-    from .mission import _guidance
+    """The planning clearance MissionSim chooses for the paper's UAV (12 m/s; computed once per study)."""
+    from guidance import Gains, UAVParams
 
-    g = _guidance()
-    params = g.UAVParams(V=12.0)
-    margin = float(params.min_turn_radius)
-    if g.deviation_margin is not None:
-        margin = max(margin, float(g.deviation_margin(g.Gains(), params)))
-    return min(margin, 15.0)
+    from .mission import default_clearance
+
+    return default_clearance(Gains(), UAVParams(V=12.0))
 
 
 def _consistency_rows(args: tuple) -> list[dict]:
@@ -348,7 +345,7 @@ def write_mission_section(
         The Markdown section.
     """
     from .mission import run_mission
-    from .mission_plots import mission_animation, mission_figure, replan_figure
+    from .mission.plots import mission_animation, mission_figure, replan_figure
 
     out_dir = Path(out_dir)
     root = ensure_out_dir(out_dir / "mission")

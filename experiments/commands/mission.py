@@ -55,14 +55,11 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``uavplan mission``; returns the exit status (0 when every UAV reached its goal, 1 otherwise)."""
-    from planners import available
-
-    from ..mission import run_mission
-    from ..mission_plots import mission_animation, mission_figure, replan_figure
+    from ..mission import RegistryPlanner, run_mission
+    from ..mission.plots import mission_animation, mission_figure, replan_figure
     from ..scenarios import load, paper, to_toml
 
-    if args.planner not in available():
-        raise ValueError(f"unknown planner {args.planner!r} (available: {', '.join(available())})")
+    planner = RegistryPlanner(args.planner)
     gen = {k: getattr(args, a) for k, a in (("n_uavs", "uavs"), ("size", "size"), ("n_static", "static"), ("n_popups", "popups")) if getattr(args, a) is not None}
     if args.scaled is not None:
         if gen or args.scenario != "paper":
@@ -80,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
         sc = load(args.scenario, seed=args.seed)
     out = ensure_out_dir(args.out)
     log = run_mission(
-        sc, args.planner, seed=args.seed, evaluation_rate=args.evaluation_rate, initial_budget_s=args.initial_budget,
+        sc, planner, seed=args.seed, evaluation_rate=args.evaluation_rate, initial_budget_s=args.initial_budget,
         dt=args.dt, time_limit=args.time_limit,
     )
     s = log.summary

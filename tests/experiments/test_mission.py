@@ -12,7 +12,9 @@ import pytest
 from experiments.mission import (
     EVENT_COLUMNS,
     TRAJECTORY_COLUMNS,
+    EventKind,
     MissionSim,
+    MissionStatus,
     check_trajectories,
     run_mission,
     time_to_maneuver,
@@ -184,12 +186,13 @@ def test_step_interface_and_time_limit():
     sc = scenario([((50, 500, 100), (950, 500, 100))])
     sim = MissionSim(sc, "pso", seed=0, evaluation_rate=RATE, initial_budget_s=0.5, time_limit=5.0)
     first = sim.reset(seed=0)
-    assert [e.kind for e in first] == ["plan"]
+    assert [e.kind for e in first] == [EventKind.PLAN]
     n = 0
     while not sim.finished:
         sim.step()
         n += 1
     assert n == 50
+    assert sim.status is MissionStatus.TIME_LIMIT
     log = sim.log()
     assert log.summary["status"] == "time_limit"
     assert len(kinds(log, "time_limit")) == 1
@@ -240,26 +243,32 @@ def test_report_mission_section_quick(tmp_path):
         scaled_scenario(0)
 
 
-def test_all_attempts_of_a_plan_share_its_budget(monkeypatch):
+def test_all_attempts_of_a_plan_share_its_budget():
     """Flight-check retries never give a plan more than its budget (R * T_m evaluations)."""
-    import experiments.mission as M
+    from experiments.mission import RegistryPlanner
     from experiments.scenarios import paper
 
     calls = []
-    real_make = M.make
+    inner = RegistryPlanner("pso-paper-params")
 
     class Counting:
-        def __init__(self, inner, sim_t):
-            self.inner, self.sim_t = inner, sim_t
+        def __init__(self, planner, sim_t):
+            self.planner, self.sim_t = planner, sim_t
 
         def solve(self, problem, budget, **kw):
-            res = self.inner.solve(problem, budget, **kw)
+            res = self.planner.solve(problem, budget, **kw)
             calls.append((self.sim_t[0], budget.evaluations, res.evaluations))
             return res
 
+    class CountingFactory:
+        name = "counting"
+
+        def __call__(self, seed):
+            return Counting(inner(seed), sim_t)
+
     sim_t = [0.0]
-    monkeypatch.setattr(M, "make", lambda name, **kw: Counting(real_make(name, **kw), sim_t))
-    sim = MissionSim(paper(0), seed=0, evaluation_rate=RATE, initial_budget_s=1.0)
+    sim = MissionSim(paper(0), CountingFactory(), seed=0, evaluation_rate=RATE, initial_budget_s=1.0)
+    assert sim.log().summary["planner"] == "counting"
     while not sim.finished:
         sim_t[0] = sim.t
         sim.step()
@@ -307,7 +316,8 @@ def test_paper_popups_never_appear_next_to_a_uav_nominal_position():
 def test_plan_attempts_are_ordered_by_feasibility_then_flight_then_cost():
     from types import SimpleNamespace as NS
 
-    from experiments.mission import _better_candidate, _Flight
+    from experiments.mission.flight import Flight as _Flight
+    from experiments.mission.flight import better_candidate as _better_candidate
 
     def cand(feasible, margin, cost, t_contact=math.inf):
         return (_Flight(margin, t_contact), NS(feasible=feasible, cost=cost), None)

@@ -22,8 +22,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
-from .mission import MissionLog  # noqa: E402
-from .plots import draw_world, draw_world_top  # noqa: E402
+from .events import MissionLog  # noqa: E402
+from ..plots import draw_world, draw_world_top  # noqa: E402
 
 __all__ = ["mission_figure", "replan_figure", "mission_animation", "uav_colors"]
 
@@ -187,7 +187,7 @@ def mission_animation(log: MissionLog, path: str | Path, *, frames: int = 60, fp
     """
     from matplotlib.animation import FuncAnimation, PillowWriter
 
-    from .io import atomic_path
+    from ..io import atomic_path
 
     sc = log.scenario
     world = sc.world

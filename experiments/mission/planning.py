@@ -1,0 +1,315 @@
+"""Planning in the mission: the initial plans at the base, replans from the predicted
+maneuver point, and the flight check every planned path goes through.
+
+Every plan is a :class:`planners.Problem` on the world the UAV knows (static boxes and
+sensed pop-ups, grown by the clearance), time-aware (moving obstacles and other UAVs'
+tubes where they will be), solved by a planner from the mission's
+:class:`~experiments.mission.config.PlannerFactory` with its own seed.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Callable, Sequence
+
+import numpy as np
+
+from guidance import PathFollower
+from planners import Budget, PlanResult, Problem
+
+from .conflicts import known_moving, other_uavs
+from .events import Event, EventKind
+from .flight import Flight, better_candidate, better_flight, fly, flight_contact
+from .geometry import dedupe
+from .obstacles import Threat, drop_containing, known_world
+from .state import Pending, UAVState
+
+if TYPE_CHECKING:
+    from ..scenarios import Scenario
+    from .config import MissionSettings, PlannerFactory
+
+__all__ = ["Planning", "Prediction"]
+
+#: ``make_problem(clearance factor, free waypoints) -> Problem``
+ProblemMaker = Callable[[float, int], Problem]
+#: ``follower_for(path) -> PathFollower`` positioned where the path will be flown from
+FollowerMaker = Callable[[np.ndarray], PathFollower]
+
+
+@dataclass(frozen=True, eq=False)
+class Prediction:
+    """Where a UAV will be when a planning ends (flown with a copy of its follower)."""
+
+    t_apply: float
+    tail: np.ndarray  # remaining path from there
+    times: np.ndarray
+    points: np.ndarray
+    follower: PathFollower
+
+
+@dataclass(frozen=True, eq=False)
+class _Solved:
+    result: PlanResult
+    problem: Problem
+    wall_s: float
+    note: str
+    flight: Flight
+
+
+@dataclass(eq=False)
+class Planning:
+    """The planner side of a mission: seeds, budgets, the flight check, initial plans and replans.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    settings : MissionSettings
+    planner : PlannerFactory
+    seed : int
+        Root seed (one independent stream per plan: ``SeedSequence([seed, uav, plan])``).
+    planner_wall : float, s
+        Wall-clock seconds spent in the planner so far.
+    plans : list of dict
+        Every path adopted (for figures).
+    """
+
+    scenario: "Scenario"
+    settings: "MissionSettings"
+    planner: "PlannerFactory"
+    seed: int
+    planner_wall: float = 0.0
+    plans: list = field(default_factory=list)
+
+    # -- helpers ------------------------------------------------------------------------------
+    def _rng_seed(self, u: UAVState) -> int:
+        ss = np.random.SeedSequence([self.seed, u.idx, u.n_plans])
+        u.n_plans += 1
+        return int(ss.generate_state(1)[0])
+
+    def _budget(self, seconds: float) -> Budget:
+        rate = self.settings.config.evaluation_rate
+        if rate is None:
+            return Budget(seconds=max(seconds, 1e-3))
+        return Budget(evaluations=max(1, int(round(rate * seconds))))
+
+    def flight(self, u: UAVState, f: PathFollower) -> Flight:
+        """Fly ``f`` (a copy, consumed) against the obstacles ``u`` knows (not inflated)."""
+        boxes = known_world(self.scenario.world, u.known_popups).box_array
+        return fly(f, boxes, speed=self.scenario.speed, dt=self.settings.config.dt)
+
+    def _problem(self, u: UAVState, start: np.ndarray, n: int, clearance: float, moving: Sequence, t_start: float) -> Problem:
+        sc, st = self.scenario, self.settings
+        return Problem(
+            known_world(sc.world, u.known_popups), start, u.goal, n_waypoints=n, cost=sc.cost, clearance=clearance,
+            moving=tuple(moving), t_start=t_start, speed=sc.speed, max_turn=st.max_turn, max_slope=st.max_slope,
+        )
+
+    # -- the flight-checked solve ---------------------------------------------------------------
+    def solve_checked(
+        self, u: UAVState, follower_for: FollowerMaker, make_problem: ProblemMaker, budget_s: float, *,
+        initial: np.ndarray | None, attempts: Sequence[tuple[float, int]],
+    ) -> _Solved:
+        """Plan within ``budget_s``, checking each path by flying it with the guidance.
+
+        ``attempts`` lists (clearance factor, free waypoints); the first is the plan
+        itself. When there are more, the first gets half of the budget and, if its path
+        is infeasible or would be flown closer than half the clearance to an obstacle,
+        the others share the rest in order, stopping at the first good path. All
+        attempts together never exceed the budget. The best is kept: a good flight
+        first, then one that does not touch (the larger distance), then the latest
+        contact; the lower cost among equals. The flight is ``Flight(-1)`` when no
+        attempt found a feasible path.
+        """
+        good = 0.5 * self.settings.clearance
+        shares = [1.0] if len(attempts) == 1 else [0.5] + [0.5 / (len(attempts) - 1)] * (len(attempts) - 1)
+        best: tuple | None = None
+        wall = 0.0
+        tried: list[str] = []
+        for k, ((factor, n), share) in enumerate(zip(attempts, shares)):
+            try:
+                problem = make_problem(factor, n)
+            except ValueError:
+                continue
+            w0 = time.perf_counter()
+            res = self.planner(self._rng_seed(u)).solve(problem, self._budget(share * budget_s), initial=initial)
+            wall += time.perf_counter() - w0
+            flight = self.flight(u, follower_for(np.array(res.path, dtype=float))) if res.feasible else Flight(-1.0)
+            cand = (flight, res, problem)
+            if best is None or better_candidate(cand, best, good):
+                best = cand
+            if k > 0:
+                tried.append(f"{factor:g}x clearance with {n} free waypoints: "
+                             + (f"{flight.margin:.1f} m" if res.feasible else "no feasible path"))
+            if best[0].margin >= good:
+                break
+        if best is None:  # no attempt could be posed: the caller checked the first one
+            raise RuntimeError("no plan attempt could be set up")
+        flight, res, problem = best
+        return _Solved(res, problem, wall, _attempts_note(tried, res, problem, flight, good), flight)
+
+    # -- at the base ----------------------------------------------------------------------------
+    def initial_plan(self, u: UAVState, uavs: Sequence[UAVState]) -> list[Event]:
+        """Plan ``u``'s path at the base and hand it to a new follower."""
+        sc, st = self.scenario, self.settings
+        others = [h.timed for h in other_uavs(u, uavs, 0.0, sc, st, initial=True)]
+
+        def make_problem(factor: float, n: int) -> Problem:
+            return self._problem(u, u.start, n, factor * st.clearance, others, 0.0)
+
+        def follower_for(path: np.ndarray) -> PathFollower:
+            # at the base the UAV is lined up with the first segment of its path
+            d = path[1] - path[0]
+            theta = math.atan2(d[2], math.hypot(d[0], d[1]))
+            theta = min(max(theta, -st.params.max_descent), st.params.max_climb)
+            state = np.array([*path[0], math.atan2(d[1], d[0]), theta])
+            return PathFollower(path, gains=st.gains, params=st.params, state=state)
+
+        N = sc.n_waypoints
+        cfg = st.config
+        s = self.solve_checked(u, follower_for, make_problem, cfg.initial_budget_s, initial=None,
+                               attempts=((1.0, N), (1.5, N), (2.0, N), (cfg.check_fraction, N)))
+        self.planner_wall += s.wall_s
+        u.flight_contact = flight_contact(s.flight, 0.0)
+        u.path = np.array(s.result.path, dtype=float)
+        u.follower = follower_for(u.path)
+        self.plans.append({"uav": u.idx, "t": 0.0, "kind": EventKind.PLAN.value, "path": u.path.copy()})
+        detail = (f"initial plan at the base ({s.result.status.value}, {s.result.evaluations} evaluations, "
+                  f"{len(others)} timed boxes of other UAVs){s.note}")
+        return [Event(0.0, u.idx, EventKind.PLAN, detail, budget_s=cfg.initial_budget_s, planner_s=s.wall_s, cost=s.result.cost)]
+
+    # -- in flight ------------------------------------------------------------------------------
+    def predict(self, u: UAVState, t: float, budget_s: float) -> Prediction | None:
+        """Where ``u`` will be when a planning of ``budget_s`` started at ``t`` ends: it keeps
+        flying its current path (and the pending ones as they take effect), simulated with
+        a copy of its follower; None if it arrives first."""
+        dt = self.settings.config.dt
+        n_steps = max(1, int(math.ceil(budget_s / dt - 1e-9)))
+        f = copy.deepcopy(u.follower)
+        pend = list(u.pending)
+        tk = t
+        ts = [tk]
+        pts = [np.asarray(f.state, dtype=float)[:3].copy()]
+        for _ in range(n_steps):
+            if f.done:
+                return None
+            f.step(dt)
+            tk += dt
+            ts.append(tk)
+            pts.append(np.asarray(f.state, dtype=float)[:3].copy())
+            while pend and pend[0].t_apply <= tk + 1e-9:
+                f.set_path(pend.pop(0).path)
+        if f.done:
+            return None
+        w = np.asarray(f.waypoints, dtype=float)
+        idx = min(max(int(f.index), 1), len(w) - 1)
+        pos = np.asarray(f.state, dtype=float)[:3]
+        return Prediction(t + n_steps * dt, dedupe(np.vstack([pos[None], w[idx:]])), np.array(ts), np.array(pts), f)
+
+    def replan(self, u: UAVState, uavs: Sequence[UAVState], t: float, t_collide: float, t_maneuver: float,
+               threat: Threat) -> list[Event]:
+        """Replan ``u`` for a conflict with ``threat`` detected at ``t`` (``T_c``, ``T_m``)."""
+        cause = threat.label
+        cfg = self.settings.config
+        events: list[Event] = []
+        unavoidable = t_maneuver <= 0.0
+        if unavoidable:
+            u.unavoidable += 1
+            events.append(Event(t, u.idx, EventKind.UNAVOIDABLE,
+                                f"{cause}: T_m = {t_maneuver:.2f} s <= 0, too close to turn or climb away; best-effort replan",
+                                t_collide=t_collide, t_maneuver=t_maneuver))
+        budget_s = cfg.min_budget_s if unavoidable else min(t_maneuver, self.settings.max_replan_s)
+        timing = {"t_collide": t_collide, "t_maneuver": t_maneuver, "budget_s": budget_s}
+        pred = self.predict(u, t, budget_s)
+        if pred is None:
+            events.append(Event(t, u.idx, EventKind.REPLAN_FAILED,
+                                f"{cause}: the UAV reaches its goal before a new path could be used", **timing))
+            return events
+        return events + self._replan_from(u, uavs, t, pred, cause, unavoidable, timing)
+
+    def _replan_from(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction, cause: str,
+                     unavoidable: bool, timing: dict) -> list[Event]:
+        sc, st = self.scenario, self.settings
+        cfg = st.config
+        start = pred.tail[0]
+        n = int(min(max(len(pred.tail) - 2, cfg.min_replan_waypoints), sc.n_waypoints))
+        items = known_moving(u, sc) + other_uavs(u, uavs, t, sc, st)
+        kept, dropped = drop_containing(items, start, pred.t_apply, st.clearance, sc.speed)
+        moving = [h.timed for h in kept]
+        clr0 = None
+        for clr in (st.clearance, cfg.check_fraction * st.clearance, 0.0):
+            try:
+                self._problem(u, start, n, clr, moving, pred.t_apply)
+            except ValueError:
+                continue
+            clr0 = clr
+            break
+        if clr0 is None:
+            u.replans.append({"t": t, "budget_s": timing["budget_s"], "feasible": False, "cause": cause})
+            return [Event(t, u.idx, EventKind.REPLAN_FAILED,
+                          f"{cause}: the maneuver point {np.round(start, 1).tolist()} is inside an obstacle", **timing)]
+
+        def make_problem(c: float, n_free: int) -> Problem:
+            return self._problem(u, start, n_free, clr0 * c, moving, pred.t_apply)
+
+        def follower_for(path: np.ndarray) -> PathFollower:
+            f = copy.deepcopy(pred.follower)
+            f.set_path(path)
+            return f
+
+        N = sc.n_waypoints
+        if unavoidable or clr0 <= 0:
+            attempts: tuple[tuple[float, int], ...] = ((1.0, n),)
+        else:
+            # the plan, then: the full number of waypoints (too few may be left to get
+            # around), a narrower clearance (a narrow passage), a wider one (corners the
+            # guidance flies wide), never over the budget
+            attempts = ((1.0, n),) + (((1.0, N),) if n < N else ()) + ((cfg.check_fraction, n), (1.5, n))
+        s = self.solve_checked(u, follower_for, make_problem, timing["budget_s"],
+                               initial=pred.tail if len(pred.tail) >= 2 else None, attempts=attempts)
+        self.planner_wall += s.wall_s
+        res, note = s.result, s.note
+        adopt = bool(res.feasible) or unavoidable
+        if adopt and (s.flight.margin <= 0.0 or unavoidable):
+            # the guidance would fly the new path into a known obstacle (or it is a
+            # best-effort path): keep whichever of the new and the current path flies
+            # better, touching later if both touch (the contact stays a conflict)
+            current = self.flight(u, copy.deepcopy(pred.follower))
+            if not better_flight(s.flight, current):
+                adopt = False
+                note += ("; " + ("no contact" if current.margin > 0 else f"contact {current.t_contact:.1f} s")
+                         + " flying the current path: the current path is kept")
+        if adopt:
+            u.flight_contact = flight_contact(s.flight, pred.t_apply)
+        u.replans.append({"t": t, "budget_s": timing["budget_s"], "feasible": bool(res.feasible), "cause": cause,
+                          "t_collide": timing["t_collide"], "t_maneuver": timing["t_maneuver"], "planner_s": s.wall_s,
+                          "cost": res.cost})
+        kind = EventKind.REPLAN if res.feasible and adopt else EventKind.REPLAN_FAILED
+        detail = (f"{cause}; new path from {np.round(start, 1).tolist()} with {s.problem.n_waypoints} free waypoints, "
+                  f"{res.status.value}, {res.evaluations} evaluations")
+        if dropped:
+            detail += f"; {dropped} moving boxes already containing the maneuver point ignored"
+        if clr0 < st.clearance:
+            detail += f"; the maneuver point is within the clearance of an obstacle, planned with {clr0:.1f} m"
+        detail += note
+        new = np.array(res.path, dtype=float)
+        if adopt:
+            # a later pending path was planned from a state this one changes: superseded
+            u.pending = [p for p in u.pending if p.t_apply < pred.t_apply - 1e-9]
+            u.pending.append(Pending(pred.t_apply, new, pred.times, pred.points))
+            self.plans.append({"uav": u.idx, "t": t, "kind": kind.value, "path": new.copy(), "start": start.copy()})
+        return [Event(t, u.idx, kind, detail, planner_s=s.wall_s, cost=res.cost, **timing)]
+
+
+def _attempts_note(tried: list[str], res: PlanResult, problem: Problem, flight: Flight, good: float) -> str:
+    note = ""
+    if tried:
+        note = "; first attempt not good enough, tried " + "; ".join(tried)
+        if res.feasible:
+            note += f"; kept clearance {problem.clearance:.1f} m with {problem.n_waypoints} free waypoints"
+    if res.feasible and flight.margin < good:
+        note += (f"; flight check: the guidance would pass {flight.margin:.1f} m from an obstacle" if flight.margin > 0
+                 else f"; flight check: the guidance would touch an obstacle {flight.t_contact:.1f} s into the path")
+    return note

@@ -1,0 +1,95 @@
+"""The mutable state of one UAV in a running mission, and the records it keeps."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from guidance import PathFollower
+
+from .events import UAVStatus
+from .obstacles import Threat
+
+__all__ = ["Contact", "Conflict", "Pending", "UAVState"]
+
+
+@dataclass(frozen=True, eq=False)
+class Contact:
+    """A predicted contact: absolute time (s), point, path direction and the box (6,) there."""
+
+    t: float
+    point: np.ndarray
+    direction: np.ndarray
+    box: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Conflict:
+    """A predicted contact of a UAV's remaining plan with a threat."""
+
+    contact: Contact
+    threat: Threat
+
+
+@dataclass(frozen=True, eq=False)
+class Pending:
+    """A new path waiting for its planning to end.
+
+    Attributes
+    ----------
+    t_apply : float, s
+        When it is handed to the guidance.
+    path : ndarray, shape (K, 3)
+        From the maneuver point to the goal.
+    times, points : ndarray
+        The predicted flight until then (times (n,), positions (n, 3)).
+    """
+
+    t_apply: float
+    path: np.ndarray
+    times: np.ndarray
+    points: np.ndarray
+
+
+@dataclass(eq=False)
+class UAVState:
+    """Mutable per-UAV state of a running mission."""
+
+    idx: int
+    start: np.ndarray
+    goal: np.ndarray
+    follower: PathFollower | None = None
+    path: np.ndarray = field(default=None)  # type: ignore[assignment]  # waypoints handed to the follower
+    status: UAVStatus = UAVStatus.FLYING
+    known_popups: set[int] = field(default_factory=set)
+    known_moving: set[int] = field(default_factory=set)
+    pending: list[Pending] = field(default_factory=list)  # in order of t_apply
+    replans: list[dict] = field(default_factory=list)
+    unavoidable: int = 0
+    conflicts: int = 0
+    arrival_t: float = math.nan
+    length: float = 0.0
+    min_clearance: float = math.inf
+    min_separation: float = math.inf
+    n_plans: int = 0
+    # where the guidance, flying the last adopted path, would touch a known obstacle
+    # (a conflict until replanned), or None
+    flight_contact: Contact | None = None
+    # the obstacle whose clearance margin the UAV is in without a predicted contact
+    margin_note: Threat | None = None
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self) -> None:
+        if self.path is None:
+            self.path = np.vstack([self.start, self.goal])
+
+    @property
+    def pos(self) -> np.ndarray:
+        """Current position (3,), metres."""
+        return np.asarray(self.follower.state, dtype=float)[:3]
+
+    @property
+    def flying(self) -> bool:
+        return self.status is UAVStatus.FLYING
