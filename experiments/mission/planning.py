@@ -229,8 +229,11 @@ class Planning:
             return events
         return events + self._replan_from(u, uavs, t, pred, cause, unavoidable, timing)
 
-    def _replan_from(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction, cause: str,
-                     unavoidable: bool, timing: dict) -> list[Event]:
+    def _pose(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction) -> tuple[float | None, list, int, int]:
+        """The replan's moving boxes and clearance: the full clearance, or a narrower one
+        (then none) when the maneuver point is within it of an obstacle.
+
+        Returns (clearance or None if even 0 fails, moving boxes, boxes dropped, free waypoints)."""
         sc, st = self.scenario, self.settings
         cfg = st.config
         start = pred.tail[0]
@@ -238,14 +241,28 @@ class Planning:
         items = known_moving(u, sc) + other_uavs(u, uavs, t, sc, st)
         kept, dropped = drop_containing(items, start, pred.t_apply, st.clearance, sc.speed)
         moving = [h.timed for h in kept]
-        clr0 = None
         for clr in (st.clearance, cfg.check_fraction * st.clearance, 0.0):
             try:
                 self._problem(u, start, n, clr, moving, pred.t_apply)
             except ValueError:
                 continue
-            clr0 = clr
-            break
+            return clr, moving, dropped, n
+        return None, moving, dropped, n
+
+    def _attempts(self, n: int, clr0: float, unavoidable: bool) -> tuple[tuple[float, int], ...]:
+        """(clearance factor, free waypoints) of a replan's attempts."""
+        if unavoidable or clr0 <= 0:
+            return ((1.0, n),)
+        # the plan, then: the full number of waypoints (too few may be left to get
+        # around), a narrower clearance (a narrow passage), a wider one (corners the
+        # guidance flies wide), never over the budget
+        N = self.scenario.n_waypoints
+        return ((1.0, n),) + (((1.0, N),) if n < N else ()) + ((self.settings.config.check_fraction, n), (1.5, n))
+
+    def _replan_from(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction, cause: str,
+                     unavoidable: bool, timing: dict) -> list[Event]:
+        start = pred.tail[0]
+        clr0, moving, dropped, n = self._pose(u, uavs, t, pred)
         if clr0 is None:
             u.replans.append({"t": t, "budget_s": timing["budget_s"], "feasible": False, "cause": cause})
             return [Event(t, u.idx, EventKind.REPLAN_FAILED,
@@ -259,30 +276,12 @@ class Planning:
             f.set_path(path)
             return f
 
-        N = sc.n_waypoints
-        if unavoidable or clr0 <= 0:
-            attempts: tuple[tuple[float, int], ...] = ((1.0, n),)
-        else:
-            # the plan, then: the full number of waypoints (too few may be left to get
-            # around), a narrower clearance (a narrow passage), a wider one (corners the
-            # guidance flies wide), never over the budget
-            attempts = ((1.0, n),) + (((1.0, N),) if n < N else ()) + ((cfg.check_fraction, n), (1.5, n))
         s = self.solve_checked(u, follower_for, make_problem, timing["budget_s"],
-                               initial=pred.tail if len(pred.tail) >= 2 else None, attempts=attempts)
+                               initial=pred.tail if len(pred.tail) >= 2 else None,
+                               attempts=self._attempts(n, clr0, unavoidable))
         self.planner_wall += s.wall_s
-        res, note = s.result, s.note
-        adopt = bool(res.feasible) or unavoidable
-        if adopt and (s.flight.margin <= 0.0 or unavoidable):
-            # the guidance would fly the new path into a known obstacle (or it is a
-            # best-effort path): keep whichever of the new and the current path flies
-            # better, touching later if both touch (the contact stays a conflict)
-            current = self.flight(u, copy.deepcopy(pred.follower))
-            if not better_flight(s.flight, current):
-                adopt = False
-                note += ("; " + ("no contact" if current.margin > 0 else f"contact {current.t_contact:.1f} s")
-                         + " flying the current path: the current path is kept")
-        if adopt:
-            u.flight_contact = flight_contact(s.flight, pred.t_apply)
+        adopt, note = self._adopt(u, s, pred, unavoidable)
+        res = s.result
         u.replans.append({"t": t, "budget_s": timing["budget_s"], "feasible": bool(res.feasible), "cause": cause,
                           "t_collide": timing["t_collide"], "t_maneuver": timing["t_maneuver"], "planner_s": s.wall_s,
                           "cost": res.cost})
@@ -291,16 +290,34 @@ class Planning:
                   f"{res.status.value}, {res.evaluations} evaluations")
         if dropped:
             detail += f"; {dropped} moving boxes already containing the maneuver point ignored"
-        if clr0 < st.clearance:
+        if clr0 < self.settings.clearance:
             detail += f"; the maneuver point is within the clearance of an obstacle, planned with {clr0:.1f} m"
-        detail += note
-        new = np.array(res.path, dtype=float)
         if adopt:
+            new = np.array(res.path, dtype=float)
             # a later pending path was planned from a state this one changes: superseded
             u.pending = [p for p in u.pending if p.t_apply < pred.t_apply - 1e-9]
             u.pending.append(Pending(pred.t_apply, new, pred.times, pred.points))
             self.plans.append({"uav": u.idx, "t": t, "kind": kind.value, "path": new.copy(), "start": start.copy()})
-        return [Event(t, u.idx, kind, detail, planner_s=s.wall_s, cost=res.cost, **timing)]
+        return [Event(t, u.idx, kind, detail + note, planner_s=s.wall_s, cost=res.cost, **timing)]
+
+    def _adopt(self, u: UAVState, s: _Solved, pred: Prediction, unavoidable: bool) -> tuple[bool, str]:
+        """Whether the new path is taken, and the note of the choice.
+
+        A feasible path is taken (a best-effort one in an unavoidable situation too);
+        when the guidance would fly it into a known obstacle, or it is best-effort, it is
+        taken only if it flies better than the current path (touching later if both
+        touch; the contact stays a conflict)."""
+        note = s.note
+        adopt = bool(s.result.feasible) or unavoidable
+        if adopt and (s.flight.margin <= 0.0 or unavoidable):
+            current = self.flight(u, copy.deepcopy(pred.follower))
+            if not better_flight(s.flight, current):
+                adopt = False
+                note += ("; " + ("no contact" if current.margin > 0 else f"contact {current.t_contact:.1f} s")
+                         + " flying the current path: the current path is kept")
+        if adopt:
+            u.flight_contact = flight_contact(s.flight, pred.t_apply)
+        return adopt, note
 
 
 def _attempts_note(tried: list[str], res: PlanResult, problem: Problem, flight: Flight, good: float) -> str:
