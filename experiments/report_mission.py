@@ -33,7 +33,7 @@ from planners import Box, World
 
 from .io import ensure_out_dir, save_figure, write_csv, write_json, write_text
 from .mission import INITIAL_BUDGET_S, MISSION_PLANNER
-from .scenarios import Scenario, UAVSpec, paper, to_toml
+from .scenarios import Scenario, UAVSpec, paper
 
 __all__ = ["write_mission_section", "scaled_scenario", "consistency_study", "scale_study", "DEFAULT_RATE"]
 
@@ -344,9 +344,6 @@ def write_mission_section(
     str
         The Markdown section.
     """
-    from .mission import run_mission
-    from .mission.plots import mission_animation, mission_figure, replan_figure
-
     out_dir = Path(out_dir)
     root = ensure_out_dir(out_dir / "mission")
     n_seeds = (1 if quick else 50) if n_seeds is None else int(n_seeds)
@@ -362,29 +359,45 @@ def write_mission_section(
     clr = _clearance()
     rel = lambda p: Path(p).relative_to(out_dir).as_posix()  # noqa: E731
 
-    # 1. the default mission ---------------------------------------------------------------
+    lines = [
+        "The multi-UAV mission of the paper (Sections II.B, II.C and V): 5 UAVs at 12 m/s in the 1000 m x 1000 m "
+        "world with 15 static boxes and 5 pop-ups, sensor range 100 m, communication range 250 m, separation 20 m, "
+        f"guidance K1 = K2 = 10, planner `{planner}`, clearance {clr:.1f} m. Reproducible clock: "
+        f"{DEFAULT_RATE:g} evaluations per simulated second of budget, initial plans {DEFAULT_INITIAL_S:g} s at the "
+        "base (the paper: 60 s). Replans get T_m (capped at sensor range / V = 8.3 s); a plan's flight-check "
+        "retries share its budget. The planner `pso-paper-params` is the paper's PSO parameters (Omega = 20, "
+        "c1 = c2 = 0.5, lambda = 0.5, omega = 0.95) on the default PSO's structured swarm and restarts, with "
+        "Deb's feasibility rules. UAVs are named `uav0`, `uav1`, ... in figures, event details and the console "
+        "(`uav` = 0, 1, ... in the CSV files).",
+        "",
+    ]
+    lines += _default_section(root, rel, planner, clr, quick=quick, wall_clock=wall_clock)
+    lines += _consistency_section(root, rel, planner, clr, n_seeds, compare_planners, workers=workers, progress=progress)
+    lines += _scale_section(root, rel, planner, clr, scale_sizes, quick=quick)
+    text = "\n".join(lines)
+    write_text(root / "mission.md", text)
+    return text
+
+
+def _default_section(root: Path, rel, planner: str, clr: float, *, quick: bool, wall_clock: bool) -> list[str]:
+    """The default mission (seed 0, evaluation clock; and once on the wall clock): its files and Markdown."""
+    from .mission import run_mission
+    from .mission.files import events_table, write_mission_files
+
     sc = paper(0)
     log = run_mission(sc, planner, seed=0, evaluation_rate=DEFAULT_RATE, initial_budget_s=DEFAULT_INITIAL_S, clearance=clr)
     d = ensure_out_dir(root / "default")
-    write_text(d / "scenario.toml", to_toml(sc))
-    write_csv(d / "trajectories.csv", log.trajectories)
-    write_csv(d / "events.csv", log.events)
-    write_json(d / "summary.json", log.summary)
-    save_figure(d / "mission.png", mission_figure(log))
-    n_rep = len([p for p in log.plans if p["kind"] != "plan"])
-    replan_pngs = []
-    for k in range(min(3, n_rep)):
-        replan_pngs.append(save_figure(d / f"replan_{k}.png", replan_figure(log, k)))
-    gif = mission_animation(log, d / "mission.gif", frames=6 if quick else 60)
+    written = write_mission_files(d, log, frames=6 if quick else 60)
+    replan_pngs = [d / n for n in written if n.startswith("replan_")]
+    gif = d / "mission.gif"
     s = log.summary
     wall_line = ""
-    wall_summary = None
     if wall_clock:
         w0 = time.perf_counter()
         wlog = run_mission(sc, planner, seed=0, evaluation_rate=None, initial_budget_s=DEFAULT_INITIAL_S, clearance=clr)
         wall_summary = wlog.summary
         write_json(root / "default_wall_clock_summary.json", wall_summary)
-        write_csv(root / "default_wall_clock_events.csv", wlog.events)
+        write_csv(root / "default_wall_clock_events.csv", events_table(wlog.events))
         wall_line = (
             f"On the wall clock (each replan given T_m real seconds) the same mission took "
             f"{time.perf_counter() - w0:.1f} s of wall time for {wall_summary['sim_time_s']:.1f} s simulated "
@@ -396,8 +409,37 @@ def write_mission_section(
     per = pd.DataFrame(s["uavs"])[["uav", "status", "arrival_time_s", "path_length_m", "replans", "unavoidable", "min_clearance_m", "min_separation_m"]]
     ev = log.events
     rep = ev[ev["kind"].isin(["replan", "replan_failed"])][["t", "uav", "kind", "t_collide", "t_maneuver", "budget_s", "planner_s", "cost"]]
+    return [
+        f"### Default mission (seed 0): {s['status']}",
+        "",
+        f"Every UAV reached its goal: **{s['all_reached_goal']}**; collisions {s['collisions']}, losses of separation "
+        f"{s['separation_losses']}, minimum clearance to any obstacle {s['min_clearance_m']:.1f} m, minimum separation "
+        f"{s['min_separation_m']:.1f} m, {s['replans']} replans ({s['unavoidable']} unavoidable situations), "
+        f"simulated {s['sim_time_s']:.1f} s in {s['wall_s']:.1f} s of wall time ({s['planner_wall_s']:.1f} s planning).",
+        "",
+        f"![mission]({rel(d / 'mission.png')})",
+        "",
+        *[f"![replan {k}]({rel(p)})" for k, p in enumerate(replan_pngs)],
+        "",
+        f"Animation: [{rel(gif)}]({rel(gif)}); files: [{rel(d / 'summary.json')}]({rel(d / 'summary.json')}), "
+        f"[{rel(d / 'events.csv')}]({rel(d / 'events.csv')}), [{rel(d / 'trajectories.csv')}]({rel(d / 'trajectories.csv')}), "
+        f"[{rel(d / 'scenario.toml')}]({rel(d / 'scenario.toml')}).",
+        "",
+        _md_table(per, ".1f"),
+        "",
+        "Replans (T_c = time to collide, T_m = time to maneuver = budget unless capped or unavoidable, planner_s = the "
+        "planner's own wall time):",
+        "",
+        _md_table(rep, ".2f"),
+        "",
+        wall_line,
+        "",
+    ]
 
-    # 2. consistency ----------------------------------------------------------------------
+
+def _consistency_section(root: Path, rel, planner: str, clr: float, n_seeds: int, compare_planners: Sequence[str], *,
+                         workers: int, progress: bool) -> list[str]:
+    """The consistency study over ``n_seeds`` seeds, and the same seeds with other planners."""
     w0 = time.perf_counter()
     cons = consistency_study(range(n_seeds), planner=planner, clearance=clr, workers=workers, progress=progress)
     cons_wall = time.perf_counter() - w0
@@ -425,48 +467,7 @@ def write_mission_section(
     ).reset_index()
     write_csv(root / "consistency_spread.csv", spread)
 
-    # 3. scale ---------------------------------------------------------------------------
-    w0 = time.perf_counter()
-    scale = scale_study(scale_sizes, planner=planner, clearance=clr, sim_seconds=20.0 if quick else 120.0)
-    scale_wall = time.perf_counter() - w0
-    write_csv(root / "scale.csv", scale)
-    save_figure(root / "scale.png", _scale_figure(scale))
-
-    # markdown ---------------------------------------------------------------------------
-    lines = [
-        "The multi-UAV mission of the paper (Sections II.B, II.C and V): 5 UAVs at 12 m/s in the 1000 m x 1000 m "
-        "world with 15 static boxes and 5 pop-ups, sensor range 100 m, communication range 250 m, separation 20 m, "
-        f"guidance K1 = K2 = 10, planner `{planner}`, clearance {clr:.1f} m. Reproducible clock: "
-        f"{DEFAULT_RATE:g} evaluations per simulated second of budget, initial plans {DEFAULT_INITIAL_S:g} s at the "
-        "base (the paper: 60 s). Replans get T_m (capped at sensor range / V = 8.3 s); a plan's flight-check "
-        "retries share its budget. The planner `pso-paper-params` is the paper's PSO parameters (Omega = 20, "
-        "c1 = c2 = 0.5, lambda = 0.5, omega = 0.95) on the default PSO's structured swarm and restarts, with "
-        "Deb's feasibility rules.",
-        "",
-        f"### Default mission (seed 0): {s['status']}",
-        "",
-        f"Every UAV reached its goal: **{s['all_reached_goal']}**; collisions {s['collisions']}, losses of separation "
-        f"{s['separation_losses']}, minimum clearance to any obstacle {s['min_clearance_m']:.1f} m, minimum separation "
-        f"{s['min_separation_m']:.1f} m, {s['replans']} replans ({s['unavoidable']} unavoidable situations), "
-        f"simulated {s['sim_time_s']:.1f} s in {s['wall_s']:.1f} s of wall time ({s['planner_wall_s']:.1f} s planning).",
-        "",
-        f"![mission]({rel(d / 'mission.png')})",
-        "",
-        *[f"![replan {k}]({rel(p)})" for k, p in enumerate(replan_pngs)],
-        "",
-        f"Animation: [{rel(gif)}]({rel(gif)}); files: [{rel(d / 'summary.json')}]({rel(d / 'summary.json')}), "
-        f"[{rel(d / 'events.csv')}]({rel(d / 'events.csv')}), [{rel(d / 'trajectories.csv')}]({rel(d / 'trajectories.csv')}), "
-        f"[{rel(d / 'scenario.toml')}]({rel(d / 'scenario.toml')}).",
-        "",
-        _md_table(per, ".1f"),
-        "",
-        "Replans (T_c = time to collide, T_m = time to maneuver = budget unless capped or unavoidable, planner_s = the "
-        "planner's own wall time):",
-        "",
-        _md_table(rep, ".2f"),
-        "",
-        wall_line,
-        "",
+    return [
         f"### Consistency over {n_seeds} seeds",
         "",
         f"**{n_ok} of {n_seeds}** missions brought every UAV to its goal with no collision and no loss of separation "
@@ -487,6 +488,18 @@ def write_mission_section(
             _md_table(ptable, ".2f"),
             "",
         ] if len(ptable) > 1 else []),
+    ]
+
+
+def _scale_section(root: Path, rel, planner: str, clr: float, scale_sizes: Sequence[int], *, quick: bool) -> list[str]:
+    """The scale table: more UAVs in larger worlds at the same density."""
+    w0 = time.perf_counter()
+    scale = scale_study(scale_sizes, planner=planner, clearance=clr, sim_seconds=20.0 if quick else 120.0)
+    scale_wall = time.perf_counter() - w0
+    write_csv(root / "scale.csv", scale)
+    save_figure(root / "scale.png", _scale_figure(scale))
+
+    return [
         "### Scale",
         "",
         "The same mission with more UAVs in a larger world at the same density of UAVs and obstacles "
@@ -504,6 +517,3 @@ def write_mission_section(
         f"![scale]({rel(root / 'scale.png')})",
         "",
     ]
-    text = "\n".join(lines)
-    write_text(root / "mission.md", text)
-    return text

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from ..io import ensure_out_dir, save_figure, write_csv, write_json, write_text
+from ..io import ensure_out_dir
 from .common import nonneg_int, pos_float, pos_int
 
 __all__ = ["add_parser", "run"]
@@ -55,9 +55,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``uavplan mission``; returns the exit status (0 when every UAV reached its goal, 1 otherwise)."""
-    from ..mission import RegistryPlanner, run_mission
-    from ..mission.plots import mission_animation, mission_figure, replan_figure
-    from ..scenarios import load, paper, to_toml
+    from ..mission import RegistryPlanner, run_mission, uav_name
+    from ..mission.files import write_mission_files
+    from ..scenarios import load, paper
 
     planner = RegistryPlanner(args.planner)
     gen = {k: getattr(args, a) for k, a in (("n_uavs", "uavs"), ("size", "size"), ("n_static", "static"), ("n_popups", "popups")) if getattr(args, a) is not None}
@@ -81,28 +81,18 @@ def run(args: argparse.Namespace) -> int:
         dt=args.dt, time_limit=args.time_limit,
     )
     s = log.summary
-    write_text(out / "scenario.toml", to_toml(sc))
-    write_csv(out / "trajectories.csv", log.trajectories)
-    write_csv(out / "events.csv", log.events)
-    write_json(out / "summary.json", s)
-    save_figure(out / "mission.png", mission_figure(log))
-    n_replans = len([p for p in log.plans if p["kind"] != "plan"])
-    for k in range(min(3, n_replans)):
-        save_figure(out / f"replan_{k}.png", replan_figure(log, k))
-    if args.frames:
-        mission_animation(log, out / "mission.gif", frames=args.frames)
+    written = write_mission_files(out, log, frames=args.frames)
 
     print(f"scenario      {sc.source or sc.name}: {len(sc.uavs)} UAVs, {len(sc.world.obstacles)} static, "
           f"{len(sc.world.popups)} pop-ups, {len(sc.world.moving)} moving")
     print(f"planner       {args.planner}, clock {s['clock']}, initial budget {args.initial_budget:g} s")
-    print(f"status        {s['status']} at t = {s['sim_time_s']:.1f} s (wall {s['wall_s']:.2f} s, planner {s['planner_wall_s']:.2f} s)")
+    print(f"status        {s['status']} at t = {s['sim_time_s']:.1f} s (simulation wall {s['wall_s']:.2f} s, of it planner {s['planner_wall_s']:.2f} s; not counting start-up and files)")
     print(f"replans       {s['replans']} ({s['unavoidable']} unavoidable situations)")
     print(f"collisions    {s['collisions']}, separation losses {s['separation_losses']}")
     mc = s["min_clearance_m"]
     print(f"min clearance {mc:.2f} m" if math.isfinite(mc) else "min clearance -")
     for u in s["uavs"]:
         arr = f"{u['arrival_time_s']:.1f} s" if u["arrival_time_s"] is not None else "-"
-        print(f"  A{u['uav'] + 1}: {u['status']:9s} arrival {arr:>8s}, length {u['path_length_m']:7.1f} m, replans {u['replans']}")
-    print(f"wrote         {out}/scenario.toml, trajectories.csv, events.csv, summary.json, mission.png"
-          + (", mission.gif" if args.frames else ""))
+        print(f"  {uav_name(u['uav'])}: {u['status']:9s} arrival {arr:>8s}, length {u['path_length_m']:7.1f} m, replans {u['replans']}")
+    print(f"wrote         {out}/" + ", ".join(written))
     return 0 if s["all_reached_goal"] else 1

@@ -17,6 +17,7 @@ import numpy as np
 from planners import MovingBox, World
 from planners.timed import TimedBox, boxes_at, timed_box_array, timed_violations, world_timed_boxes
 
+from .events import uav_name
 from .geometry import point_box_distance
 
 __all__ = ["ThreatKind", "Threat", "Hazard", "WorldObstacles", "drop_containing", "known_world"]
@@ -72,7 +73,7 @@ class Threat:
             return "the guidance's flight into an obstacle"
         suffix = {ThreatKind.UAV_PLAN: "plan", ThreatKind.UAV_DEPARTURE: "departure",
                   ThreatKind.UAV_SHARED: "plan (shared)", ThreatKind.UAV_SENSED: "sensed"}[k]
-        return f"UAV {self.index} {suffix}"
+        return f"{uav_name(self.index)} {suffix}"
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,8 @@
   markers where the replans happened.
 * :func:`replan_figure`: the situation at one replan (as Figs. 5(a), 5(b), 6(a)):
   trajectories flown so far, the pop-ups already appeared, the old and new paths.
-* :func:`mission_animation`: a small GIF of the top view (matplotlib's PillowWriter).
+* :func:`mission_animation`: a GIF with a 3D view and a top view, goals and a legend
+  (matplotlib's PillowWriter).
 """
 
 from __future__ import annotations
@@ -20,10 +21,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Patch, Rectangle  # noqa: E402
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 
-from .events import MissionLog  # noqa: E402
-from ..plots import draw_world, draw_world_top  # noqa: E402
+from .events import MissionLog, uav_name  # noqa: E402
+from ..plots import box_faces, draw_world, draw_world_top  # noqa: E402
 
 __all__ = ["mission_figure", "replan_figure", "mission_animation", "uav_colors"]
 
@@ -82,8 +85,8 @@ def mission_figure(log: MissionLog, *, title: str = ""):
     traj = log.trajectories
     for i, u in enumerate(sc.uavs):
         g = traj[traj["uav"] == i]
-        ax.plot(g["x"], g["y"], g["z"], "-", color=cols[i], lw=1.6, label=f"A{i + 1}")
-        ax2.plot(g["x"], g["y"], "-", color=cols[i], lw=1.6, label=f"A{i + 1} flown")
+        ax.plot(g["x"], g["y"], g["z"], "-", color=cols[i], lw=1.6, label=uav_name(i))
+        ax2.plot(g["x"], g["y"], "-", color=cols[i], lw=1.6, label=f"{uav_name(i)} flown")
         ax.scatter([u.start[0]], [u.start[1]], [u.start[2]], marker="^", color=cols[i], s=40)
         ax.scatter([u.goal[0]], [u.goal[1]], [u.goal[2]], marker="*", color=cols[i], s=70)
         ax2.scatter([u.start[0]], [u.start[1]], marker="^", color=cols[i], s=40, zorder=5)
@@ -143,7 +146,7 @@ def replan_figure(log: MissionLog, k: int):
     for j in range(len(sc.uavs)):
         g = traj[traj["uav"] == j]
         lw = 2.2 if j == i else 1.0
-        ax2.plot(g["x"], g["y"], "-", color=cols[j], lw=lw, label=f"A{j + 1}")
+        ax2.plot(g["x"], g["y"], "-", color=cols[j], lw=lw, label=uav_name(j))
         ax.plot(g["x"], g["y"], g["z"], "-", color=cols[j], lw=lw)
     before = [q for q in log.plans if q["uav"] == i and q["t"] < t - 1e-9 or (q["uav"] == i and q["kind"] == "plan")]
     if before:
@@ -165,12 +168,46 @@ def replan_figure(log: MissionLog, k: int):
         extra = f": T_c = {r0['t_collide']:.2f} s, T_m = {r0['t_maneuver']:.2f} s, budget {r0['budget_s']:.2f} s"
     ax2.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.view_init(elev=30, azim=-65)
-    fig.suptitle(f"A{i + 1} replans at t = {t:.1f} s{extra}")
+    fig.suptitle(f"{uav_name(i)} replans at t = {t:.1f} s{extra}")
     return fig
 
 
-def mission_animation(log: MissionLog, path: str | Path, *, frames: int = 60, fps: int = 10) -> Path:
-    """Write a GIF of the mission (top view), atomically.
+def _animation_legend(fig, n_uavs: int, cols: list) -> None:
+    handles = [Line2D([], [], color=cols[i], lw=2, marker="o", ms=4, label=uav_name(i)) for i in range(n_uavs)]
+    handles += [
+        Line2D([], [], ls="", marker="^", color="k", label="start"),
+        Line2D([], [], ls="", marker="*", ms=10, color="k", label="goal"),
+        Patch(facecolor=(0.9, 0.2, 0.2, 0.4), edgecolor="darkred", hatch="//", label="pop-up (once appeared)"),
+        Patch(facecolor=(1.0, 0.55, 0.0, 0.5), edgecolor="darkorange", label="moving obstacle"),
+    ]
+    fig.legend(handles=handles, loc="center right", fontsize=8, ncol=1 if n_uavs <= 12 else 2, frameon=True)
+
+
+def _animation_axes(log: MissionLog, cols: list):
+    """The animation's figure: a 3D view and a top view with the static world, starts and goals."""
+    sc = log.scenario
+    world = sc.world
+    fig = plt.figure(figsize=(13.0, 7.5))
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    draw_world(ax3, world, alpha=0.3, colorbar=False)
+    ax3.view_init(elev=35, azim=-60)
+    ax = fig.add_subplot(1, 2, 2)
+    draw_world_top(ax, world, colorbar=False)
+    for i, u in enumerate(sc.uavs):
+        ax.scatter([u.start[0]], [u.start[1]], marker="^", color=cols[i], s=40, zorder=5)
+        ax.scatter([u.goal[0]], [u.goal[1]], marker="*", color=cols[i], s=90, zorder=5, edgecolors="k", linewidths=0.4)
+        ax3.scatter([u.start[0]], [u.start[1]], [u.start[2]], marker="^", color=cols[i], s=30)
+        ax3.scatter([u.goal[0]], [u.goal[1]], [u.goal[2]], marker="*", color=cols[i], s=70)
+    fig.subplots_adjust(left=0.0, right=0.83, bottom=0.07, top=0.93, wspace=0.22)
+    _animation_legend(fig, len(sc.uavs), cols)
+    return fig, ax3, ax
+
+
+def mission_animation(log: MissionLog, path: str | Path, *, frames: int = 60, fps: int = 10, dpi: int = 80) -> Path:
+    """Write a GIF of the mission, atomically: a 3D view and a top view side by side
+    (1040 x 600 pixels at the default ``dpi``), with every UAV's start, goal and flown
+    trail, the pop-ups from their appearance (3D and top), the moving obstacles where
+    they are (top view) and a legend naming the UAVs ``uav0``, ``uav1``, ...
 
     Parameters
     ----------
@@ -180,6 +217,7 @@ def mission_animation(log: MissionLog, path: str | Path, *, frames: int = 60, fp
     frames : int
         Number of frames (evenly spaced in simulated time).
     fps : int
+    dpi : int
 
     Returns
     -------
@@ -195,46 +233,52 @@ def mission_animation(log: MissionLog, path: str | Path, *, frames: int = 60, fp
     t_end = float(traj["t"].max()) if len(traj) else 0.0
     times = np.linspace(0.0, t_end, max(2, int(frames)))
     cols = uav_colors(len(sc.uavs))
-    fig, ax = plt.subplots(figsize=(6.4, 6.0))
-    draw_world_top(ax, world, colorbar=False)
-    pop_patches = []
+    fig, ax3, ax = _animation_axes(log, cols)
+    pops = []
     for tp, b in world.popups:
-        patch = Rectangle((b.xmin, b.ymin), b.xmax - b.xmin, b.ymax - b.ymin, facecolor=(0.9, 0.2, 0.2, 0.4), edgecolor="darkred", hatch="//", visible=False)
+        patch = Rectangle((b.xmin, b.ymin), b.xmax - b.xmin, b.ymax - b.ymin, facecolor=(0.9, 0.2, 0.2, 0.4),
+                          edgecolor="darkred", hatch="//", visible=False)
         ax.add_patch(patch)
-        pop_patches.append((tp, patch))
-    mov_patches = []
+        solid = Poly3DCollection(box_faces(b), facecolor=(0.9, 0.2, 0.2, 0.45), edgecolor="darkred", linewidths=0.4)
+        solid.set_visible(False)
+        ax3.add_collection3d(solid)
+        pops.append((tp, patch, solid))
+    movs = []
     for m in world.moving:
         b = m.box
         patch = Rectangle((b.xmin, b.ymin), b.xmax - b.xmin, b.ymax - b.ymin, facecolor=(1.0, 0.55, 0.0, 0.5), edgecolor="darkorange")
         ax.add_patch(patch)
-        mov_patches.append((m, patch))
+        movs.append((m, patch))
     groups = [traj[traj["uav"] == i] for i in range(len(sc.uavs))]
     trails = [ax.plot([], [], "-", color=cols[i], lw=1.2)[0] for i in range(len(sc.uavs))]
     dots = [ax.plot([], [], "o", color=cols[i], ms=5)[0] for i in range(len(sc.uavs))]
-    label = ax.set_title("")
+    trails3 = [ax3.plot([], [], [], "-", color=cols[i], lw=1.2)[0] for i in range(len(sc.uavs))]
+    label = fig.suptitle("")
 
     def update(f: int):
         t = times[f]
-        for tp, patch in pop_patches:
+        for tp, patch, solid in pops:
             patch.set_visible(tp <= t)
-        for m, patch in mov_patches:
+            solid.set_visible(tp <= t)
+        for m, patch in movs:
             b = m.at(t)
             patch.set_visible(b is not None)
             if b is not None:
                 patch.set_xy((b.xmin, b.ymin))
-        for g, tr, dot in zip(groups, trails, dots):
+        for g, tr, dot, tr3 in zip(groups, trails, dots, trails3):
             h = g[g["t"] <= t + 1e-9]
             tr.set_data(h["x"].to_numpy(), h["y"].to_numpy())
+            tr3.set_data_3d(h["x"].to_numpy(), h["y"].to_numpy(), h["z"].to_numpy())
             if len(h):
                 dot.set_data([h["x"].iloc[-1]], [h["y"].iloc[-1]])
-        label.set_text(f"t = {t:5.1f} s")
-        return trails + dots
+        label.set_text(f"{sc.source or sc.name}: t = {t:5.1f} s")
+        return trails + dots + trails3
 
     anim = FuncAnimation(fig, update, frames=len(times), blit=False)
     target = Path(path)
     try:
         with atomic_path(target) as tmp:
-            anim.save(tmp, writer=PillowWriter(fps=fps), dpi=70)
+            anim.save(tmp, writer=PillowWriter(fps=fps), dpi=dpi)
     finally:
         plt.close(fig)
     return target

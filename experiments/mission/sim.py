@@ -20,7 +20,7 @@ from planners.timed import boxes_at, timed_contacts
 from ..scenarios import Scenario
 from .config import MISSION_PLANNER, MissionConfig, MissionSettings, PlannerFactory, RegistryPlanner
 from .conflicts import find_conflict
-from .events import EVENT_COLUMNS, TRAJECTORY_COLUMNS, Event, EventKind, MissionLog, MissionStatus, UAVStatus
+from .events import EVENT_COLUMNS, TRAJECTORY_COLUMNS, Event, EventKind, MissionLog, MissionStatus, UAVStatus, uav_name
 from .geometry import point_box_distance, time_to_maneuver
 from .obstacles import Threat, ThreatKind, WorldObstacles
 from .planning import Planning
@@ -214,7 +214,7 @@ class MissionSim:
                 elif key not in self._sep_active:
                     self._sep_active.add(key)
                     ev.append(Event(self.t, ua.idx, EventKind.SEPARATION_LOSS,
-                                    f"UAV {ua.idx} and UAV {ub.idx} {d:.1f} m apart (< {sep:g} m)"))
+                                    f"{uav_name(ua.idx)} and {uav_name(ub.idx)} {d:.1f} m apart (< {sep:g} m)"))
 
     def _apply_pending(self, flying: list[UAVState], ev: list[Event]) -> None:
         """Pending replans take effect when their planning ends."""

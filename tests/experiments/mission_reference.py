@@ -14,7 +14,8 @@ Usage (SEEDS such as ``0-49`` or ``0,3,7``; WORKERS processes)::
 
 ``compare`` needs the full outcomes (``record``); ``compare-digest`` the committed
 digest (per seed: status, replans, min clearance, arrival times, path lengths and the
-SHA-256 of summary, events and trajectories).
+SHA-256 of summary, events and trajectories). The committed digest was recorded from
+commit 2045c43 (the single-module mission) with :func:`as_now` applied.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
 import sys
 
 import numpy as np
@@ -60,6 +62,19 @@ def outcome(log) -> dict:
 def normalise(out: dict) -> dict:
     """``out`` as it reads back from JSON (tuples as lists, keys as strings)."""
     return json.loads(json.dumps(out, sort_keys=True))
+
+
+#: The output changes made after the split (issue 10's hygiene), applied to a
+#: reference recorded before them: UAVs are named ``uav0``, ``uav1``, ... in event
+#: details (they were ``UAV 0``). Nothing else of an outcome may differ.
+_UAV_NAME = re.compile(r"UAV (\d+)")
+
+
+def as_now(ref: dict) -> dict:
+    """A reference outcome recorded before the renaming, with its event details renamed."""
+    col = 3  # EVENT_COLUMNS without planner_s: t, uav, kind, detail, ...
+    events = [[*r[:col], _UAV_NAME.sub(r"uav\1", r[col]), *r[col + 1:]] for r in ref["events"]]
+    return {**ref, "events": events}
 
 
 def digest(out: dict) -> dict:
@@ -122,7 +137,7 @@ def main(argv: list[str]) -> int:
     if mode == "compare-digest":
         bad = [s for s in seeds if digest(got[s]) != ref[str(s)]]
     else:
-        bad = [s for s in seeds if normalise(got[s]) != ref[str(s)]]
+        bad = [s for s in seeds if normalise(got[s]) != as_now(ref[str(s)])]
     print(f"compared {len(seeds)} seeds: {len(seeds) - len(bad)} identical" + (f", different: {bad}" if bad else ""))
     return 1 if bad else 0
 

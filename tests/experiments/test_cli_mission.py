@@ -71,6 +71,37 @@ def test_mission_cli_writes_the_contract_files(tmp_path, scenario_file, capsys):
     assert "completed" in printed and "replans" in printed
 
 
+def test_mission_cli_files_say_what_was_flown(tmp_path, scenario_file, capsys):
+    """Issue 10's output hygiene: clean times in events.csv, the flown clearance in
+    scenario.toml, one UAV name, every figure in the 'wrote' line, a readable GIF."""
+    import re
+
+    from PIL import Image
+
+    out = tmp_path / "out"
+    rc = main(["mission", "--scenario", str(scenario_file), "--evaluation-rate", "2000", "--initial-budget", "1",
+               "--frames", "3", "--out", str(out)])
+    assert rc == 0
+    printed = capsys.readouterr().out
+    ev = pd.read_csv(out / "events.csv", dtype=str, keep_default_na=False)
+    clean = re.compile(r"-?\d+(\.\d{1,6})?|inf|-inf|")
+    for col in ("t", "t_collide", "t_maneuver", "budget_s", "planner_s"):
+        bad = [v for v in ev[col] if not clean.fullmatch(v)]
+        assert not bad, (col, bad[:3])
+    assert len(ev) > 3
+    # the times are rounded, not changed: they agree with the simulated ones to 1e-6 s
+    summary = json.loads((out / "summary.json").read_text())
+    arrival = float(ev.loc[ev["kind"] == "arrival", "t"].iloc[0])
+    assert abs(arrival - summary["uavs"][0]["arrival_time_s"]) <= 5e-7
+    # scenario.toml holds the clearance flown (the mission's 14.68 m, not the file's 0.0), and replays with it
+    assert summary["clearance_m"] > 10
+    assert load(out / "scenario.toml").clearance == summary["clearance_m"]
+    assert "uav0:" in printed and "A1" not in printed
+    assert "replan_0.png" in printed.splitlines()[-1] and "mission.gif" in printed.splitlines()[-1]
+    w, h = Image.open(out / "mission.gif").size
+    assert w >= 800 and h >= 600
+
+
 def test_mission_cli_scaled_world(tmp_path):
     out = tmp_path / "scaled"
     rc = main(["mission", "--scaled", "10", "--evaluation-rate", "500", "--initial-budget", "0.5", "--frames", "0",

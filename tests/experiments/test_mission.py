@@ -82,7 +82,8 @@ def test_two_uavs_head_on_resolve_their_conflict():
     assert len(conflicts) >= 1
     # priority: the lower-priority UAV (index 1) replans around UAV 0's shared plan
     assert set(conflicts["uav"]) == {1}
-    assert conflicts["detail"].str.contains("UAV 0 plan").all()
+    assert conflicts["detail"].str.contains("uav0 plan").all()  # one UAV name: uav0, as in figures and console
+    assert not log.events["detail"].str.contains("UAV [0-9]").any()
     assert len(kinds(log, "replan", uav=1)) >= 1 and len(kinds(log, "replan", uav=0)) == 0
     s = log.summary
     assert s["status"] == "completed" and s["all_reached_goal"]
@@ -362,3 +363,28 @@ def test_inside_the_margin_without_a_predicted_contact_is_a_margin_event_not_a_r
     assert s["all_reached_goal"] and s["collisions"] == 0
     assert 0.5 * s["clearance_m"] <= s["min_clearance_m"] <= 9.0 + 1e-6
     assert check_trajectories(sc, log.trajectories).empty
+
+
+def test_scenario_as_flown_keeps_a_replayable_file():
+    import tomllib
+
+    from experiments.mission.files import scenario_as_flown
+    from experiments.scenarios import from_dict
+
+    near = scenario([((50, 500, 100), (950, 500, 100))], obstacles=[{"box": [60, 520, 0, 120, 560, 300]}])
+    text = scenario_as_flown(near, 14.68)  # the start is 22.4 m from the box: 14.68 m is fine
+    assert from_dict(tomllib.loads(text)).clearance == 14.68
+    text = scenario_as_flown(near, 25.0)  # within 25 m: the reader would refuse it, so the file keeps 0.0
+    assert text.startswith("# flown with clearance = 25.0 m")
+    assert from_dict(tomllib.loads(text)).clearance == 0.0
+
+
+def test_events_table_rounds_times_only():
+    from experiments.mission.files import events_table
+
+    log = fly(scenario([((50, 500, 100), (950, 500, 100))], popups=[{"x": 400, "y": 500, "w": 60, "l": 80, "h": 450, "t": 10.0}]))
+    ev = log.events
+    out = events_table(ev)
+    assert (out["t"] == np.round(ev["t"], 6)).all() and (out["detail"] == ev["detail"]).all()
+    assert not (ev["t"] == np.round(ev["t"], 6)).all()  # the simulated clock does accumulate dt
+    assert np.allclose(out["t_collide"], ev["t_collide"], atol=5e-7, equal_nan=True)

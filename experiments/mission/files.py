@@ -1,0 +1,83 @@
+"""The files of a mission run (contract): ``scenario.toml``, ``trajectories.csv``,
+``events.csv``, ``summary.json`` and the figures, written the same way by
+``uavplan mission`` and the report."""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..io import save_figure, write_csv, write_json, write_text
+from ..scenarios import Scenario, ScenarioError, from_dict, to_toml
+from .events import MissionLog
+
+__all__ = ["TIME_DECIMALS", "events_table", "scenario_as_flown", "write_mission_files", "N_REPLAN_FIGURES"]
+
+#: Times in ``events.csv`` are rounded to 1e-6 s (the simulation's clock accumulates
+#: ``dt``: 9.099999999999984 is written 9.1); the simulation itself is not rounded.
+TIME_DECIMALS = 6
+#: Replans drawn as ``replan_K.png``.
+N_REPLAN_FIGURES = 3
+_TIME_COLUMNS = ("t", "t_collide", "t_maneuver", "budget_s", "planner_s")
+
+
+def events_table(events: pd.DataFrame) -> pd.DataFrame:
+    """The events as written in ``events.csv``: the time columns rounded to :data:`TIME_DECIMALS`."""
+    out = events.copy()
+    for c in _TIME_COLUMNS:
+        out[c] = np.round(out[c].astype(float), TIME_DECIMALS)
+    return out
+
+
+def scenario_as_flown(scenario: Scenario, clearance: float) -> str:
+    """``scenario.toml`` text with the clearance the mission flew (``summary["clearance_m"]``).
+
+    Read back, the scenario gives the mission the same clearance again. If a start or
+    goal lies within that clearance of an obstacle the reader would refuse the file;
+    then the scenario's own clearance is kept and a comment gives the flown one.
+    """
+    text = to_toml(replace(scenario, clearance=float(clearance)))
+    try:
+        from_dict(tomllib.loads(text), "scenario.toml")
+    except ScenarioError:
+        return (f"# flown with clearance = {float(clearance)!r} m (the mission's clearance); the file keeps the "
+                "scenario's own, since a start or goal lies within the flown one of an obstacle\n" + to_toml(scenario))
+    return text
+
+
+def write_mission_files(out: Path, log: MissionLog, *, frames: int = 60) -> list[str]:
+    """Write every file of a mission run into ``out`` (an existing directory).
+
+    Parameters
+    ----------
+    out : Path
+    log : MissionLog
+    frames : int
+        Frames of ``mission.gif`` (0: no animation).
+
+    Returns
+    -------
+    list of str
+        The names written, in order.
+    """
+    from .plots import mission_animation, mission_figure, replan_figure
+
+    out = Path(out)
+    write_text(out / "scenario.toml", scenario_as_flown(log.scenario, log.summary["clearance_m"]))
+    write_csv(out / "trajectories.csv", log.trajectories)
+    write_csv(out / "events.csv", events_table(log.events))
+    write_json(out / "summary.json", log.summary)
+    save_figure(out / "mission.png", mission_figure(log))
+    names = ["scenario.toml", "trajectories.csv", "events.csv", "summary.json", "mission.png"]
+    n_replans = len([p for p in log.plans if p["kind"] != "plan"])
+    for k in range(min(N_REPLAN_FIGURES, n_replans)):
+        save_figure(out / f"replan_{k}.png", replan_figure(log, k))
+        names.append(f"replan_{k}.png")
+    if frames:
+        mission_animation(log, out / "mission.gif", frames=frames)
+        names.append("mission.gif")
+    return names
