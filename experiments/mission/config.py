@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from typing import TYPE_CHECKING, Any, Mapping, Protocol
+from typing import TYPE_CHECKING, Any, Mapping, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -33,6 +33,7 @@ MISSION_PLANNER = "pso-paper-params"
 INITIAL_BUDGET_S = 10.0
 
 
+@runtime_checkable
 class PlannerFactory(Protocol):
     """What the mission plans with: ``factory(seed)`` gives a fresh planner for one plan.
 

@@ -367,6 +367,7 @@ def as_factory(planner: PlannerFactory | str | None) -> PlannerFactory:
         return RegistryPlanner(MISSION_PLANNER)
     if isinstance(planner, str):
         return RegistryPlanner(planner)
-    if not callable(planner):
-        raise ValueError(f"planner: expected a planner factory or a registry name, got {type(planner).__name__}")
+    if not isinstance(planner, PlannerFactory):
+        raise ValueError(f"planner: expected a planner factory (a callable with a name) or a registry name, "
+                         f"got {type(planner).__name__}")
     return planner

@@ -13,6 +13,7 @@ from experiments.mission import (
     EVENT_COLUMNS,
     TRAJECTORY_COLUMNS,
     EventKind,
+    MissionConfig,
     MissionSim,
     MissionStatus,
     check_trajectories,
@@ -223,6 +224,12 @@ def test_bad_options_raise_clear_errors():
         MissionSim(sc, "pso", evaluation_rate=-1.0)
     with pytest.raises(ValueError, match="dt"):
         MissionSim(sc, "pso", dt=0.0)
+    with pytest.raises(ValueError, match="planner factory"):
+        MissionSim(sc, lambda seed: None)  # a factory needs a name (the summary records it)
+    with pytest.raises(ValueError, match="config or option keywords"):
+        MissionSim(sc, "pso", config=MissionConfig(), dt=0.2)
+    with pytest.raises(TypeError):
+        MissionSim(sc, "pso", no_such_option=1)
 
 
 def test_report_mission_section_quick(tmp_path):
