@@ -12,7 +12,7 @@ import argparse
 import math
 import time
 
-from ..io import ensure_out_dir, save_figure, write_csv, write_json, write_text
+from ..io import ensure_out_dir
 from .common import budget_seconds, nonneg_int, pos_float, pos_int
 
 __all__ = ["add_parser", "run"]
@@ -57,15 +57,17 @@ def add_parser(sub) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Run ``uavplan mission``; returns the exit status (0 when every UAV reached its goal, 1 otherwise)."""
     t0 = time.perf_counter()
-    from ..mission import run_mission
+    from ..mission import RegistryPlanner, run_mission
+    from ..mission.files import write_mission_files
 
     sc = _scenario(args)
+    planner = RegistryPlanner(args.planner)
     out = ensure_out_dir(args.out)  # writable, before the mission flies
     log = run_mission(
-        sc, args.planner, seed=args.seed, evaluation_rate=args.evaluation_rate, initial_budget_s=args.initial_budget,
+        sc, planner, seed=args.seed, evaluation_rate=args.evaluation_rate, initial_budget_s=args.initial_budget,
         dt=args.dt, time_limit=args.time_limit,
     )
-    files = _write(log, sc, out, frames=args.frames)
+    files = write_mission_files(out, log, frames=args.frames)
     _print_summary(log, sc, args, files, out, wall_command=time.perf_counter() - t0)
     return 0 if log.summary["all_reached_goal"] else 1
 
@@ -98,28 +100,9 @@ def _scenario(args: argparse.Namespace):
     return sc
 
 
-def _write(log, sc, out, *, frames: int) -> list[str]:
-    """Write the contract files and figures of ``log`` into ``out``; returns the names written."""
-    from ..mission_plots import mission_animation, mission_figure, replan_figure
-    from ..scenarios import to_toml
-
-    write_text(out / "scenario.toml", to_toml(sc))
-    write_csv(out / "trajectories.csv", log.trajectories)
-    write_csv(out / "events.csv", log.events)
-    write_json(out / "summary.json", log.summary)
-    save_figure(out / "mission.png", mission_figure(log))
-    files = ["scenario.toml", "trajectories.csv", "events.csv", "summary.json", "mission.png"]
-    n_replans = len([p for p in log.plans if p["kind"] != "plan"])
-    for k in range(min(3, n_replans)):
-        save_figure(out / f"replan_{k}.png", replan_figure(log, k))
-        files.append(f"replan_{k}.png")
-    if frames:
-        mission_animation(log, out / "mission.gif", frames=frames)
-        files.append("mission.gif")
-    return files
-
-
 def _print_summary(log, sc, args: argparse.Namespace, files: list[str], out, *, wall_command: float) -> None:
+    from ..mission import uav_name
+
     s = log.summary
     print(f"scenario      {sc.source or sc.name}: {len(sc.uavs)} UAVs, {len(sc.world.obstacles)} static, "
           f"{len(sc.world.popups)} pop-ups, {len(sc.world.moving)} moving")
@@ -133,5 +116,5 @@ def _print_summary(log, sc, args: argparse.Namespace, files: list[str], out, *, 
     print(f"min clearance {mc:.2f} m" if math.isfinite(mc) else "min clearance -")
     for u in s["uavs"]:
         arr = f"{u['arrival_time_s']:.1f} s" if u["arrival_time_s"] is not None else "-"
-        print(f"  A{u['uav'] + 1}: {u['status']:9s} arrival {arr:>8s}, length {u['path_length_m']:7.1f} m, replans {u['replans']}")
+        print(f"  {uav_name(u['uav'])}: {u['status']:9s} arrival {arr:>8s}, length {u['path_length_m']:7.1f} m, replans {u['replans']}")
     print(f"wrote         {out}/" + ", ".join(files))

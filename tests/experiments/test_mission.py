@@ -12,7 +12,10 @@ import pytest
 from experiments.mission import (
     EVENT_COLUMNS,
     TRAJECTORY_COLUMNS,
+    EventKind,
+    MissionConfig,
     MissionSim,
+    MissionStatus,
     check_trajectories,
     run_mission,
     time_to_maneuver,
@@ -80,7 +83,8 @@ def test_two_uavs_head_on_resolve_their_conflict():
     assert len(conflicts) >= 1
     # priority: the lower-priority UAV (index 1) replans around UAV 0's shared plan
     assert set(conflicts["uav"]) == {1}
-    assert conflicts["detail"].str.contains("UAV 0 plan").all()
+    assert conflicts["detail"].str.contains("uav0 plan").all()  # one UAV name: uav0, as in figures and console
+    assert not log.events["detail"].str.contains("UAV [0-9]").any()
     assert len(kinds(log, "replan", uav=1)) >= 1 and len(kinds(log, "replan", uav=0)) == 0
     s = log.summary
     assert s["status"] == "completed" and s["all_reached_goal"]
@@ -184,12 +188,13 @@ def test_step_interface_and_time_limit():
     sc = scenario([((50, 500, 100), (950, 500, 100))])
     sim = MissionSim(sc, "pso", seed=0, evaluation_rate=RATE, initial_budget_s=0.5, time_limit=5.0)
     first = sim.reset(seed=0)
-    assert [e.kind for e in first] == ["plan"]
+    assert [e.kind for e in first] == [EventKind.PLAN]
     n = 0
     while not sim.finished:
         sim.step()
         n += 1
     assert n == 50
+    assert sim.status is MissionStatus.TIME_LIMIT
     log = sim.log()
     assert log.summary["status"] == "time_limit"
     assert len(kinds(log, "time_limit")) == 1
@@ -219,6 +224,12 @@ def test_bad_options_raise_clear_errors():
         MissionSim(sc, "pso", evaluation_rate=-1.0)
     with pytest.raises(ValueError, match="dt"):
         MissionSim(sc, "pso", dt=0.0)
+    with pytest.raises(ValueError, match="planner factory"):
+        MissionSim(sc, lambda seed: None)  # a factory needs a name (the summary records it)
+    with pytest.raises(ValueError, match="config or option keywords"):
+        MissionSim(sc, "pso", config=MissionConfig(), dt=0.2)
+    with pytest.raises(TypeError):
+        MissionSim(sc, "pso", no_such_option=1)
 
 
 def test_report_mission_section_quick(tmp_path):
@@ -240,26 +251,32 @@ def test_report_mission_section_quick(tmp_path):
         scaled_scenario(0)
 
 
-def test_all_attempts_of_a_plan_share_its_budget(monkeypatch):
+def test_all_attempts_of_a_plan_share_its_budget():
     """Flight-check retries never give a plan more than its budget (R * T_m evaluations)."""
-    import experiments.mission as M
+    from experiments.mission import RegistryPlanner
     from experiments.scenarios import paper
 
     calls = []
-    real_make = M.make
+    inner = RegistryPlanner("pso-paper-params")
 
     class Counting:
-        def __init__(self, inner, sim_t):
-            self.inner, self.sim_t = inner, sim_t
+        def __init__(self, planner, sim_t):
+            self.planner, self.sim_t = planner, sim_t
 
         def solve(self, problem, budget, **kw):
-            res = self.inner.solve(problem, budget, **kw)
+            res = self.planner.solve(problem, budget, **kw)
             calls.append((self.sim_t[0], budget.evaluations, res.evaluations))
             return res
 
+    class CountingFactory:
+        name = "counting"
+
+        def __call__(self, seed):
+            return Counting(inner(seed), sim_t)
+
     sim_t = [0.0]
-    monkeypatch.setattr(M, "make", lambda name, **kw: Counting(real_make(name, **kw), sim_t))
-    sim = MissionSim(paper(0), seed=0, evaluation_rate=RATE, initial_budget_s=1.0)
+    sim = MissionSim(paper(0), CountingFactory(), seed=0, evaluation_rate=RATE, initial_budget_s=1.0)
+    assert sim.log().summary["planner"] == "counting"
     while not sim.finished:
         sim_t[0] = sim.t
         sim.step()
@@ -307,7 +324,8 @@ def test_paper_popups_never_appear_next_to_a_uav_nominal_position():
 def test_plan_attempts_are_ordered_by_feasibility_then_flight_then_cost():
     from types import SimpleNamespace as NS
 
-    from experiments.mission import _better_candidate, _Flight
+    from experiments.mission.flight import Flight as _Flight
+    from experiments.mission.flight import better_candidate as _better_candidate
 
     def cand(feasible, margin, cost, t_contact=math.inf):
         return (_Flight(margin, t_contact), NS(feasible=feasible, cost=cost), None)
@@ -352,3 +370,28 @@ def test_inside_the_margin_without_a_predicted_contact_is_a_margin_event_not_a_r
     assert s["all_reached_goal"] and s["collisions"] == 0
     assert 0.5 * s["clearance_m"] <= s["min_clearance_m"] <= 9.0 + 1e-6
     assert check_trajectories(sc, log.trajectories).empty
+
+
+def test_scenario_as_flown_keeps_a_replayable_file():
+    import tomllib
+
+    from experiments.mission.files import scenario_as_flown
+    from experiments.scenarios import from_dict
+
+    near = scenario([((50, 500, 100), (950, 500, 100))], obstacles=[{"box": [60, 520, 0, 120, 560, 300]}])
+    text = scenario_as_flown(near, 14.68)  # the start is 22.4 m from the box: 14.68 m is fine
+    assert from_dict(tomllib.loads(text)).clearance == 14.68
+    text = scenario_as_flown(near, 25.0)  # within 25 m: the reader would refuse it, so the file keeps 0.0
+    assert text.startswith("# flown with clearance = 25.0 m")
+    assert from_dict(tomllib.loads(text)).clearance == 0.0
+
+
+def test_events_table_rounds_times_only():
+    from experiments.mission.files import events_table
+
+    log = fly(scenario([((50, 500, 100), (950, 500, 100))], popups=[{"x": 400, "y": 500, "w": 60, "l": 80, "h": 450, "t": 10.0}]))
+    ev = log.events
+    out = events_table(ev)
+    assert (out["t"] == np.round(ev["t"], 6)).all() and (out["detail"] == ev["detail"]).all()
+    assert not (ev["t"] == np.round(ev["t"], 6)).all()  # the simulated clock does accumulate dt
+    assert np.allclose(out["t_collide"], ev["t_collide"], atol=5e-7, equal_nan=True)
