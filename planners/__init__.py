@@ -8,7 +8,18 @@
 True
 """
 
-from .base import TRACE_COLUMNS, Budget, Callback, Planner, PlannerBase, PlanResult, PlanStatus, Run
+from .base import (
+    TRACE_COLUMNS,
+    Budget,
+    Callback,
+    Planner,
+    PlannerBase,
+    PlanResult,
+    PlanStatus,
+    Run,
+    register_warm_up,
+    warm_up,
+)
 from .cost import CostModel, breakdown, path_cost, path_costs
 from .problem import MAX_WAYPOINTS, Box, MovingBox, Problem, World
 from .registry import PlannerSpec, available, make, register, spec
@@ -28,6 +39,8 @@ __all__ = [
     "Run",
     "Callback",
     "TRACE_COLUMNS",
+    "warm_up",
+    "register_warm_up",
     "make",
     "available",
     "register",

@@ -1,19 +1,37 @@
-"""The planner interface: budgets, results, the anytime trace and the per-run tracker.
+"""The planner interface: budgets, results, the anytime trace, the per-run tracker, the template.
 
-Every planner implements one method::
+A planner is any object with the capability flags and a method::
 
     solve(problem, budget, *, initial=None, callback=None, rng=None) -> PlanResult
 
-and does its work through a :class:`Run`, which owns the clock, counts evaluations
-(cutting the last batch short so an evaluation budget is never exceeded), keeps the
-best feasible path found so far and records the anytime trace. PSO, DE, the NLP and
-the hybrids therefore count and stop the same way.
+:class:`PlannerBase` implements ``solve`` once, as a template (as OMPL's planners
+implement only ``solve(ptc)``): it makes the generator, checks ``initial``, opens a
+:class:`Run`, answers the degenerate problem without free waypoints with the
+straight line, and calls the one method a planner implements::
+
+    search(self, run: Run, rng: numpy.random.Generator, initial: ndarray | None) -> PlanResult | None
+
+The :class:`Run` owns the clock, counts evaluations (cutting the last batch short so
+an evaluation budget is never exceeded), keeps the best feasible path found so far
+and records the anytime trace, so PSO, DE, the NLP and the hybrids count and stop the
+same way. A composite planner gives each phase its share through the run itself:
+:meth:`Run.phase` returns a :class:`Run` limited to some evaluations and seconds that
+counts into its parent. A planner may still override ``solve`` (and build its own
+:class:`Run`): both kinds keep the same contract.
+
+Compiled code is loaded before any clock starts: :func:`warm_up` runs, once per
+process, every callable given to :func:`register_warm_up` (the numba kernels of the
+shared model register theirs); :class:`PlannerBase` calls it when a planner is
+constructed and :class:`Run` before its clock starts, so the first ``solve`` of a
+process stays within its budget and the caller waits for the compilation in the
+planner's constructor (or in an explicit ``planners.warm_up()``) instead.
 """
 
 from __future__ import annotations
 
 import enum
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -32,10 +50,111 @@ __all__ = [
     "Run",
     "Callback",
     "TRACE_COLUMNS",
+    "warm_up",
+    "register_warm_up",
+    "resample_path",
 ]
 
 #: Column names of :attr:`PlanResult.trace`.
 TRACE_COLUMNS = ("elapsed_s", "evaluations", "best_cost")
+
+
+# ----------------------------------------------------------------------------------------------
+# warm-up: compiled code is loaded once per process, before any clock starts
+
+_WARM_UPS: dict[str, Callable[[], object]] = {}
+_WARMED: set[str] = set()
+_WARM_LOCK = threading.RLock()
+
+
+def register_warm_up(name: str, fn: Callable[[], object]) -> None:
+    """Add a callable that :func:`warm_up` runs once per process.
+
+    A module with compiled kernels (numba) registers one that calls them on tiny
+    inputs of the argument types its real calls use, so that compiling them (or
+    loading them from numba's on-disk cache) happens before a planner's clock starts.
+
+    Parameters
+    ----------
+    name : str
+        Unique key, e.g. ``"model"``; registering a name again replaces its callable
+        (and runs it again at the next :func:`warm_up`).
+    fn : callable
+        ``fn()``; its return value is ignored.
+
+    Raises
+    ------
+    ValueError
+        If ``name`` is not a non-empty string or ``fn`` is not callable.
+    """
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"register_warm_up: name must be a non-empty string, got {name!r}")
+    if not callable(fn):
+        raise ValueError(f"register_warm_up: {name!r}: expected a callable, got {type(fn).__name__}")
+    with _WARM_LOCK:
+        _WARM_UPS[name] = fn
+        _WARMED.discard(name)
+
+
+def warm_up() -> float:
+    """Run every registered warm-up callable that has not run yet in this process.
+
+    Called by :class:`PlannerBase` when a planner is constructed and by :class:`Run`
+    before its clock starts; call it yourself to pay the compilation at a moment of
+    your choice (e.g. at start-up). Without numba's on-disk cache (a fresh install)
+    it compiles the kernels (about a second), with it it loads them.
+
+    Returns
+    -------
+    float
+        Seconds spent (0 when everything was already warm).
+    """
+    if _WARMED.issuperset(_WARM_UPS):
+        return 0.0
+    t0 = time.perf_counter()
+    with _WARM_LOCK:
+        for name, fn in list(_WARM_UPS.items()):
+            if name not in _WARMED:
+                fn()
+                _WARMED.add(name)
+    return time.perf_counter() - t0
+
+
+def _warm_up_model() -> None:
+    """The shared model's kernels: static boxes, moving boxes, flight limits, a batch of paths."""
+    from .problem import Box, MovingBox, World
+
+    world = World(((0.0, 100.0), (0.0, 100.0), (0.0, 100.0)), [Box(40.0, 40.0, 0.0, 60.0, 60.0, 50.0)])
+    moving = (MovingBox(Box(10.0, 70.0, 0.0, 20.0, 80.0, 30.0), (1.0, 0.0, 0.0)),)
+    for problem in (
+        Problem(world, (5.0, 50.0, 10.0), (95.0, 50.0, 10.0), n_waypoints=2),
+        Problem(world, (5.0, 50.0, 10.0), (95.0, 50.0, 10.0), n_waypoints=2, moving=moving, speed=10.0,
+                max_turn=1.0, max_slope=1.0),
+    ):
+        paths = np.stack([problem.straight_line(), problem.straight_line() + [0.0, 0.0, 60.0]])
+        paths[:, [0, -1]] = problem.start, problem.goal
+        problem.evaluate(paths)
+        problem.evaluate_full(paths)
+
+
+register_warm_up("model", _warm_up_model)
+
+
+def resample_path(path: np.ndarray, n_waypoints: int) -> np.ndarray:
+    """Resample a polyline (K, 3) to ``n_waypoints + 2`` points evenly spaced by arc length.
+
+    Keeps the end points; used to warm-start from a path with another number of points.
+    A path that already has ``n_waypoints + 2`` points is returned as a copy.
+    """
+    p = np.asarray(path, dtype=float)
+    if p.shape[0] == n_waypoints + 2:
+        return p.copy()
+    seg = np.sqrt((np.diff(p, axis=0) ** 2).sum(axis=1))
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] == 0:
+        return np.repeat(p[:1], n_waypoints + 2, axis=0)
+    target = np.linspace(0.0, s[-1], n_waypoints + 2)
+    return np.stack([np.interp(target, s, p[:, a]) for a in range(3)], axis=1)
 
 
 @dataclass(frozen=True, slots=True)
@@ -169,6 +288,15 @@ class PlanResult:
         object.__setattr__(self, "trace", trace)
         object.__setattr__(self, "extras", MappingProxyType(dict(self.extras)))
 
+    def __repr__(self) -> str:
+        """One line: planner, status, cost, feasibility, evaluations, path points, trace rows
+        (the arrays themselves are :attr:`path` and :attr:`trace`)."""
+        return (
+            f"PlanResult(planner={self.planner!r}, status={self.status.value}, cost={self.cost:.6g}, "
+            f"feasible={self.feasible}, evaluations={self.evaluations}, iterations={self.iterations}, "
+            f"path={self.path.shape[0]} points, trace={self.trace.shape[0]} rows, wall_s={self.wall_s:.3g})"
+        )
+
     @property
     def time_to_first_feasible(self) -> float:
         """Elapsed seconds at the first feasible path (``inf`` if none)."""
@@ -258,7 +386,8 @@ class Planner(Protocol):
         problem : Problem
         budget : Budget
         initial : ndarray, shape (K, 3), optional
-            A path to warm-start from (e.g. the current plan when replanning).
+            A path from the problem's start to its goal to warm-start from (e.g. the
+            rest of the current plan when replanning); any ``K >= 2``.
         callback : callable, optional
             ``callback(partial: PlanResult) -> bool | None`` after each iteration;
             returning True stops the run with ``STOPPED_BY_CALLBACK``.
@@ -270,9 +399,18 @@ class Planner(Protocol):
 
 
 class PlannerBase:
-    """Convenience base class: holds the seed and the capability flags.
+    """Base class of the planners: the seed, the capability flags and the :meth:`solve` template.
 
-    Subclasses implement :meth:`solve`, usually by creating a :class:`Run`.
+    A planner derived from it implements :meth:`search` (the template does the rest)
+    or, for full control, overrides :meth:`solve` itself.
+
+    Attributes
+    ----------
+    waypoint_planner : bool
+        The planner returns paths of ``n_waypoints + 2`` points: the template
+        resamples ``initial`` to that count and answers a problem without free
+        waypoints with the straight line, without calling :meth:`search`. False for
+        adapters that return any number of points (OMPL).
     """
 
     name: ClassVar[str] = "planner"
@@ -281,6 +419,7 @@ class PlannerBase:
     accepts_initial: ClassVar[bool] = True
     counts_evaluations_exactly: ClassVar[bool] = True
     reproducible: ClassVar[bool] = True
+    waypoint_planner: ClassVar[bool] = True
 
     def __init__(self, seed: int | np.random.SeedSequence | None = None) -> None:
         if seed is not None and not isinstance(seed, (int, np.integer, np.random.SeedSequence)):
@@ -288,7 +427,105 @@ class PlannerBase:
         if isinstance(seed, (int, np.integer)) and seed < 0:
             raise ValueError(f"seed: must be >= 0, got {seed}")
         self.seed = seed
+        warm_up()  # compiled kernels: loaded here, so that no solve waits for them
 
+    # -- the template ------------------------------------------------------------------------
+    def solve(
+        self,
+        problem: Problem,
+        budget: Budget,
+        *,
+        initial: np.ndarray | None = None,
+        callback: Callback | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> PlanResult:
+        """Plan a path for ``problem`` within ``budget`` (see :meth:`Planner.solve`).
+
+        The common part of every planner, in this order: the generator
+        (:meth:`make_rng`), the check of ``initial`` (:meth:`initial_path`), the
+        :class:`Run` (whose clock starts here), the straight line when there are no
+        free waypoints (for a :attr:`waypoint_planner`: one evaluation, one
+        iteration, ``CONVERGED`` if it is feasible); then :meth:`search`, and
+        ``run.result()`` unless the search returned a result itself.
+
+        Raises
+        ------
+        ValueError
+            On a bad ``rng``, ``initial``, problem or budget.
+        """
+        rng = self.make_rng(rng)
+        start = self.initial_path(problem, initial)
+        run = Run(problem, budget, planner=self.name, callback=callback)
+        if self.waypoint_planner and problem.n_waypoints == 0:
+            run.evaluate(problem.straight_line()[None])
+            run.iterations = 1
+            return run.result(PlanStatus.CONVERGED, "no free waypoints: the straight line")
+        result = self.search(run, rng, start)
+        return run.result() if result is None else result
+
+    def search(self, run: "Run", rng: np.random.Generator, initial: np.ndarray | None) -> PlanResult | None:
+        """The planner's own work, inside ``run`` (the one method a planner implements).
+
+        Parameters
+        ----------
+        run : Run
+            Evaluate paths with ``run.evaluate`` (counted, incumbent, trace), end each
+            iteration with ``run.iteration_done()`` (the callback; True when the run
+            must end) and poll ``run.should_stop()``. ``run.problem`` is the problem,
+            ``run.budget`` the budget; ``run.extras`` is copied into the result.
+        rng : numpy.random.Generator
+            The solve's only source of randomness.
+        initial : ndarray or None
+            The warm start checked by :meth:`initial_path`: from the problem's start
+            to its goal, with ``n_waypoints + 2`` points for a :attr:`waypoint_planner`.
+
+        Returns
+        -------
+        PlanResult or None
+            None lets :meth:`solve` return ``run.result()``; return
+            ``run.result(status, message)`` to set the status or message.
+        """
+        raise NotImplementedError(f"{type(self).__name__}: implement search(run, rng, initial) or override solve")
+
+    def initial_path(self, problem: Problem, initial: np.ndarray | None) -> np.ndarray | None:
+        """Check a warm-start path and bring it to the problem's form.
+
+        Parameters
+        ----------
+        problem : Problem
+        initial : array_like, shape (K, 3), or None
+            Finite, ``K >= 2``, from ``problem.start`` to ``problem.goal`` (within
+            1e-6 m; the end points are then set exactly).
+
+        Returns
+        -------
+        ndarray or None
+            A new array; resampled to ``n_waypoints + 2`` points evenly spaced by arc
+            length (:func:`resample_path`) for a :attr:`waypoint_planner`.
+
+        Raises
+        ------
+        ValueError
+            If ``initial`` is not such a path.
+        """
+        if initial is None:
+            return None
+        try:
+            path = np.array(initial, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{self.name}: initial must be a path of shape (K, 3): {exc}") from exc
+        if path.ndim != 2 or path.shape[1] != 3 or path.shape[0] < 2 or not np.all(np.isfinite(path)):
+            raise ValueError(f"{self.name}: initial must be a finite path of shape (K, 3) with K >= 2, got shape {path.shape}")
+        for end, point, what in ((path[0], problem.start, "start"), (path[-1], problem.goal, "goal")):
+            if not np.allclose(end, point, rtol=0.0, atol=1e-6):
+                raise ValueError(f"{self.name}: initial must run from the problem's start to its goal: its {what} is "
+                                 f"{end.tolist()}, the problem's {point.tolist()}")
+        if self.waypoint_planner:
+            path = resample_path(path, problem.n_waypoints)
+        path[0], path[-1] = problem.start, problem.goal
+        return path
+
+    # -- helpers ----------------------------------------------------------------------------
     @staticmethod
     def configure(prefix: str, base: Any, overrides: Mapping[str, Any]) -> Any:
         """``dataclasses.replace(base, **overrides)`` with a clear error for unknown names.
@@ -377,7 +614,8 @@ class Run:
     -----
     Planners call :meth:`evaluate` (counts, truncates, updates the incumbent),
     :meth:`iteration_done` once per iteration (calls the callback) and
-    :meth:`should_stop` to poll the budget, then :meth:`result`.
+    :meth:`should_stop` to poll the budget, then :meth:`result`. A composite planner
+    runs each of its parts in a :meth:`phase` of the run.
     """
 
     def __init__(
@@ -398,8 +636,7 @@ class Run:
         self.planner = planner
         self.callback = callback
         self.clock = clock
-        # load the compiled kernel before the clock starts (not counted as an evaluation)
-        problem.evaluate(problem.straight_line()[None])
+        warm_up()  # compiled kernels before the clock starts (a no-op once the process is warm)
         self.t_start = clock()
         self.evaluations = 0
         self.iterations = 0
@@ -483,6 +720,46 @@ class Run:
                 self._least_bad_raw = float(r[j])
                 self._least_bad_path = np.array(paths[j], dtype=float)
 
+    # -- phases ------------------------------------------------------------------------------
+    def phase(
+        self,
+        *,
+        evaluations: int | None = None,
+        seconds: float | None = None,
+        observe: Callable[[np.ndarray, np.ndarray], object] | None = None,
+    ) -> "Run":
+        """A part of this run with limits of its own, e.g. one phase of a hybrid planner.
+
+        The phase is a :class:`Run` that counts into this one: its evaluations,
+        iterations, incumbent, trace and callback are this run's (a search run in the
+        phase is one part of this run's anytime trace). It stops when this run stops,
+        after ``evaluations`` more evaluations, or ``seconds`` after it was opened,
+        whichever comes first; ``None`` adds no limit of its own. Its ``extras`` are its
+        own (the search's book-keeping does not leak into the composite's result), and
+        its :meth:`result` is this run's result so far (without a final trace row).
+
+        Parameters
+        ----------
+        evaluations : int, optional
+            Evaluations the phase may spend (>= 0).
+        seconds : float, optional
+            Seconds the phase may last (>= 0; ``math.inf`` is no limit).
+        observe : callable, optional
+            ``observe(paths, costs)`` after every batch evaluated in the phase, with the
+            evaluated part of the batch (N, K, 3) and its costs (N,) (``inf`` =
+            infeasible), e.g. to archive the distinct routes a search visits.
+
+        Returns
+        -------
+        Run
+
+        Raises
+        ------
+        ValueError
+            On a negative, NaN or non-numeric limit.
+        """
+        return _PhaseRun(self, evaluations=evaluations, seconds=seconds, observe=observe)
+
     # -- iterations and results -----------------------------------------------------------
     def iteration_done(self) -> bool:
         """Count an iteration and call the callback; returns :meth:`should_stop`."""
@@ -544,3 +821,93 @@ class Run:
             planner=self.planner,
             extras=dict(self.extras),
         )
+
+
+class _PhaseRun(Run):
+    """A :class:`Run` limited to a part of its parent's budget (made by :meth:`Run.phase`).
+
+    The counts, the incumbent, the trace and the callback are the parent's: the
+    attributes below read and write the parent's, and evaluations and offers go
+    through the parent (which cuts at its own limit); the phase cuts batches at its
+    own limit first.
+    """
+
+    def __init__(
+        self,
+        parent: Run,
+        *,
+        evaluations: int | None,
+        seconds: float | None,
+        observe: Callable[[np.ndarray, np.ndarray], object] | None,
+    ) -> None:
+        # no Run.__init__: the state is the parent's (the clock, the problem, the budget
+        # and the callback are shared, the counts are read through the properties)
+        if evaluations is not None:
+            if isinstance(evaluations, bool) or not isinstance(evaluations, (int, np.integer)) or evaluations < 0:
+                raise ValueError(f"Run.phase: evaluations must be an integer >= 0, got {evaluations!r}")
+        if seconds is not None:
+            if isinstance(seconds, bool) or not isinstance(seconds, (int, float, np.integer, np.floating)) or not seconds >= 0:
+                raise ValueError(f"Run.phase: seconds must be a number >= 0, got {seconds!r}")
+        self.parent = parent
+        self.problem = parent.problem
+        self.budget = parent.budget
+        self.planner = parent.planner
+        self.callback = parent.callback
+        self.clock = parent.clock
+        self.t_start = parent.t_start
+        self.extras = {}
+        self._observe = observe
+        self._eval_stop = math.inf if evaluations is None else parent.evaluations + int(evaluations)
+        self._until = math.inf if seconds is None else parent.elapsed() + float(seconds)
+
+    # the parent's state
+    evaluations = property(lambda self: self.parent.evaluations)
+    best_path = property(lambda self: self.parent.best_path)
+    best_cost = property(lambda self: self.parent.best_cost)
+    best_violation = property(lambda self: self.parent.best_violation)
+    trace = property(lambda self: self.parent.trace)
+
+    @property
+    def iterations(self) -> int:  # type: ignore[override]
+        return self.parent.iterations
+
+    @iterations.setter
+    def iterations(self, value: int) -> None:
+        self.parent.iterations = value
+
+    @property
+    def stopped_by_callback(self) -> bool:  # type: ignore[override]
+        return self.parent.stopped_by_callback
+
+    @stopped_by_callback.setter
+    def stopped_by_callback(self, value: bool) -> None:
+        self.parent.stopped_by_callback = value
+
+    # the limits: the parent's and the phase's own
+    def remaining_evaluations(self) -> int | float:
+        return min(self.parent.remaining_evaluations(), max(0, self._eval_stop - self.parent.evaluations))
+
+    def remaining_seconds(self) -> float:
+        return min(self.parent.remaining_seconds(), max(0.0, self._until - self.elapsed()))
+
+    def should_stop(self) -> bool:
+        return self.parent.should_stop() or self.parent.evaluations >= self._eval_stop or self.elapsed() >= self._until
+
+    # evaluations, offers, iterations and results go to the parent
+    def evaluate(self, paths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        paths = np.asarray(paths, dtype=float)
+        costs, viol, raw, m = evaluate_within(paths, self.remaining_evaluations(), self.parent.evaluate)
+        if m > 0 and self._observe is not None:
+            self._observe(paths[:m], costs[:m])
+        return costs, viol, raw
+
+    def offer(self, path: np.ndarray, cost: float, violation: float, raw: float = math.inf) -> None:
+        self.parent.offer(path, cost, violation, raw)
+
+    def iteration_done(self) -> bool:
+        self.parent.iteration_done()
+        return self.should_stop()
+
+    def result(self, status: PlanStatus | None = None, message: str = "", *, final: bool = False) -> PlanResult:
+        """The parent's result so far (no final trace row unless asked)."""
+        return self.parent.result(status, message, final=final)

@@ -72,7 +72,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import differential_evolution
 
-from .base import Budget, Callback, PlannerBase, PlanResult, PlanStatus, Run
+from .base import PlannerBase, PlanResult, Run
 from .problem import Problem
 
 __all__ = ["DEConfig", "DEPlanner", "infeasible_offset"]
@@ -225,42 +225,17 @@ class DEPlanner(PlannerBase):
             pop[i] = x
         return np.clip(pop, lo, hi)
 
-    def solve(
-        self,
-        problem: Problem,
-        budget: Budget,
-        *,
-        initial: np.ndarray | None = None,
-        callback: Callback | None = None,
-        rng: np.random.Generator | None = None,
-    ) -> PlanResult:
-        """Run DE generations until the budget is spent; return the best path found.
+    def search(self, run: Run, rng: np.random.Generator, initial: np.ndarray | None) -> PlanResult | None:
+        """Run DE generations until ``run`` stops; the best path is ``run``'s incumbent.
 
-        See :meth:`planners.base.Planner.solve` for the parameters. ``initial`` (any
-        number of points) is resampled to ``n_waypoints`` and put in the first
+        See :meth:`planners.base.PlannerBase.search`. ``initial`` is put in the first
         population next to the straight line.
-
-        Raises
-        ------
-        ValueError
-            If ``initial`` is not a path of shape (K, 3).
         """
-        from .pso import resample_path
-
-        rng = self.make_rng(rng)
-        run = Run(problem, budget, planner=self.name, callback=callback)
+        problem, budget = run.problem, run.budget
         cfg = self.config
-        d = problem.dim
-        if d == 0:
-            run.evaluate(problem.straight_line()[None])
-            run.iterations = 1
-            return run.result(PlanStatus.CONVERGED, "no free waypoints: the straight line")
         keep = [problem.straight_line()[1:-1].reshape(-1)]
         if initial is not None:
-            init = np.asarray(initial, dtype=float)
-            if init.ndim != 2 or init.shape[1] != 3 or init.shape[0] < 2:
-                raise ValueError(f"de: initial must be a path of shape (K, 3), got {init.shape}")
-            keep.append(resample_path(init, problem.n_waypoints)[1:-1].reshape(-1))
+            keep.append(initial[1:-1].reshape(-1))
         lo = np.tile(problem.world.lower, problem.n_waypoints)
         hi = np.tile(problem.world.upper, problem.n_waypoints)
         # scipy needs lo < hi per coordinate: the world's bounds guarantee it
@@ -320,4 +295,4 @@ class DEPlanner(PlannerBase):
                 "scipy_message": messages[-1] if messages else "",
             }
         )
-        return run.result()
+        return None

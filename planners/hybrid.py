@@ -45,10 +45,12 @@ with median (and maximum) cost ratio to the best cost any run found 1.000000
 mean 1.023 / 1.021 / 1.012, max 1.15; OMPL Informed RRT* median 1.009 / 1.004 /
 1.002, max 1.07 / 1.06 / 1.05.
 
-How the PSO runs inside the hybrid's run: a private subclass of ``PSOPlanner``
-overrides its :meth:`~planners.pso.PSOPlanner._make_run` hook to hand it a
-:class:`_Phase`, a view of the outer run with a phase limit that forwards
-evaluations (and the callback, through ``iteration_done``) to the outer run.
+How the phases share the run: each phase is a :meth:`planners.base.Run.phase` of
+the solve's run, limited to its share of evaluations or seconds and counting into
+the run (evaluations, incumbent, trace, callback). A PSO phase is
+:meth:`planners.pso.PSOPlanner.search` in such a phase, whose ``observe`` hook
+offers every evaluated batch to the route archive; an NLP phase is
+:meth:`planners.nlp.NLPPlanner.refine` in one.
 """
 
 from __future__ import annotations
@@ -59,10 +61,10 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .base import Budget, Callback, PlannerBase, PlanResult, PlanStatus, Run, evaluate_within
+from .base import PlannerBase, PlanResult, Run
 from .nlp import NLPPlanner, lifted_line, planar_route
 from .problem import Problem
-from .pso import PSOPlanner, resample_path
+from .pso import PSOPlanner
 
 __all__ = ["HybridConfig", "HybridPlanner", "RouteArchive", "route_signatures"]
 
@@ -269,93 +271,6 @@ class RouteArchive:
         return sorted(self._routes.values(), key=lambda pc: pc[1])
 
 
-class _Phase:
-    """A view of an outer :class:`Run` for one phase (duck-typed like ``Run``).
-
-    Evaluations go to the outer run (counted, incumbent, trace) and are also offered
-    to ``archive``; the phase stops at its own evaluation/time limit or when the
-    outer run stops; ``iteration_done`` forwards to the outer run (its callback);
-    any other attribute read is the outer run's.
-    """
-
-    def __init__(self, run: Run, *, evaluations: int, until_s: float, archive: RouteArchive | None) -> None:
-        self.run = run
-        self.problem = run.problem
-        self.budget = run.budget
-        self.planner = run.planner
-        self.eval_stop = run.evaluations + int(evaluations)
-        self.until_s = float(until_s)
-        self.archive = archive
-        self.extras: dict[str, Any] = {}
-
-    def __getattr__(self, name: str) -> Any:
-        # anything else a planner reads from its run (best_path, best_cost, trace,
-        # clock, ...) is the outer run's
-        if name == "run":
-            raise AttributeError(name)
-        return getattr(self.run, name)
-
-    @property
-    def evaluations(self) -> int:
-        return self.run.evaluations
-
-    @property
-    def iterations(self) -> int:
-        return self.run.iterations
-
-    @iterations.setter
-    def iterations(self, value: int) -> None:
-        self.run.iterations = value
-
-    @property
-    def stopped_by_callback(self) -> bool:
-        return self.run.stopped_by_callback
-
-    def elapsed(self) -> float:
-        return self.run.elapsed()
-
-    def remaining_evaluations(self) -> int | float:
-        return min(self.run.remaining_evaluations(), max(0, self.eval_stop - self.run.evaluations))
-
-    def remaining_seconds(self) -> float:
-        return min(self.run.remaining_seconds(), max(0.0, self.until_s - self.run.elapsed()))
-
-    def should_stop(self) -> bool:
-        return (
-            self.run.should_stop()
-            or self.run.evaluations >= self.eval_stop
-            or self.run.elapsed() >= self.until_s
-        )
-
-    def evaluate(self, paths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        paths = np.asarray(paths, dtype=float)
-        costs, viol, raw, m = evaluate_within(paths, self.remaining_evaluations(), self.run.evaluate)
-        if m > 0 and self.archive is not None:
-            self.archive.add(paths[:m], costs[:m])
-        return costs, viol, raw
-
-    def offer(self, path: np.ndarray, cost: float, violation: float, raw: float = math.inf) -> None:
-        self.run.offer(path, cost, violation, raw)
-
-    def iteration_done(self) -> bool:
-        self.run.iteration_done()
-        return self.should_stop()
-
-    def result(self, status: PlanStatus | None = None, message: str = "", *, final: bool = True) -> PlanResult:
-        return self.run.result(status, message, final=False)
-
-
-class _PhasePSO(PSOPlanner):
-    """PSOPlanner whose solve works in a given phase instead of a fresh Run."""
-
-    def __init__(self, phase: _Phase, seed: Any = None, **overrides: Any) -> None:
-        super().__init__(seed, **overrides)
-        self._phase = phase
-
-    def _make_run(self, problem: Problem, budget: Budget, callback: Callback | None) -> Run:  # noqa: ARG002
-        return self._phase  # type: ignore[return-value]
-
-
 class HybridPlanner(PlannerBase):
     """PSO + NLP refinement + PSO again (``make("pso+nlp")``); see the module notes.
 
@@ -406,54 +321,30 @@ class HybridPlanner(PlannerBase):
             )
         self.config = replace(HybridConfig(), **overrides)
         self.pso_params = dict(pso or {})
-        # validate the phase parameters now (a bad one fails at make(), not mid-solve)
-        PSOPlanner(None, **self.pso_params)
+        #: the planner of the PSO phases (its search runs in a phase of the hybrid's run)
+        self.pso = PSOPlanner(None, **self.pso_params)
         #: the refinement planner (holds the compiled IPOPT solvers, reused across solves)
         self.nlp = NLPPlanner(None, **dict(nlp or {}))
 
-    def solve(
-        self,
-        problem: Problem,
-        budget: Budget,
-        *,
-        initial: np.ndarray | None = None,
-        callback: Callback | None = None,
-        rng: np.random.Generator | None = None,
-    ) -> PlanResult:
-        """Run the hybrid schedule until the budget is spent; return the best path.
+    def search(self, run: Run, rng: np.random.Generator, initial: np.ndarray | None) -> PlanResult | None:
+        """Run the hybrid schedule until ``run`` stops; the best path is ``run``'s incumbent.
 
-        See :meth:`planners.base.Planner.solve` for the parameters. ``initial``
-        seeds the first PSO phase and is refined with the archived routes.
-        ``extras``: ``phases`` (one letter per phase, ``P`` PSO, ``N`` one NLP
-        refinement), ``phase_log`` (evaluations and seconds of each), ``cycles``,
-        ``routes_refined``, ``nlp_improved`` (refinements that lowered the best
-        cost), ``nlp_f_evals`` (IPOPT objective evaluations, not counted in
-        ``evaluations``) and ``setup_s`` (NLP compilation before the clock).
-
-        Raises
-        ------
-        ValueError
-            If ``initial`` is not a finite path of shape (K, 3) with K >= 2.
+        See :meth:`planners.base.PlannerBase.search`. ``initial`` seeds the first PSO
+        phase and is refined with the archived routes. ``extras``: ``phases`` (one
+        letter per phase, ``P`` PSO, ``N`` one NLP refinement), ``phase_log``
+        (evaluations and seconds of each), ``cycles``, ``routes_refined``,
+        ``nlp_improved`` (refinements that lowered the best cost), ``nlp_f_evals``
+        (IPOPT objective evaluations, not counted in ``evaluations``) and ``setup_s``
+        (the NLP compilation for the problem's structure, inside the budget).
         """
-        rng = self.make_rng(rng)
+        problem, budget = run.problem, run.budget
         cfg = self.config
-        # compile the NLP structure before the clock starts (see NLPPlanner.prepare)
-        setup_s = self.nlp.prepare(problem)
-        run = Run(problem, budget, planner=self.name, callback=callback)
-        run.extras["setup_s"] = setup_s
-        if initial is not None:
-            init = np.asarray(initial, dtype=float)
-            if init.ndim != 2 or init.shape[1] != 3 or init.shape[0] < 2 or not np.all(np.isfinite(init)):
-                raise ValueError(f"pso+nlp: initial must be a finite path of shape (K, 3) with K >= 2, got {init.shape}")
-        if problem.n_waypoints == 0:
-            run.evaluate(problem.straight_line()[None])
-            run.iterations = 1
-            return run.result(PlanStatus.CONVERGED, "no free waypoints: the straight line")
+        run.extras["setup_s"] = self.nlp.prepare(problem)
         refined: set[bytes] = set()
         phases: list[str] = []
         spent: list[str] = []
         n_refined = n_improved = f_evals = 0
-        seed_path = None if initial is None else initial
+        seed_path = initial
         phase_evals = float(cfg.pso_evaluations)
         cycle = 0
         nlp_active = True
@@ -461,7 +352,7 @@ class HybridPlanner(PlannerBase):
         route = planar_route(problem) if cfg.planar else None
         if route is not None and timed and not run.should_stop():
             # phase 0: refine the planar route around the obstacles (cheap, often the best route)
-            nphase = _Phase(run, evaluations=10**15, until_s=run.elapsed() + cfg.nlp_fraction * run.remaining_seconds(), archive=None)
+            nphase = run.phase(seconds=cfg.nlp_fraction * run.remaining_seconds())
             t_phase, e_phase = run.elapsed(), run.evaluations
             rep = self.nlp.refine(nphase, problem, route)
             spent.append(f"N:{run.evaluations - e_phase}e/{run.elapsed() - t_phase:.4f}s")
@@ -481,14 +372,12 @@ class HybridPlanner(PlannerBase):
             # a PSO phase after an NLP phase that had nothing new to refine runs on
             # without a time limit of its own (restarting the swarm would only waste it)
             if timed:
-                until = run.elapsed() + cfg.pso_fraction * run.remaining_seconds() if nlp_active else math.inf
-                limit = 10**15
+                share = {"seconds": cfg.pso_fraction * run.remaining_seconds() if nlp_active else None}
             else:
-                until, limit = math.inf, int(phase_evals)
-            phase = _Phase(run, evaluations=limit, until_s=until, archive=archive)
-            pso = _PhasePSO(phase, None, **self.pso_params)
+                share = {"evaluations": int(phase_evals)}
+            phase = run.phase(**share, observe=archive.add)
             t_phase, e_phase = run.elapsed(), run.evaluations
-            pso.solve(problem, budget, initial=seed_path, rng=rng)
+            self.pso.search(phase, rng, seed_path)
             phases.append("P")
             spent.append(f"P:{run.evaluations - e_phase}e/{run.elapsed() - t_phase:.4f}s")
             phase_evals *= cfg.growth
@@ -500,12 +389,11 @@ class HybridPlanner(PlannerBase):
             if cycle == 0 and route is not None and not timed:
                 candidates.insert(0, route)
             if cycle == 0 and initial is not None:
-                candidates.append(resample_path(np.asarray(initial, dtype=float), problem.n_waypoints))
+                candidates.append(initial)
             if cycle == 0 and cfg.lifted:
                 candidates.append(lifted_line(problem))
             nlp_active = False
-            nlp_until = run.elapsed() + cfg.nlp_fraction * run.remaining_seconds()
-            nphase = _Phase(run, evaluations=10**15, until_s=nlp_until, archive=None)
+            nphase = run.phase(seconds=cfg.nlp_fraction * run.remaining_seconds() if timed else None)
             for path in candidates:
                 if nphase.should_stop():
                     break
@@ -538,4 +426,4 @@ class HybridPlanner(PlannerBase):
                 "nlp_f_evals": f_evals,
             }
         )
-        return run.result()
+        return None

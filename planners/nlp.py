@@ -67,11 +67,13 @@ Compiling one takes 10-30 ms, a solve with a cached one a few milliseconds, so t
 structure is fixed as far as possible: ``min_slots`` (4) plane slots per segment,
 unused slots holding a void constraint, and the trust region of a solve shrunk
 until its near boxes fit (a larger structure is compiled only when even a tiny
-region has more near boxes). :meth:`NLPPlanner.solve` compiles the structure for
-the problem *before* its :class:`~planners.base.Run` starts the clock, as ``Run``
-loads the compiled collision kernel before its clock; the time is reported as
-``extras["setup_s"]`` (0 when cached). The cache changes no result (a solver is a
-pure function of its structure and inputs); there is no module-level state. The
+region has more near boxes). The search compiles the structure for the problem
+first, inside the budget (its time is reported as ``extras["setup_s"]``, 0 when
+cached); what is paid once per process (importing CasADi, loading IPOPT, the numba
+kernel of :func:`planners.collision.segments_hit_boxes`) is paid by the planner's
+constructor (:func:`planners.warm_up`), before any clock. The cache changes no
+result (a solver is a pure function of its structure and inputs); the only
+module-level state is whether IPOPT has been loaded. The
 deadline of a solve is an attribute of the cached solver's callback, so one
 planner object must not run two solves at once from several threads (separate
 objects, or processes as the harness uses, are independent).
@@ -87,6 +89,7 @@ never worse; after 40000 evaluations it improved 13/20, median 0.002 %, max 0.10
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -96,7 +99,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from .base import Budget, Callback, PlannerBase, PlanResult, PlanStatus, Run
+from .base import PlannerBase, PlanResult, PlanStatus, Run, register_warm_up
 from .collision import segments_hit_boxes
 from .cost import CostModel, path_cost_casadi
 from .problem import Problem
@@ -583,6 +586,26 @@ def _deadline_callback(nx: int, ng: int, npar: int) -> Any:
 # the planner
 
 
+def _warm_up_segments() -> None:
+    """The numba kernel of :func:`planners.collision.segments_hit_boxes` (planar routes, near boxes)."""
+    p = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]])
+    segments_hit_boxes(p[:-1], p[1:], np.array([[0.2, 0.2, 0.2, 0.5, 0.5, 0.5]]))
+
+
+register_warm_up("nlp.segments", _warm_up_segments)
+
+
+@functools.cache
+def _warm_up_ipopt() -> None:
+    """Import CasADi, load its IPOPT plugin and solve a one-variable problem (once per process:
+    200-400 ms the first time, which would otherwise be spent inside the first budget)."""
+    import casadi as ca
+
+    x = ca.SX.sym("x")
+    opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}
+    ca.nlpsol("warm_up", "ipopt", {"x": x, "f": (x - 1.0) ** 2, "g": x}, opts)(x0=0.0, lbg=-1.0, ubg=2.0)
+
+
 class NLPPlanner(PlannerBase):
     """CasADi/IPOPT waypoint refinement with exact separating-plane constraints (``make("nlp")``).
 
@@ -618,6 +641,7 @@ class NLPPlanner(PlannerBase):
     def __init__(self, seed: int | None = None, **overrides: Any) -> None:
         super().__init__(seed)
         self.config = self.configure("nlp", NLPConfig(), overrides)
+        _warm_up_ipopt()
         #: compiled solvers per structure (n_waypoints, slots, k_c, k_d): see the module notes
         self._solvers: dict[tuple, Any] = {}
 
@@ -632,11 +656,10 @@ class NLPPlanner(PlannerBase):
     def prepare(self, problem: Problem) -> float:
         """Compile the solver for ``problem``'s structure now (``min_slots`` plane slots).
 
-        :meth:`solve` calls it before its clock starts, as :class:`~planners.base.Run`
-        loads the compiled collision kernel before its clock starts: compiling an
-        ``nlpsol`` takes 10-30 ms, once per planner instance and structure. Solvers
-        for more slots (a segment with more near boxes) are compiled when needed,
-        inside the budget.
+        :meth:`search` calls it first, inside the budget: compiling an ``nlpsol``
+        takes 10-30 ms, once per planner instance and structure. Call it before
+        :meth:`solve` to pay it outside the budget. Solvers for more slots (a segment
+        with more near boxes) are compiled when needed, inside the budget.
 
         Returns
         -------
@@ -805,7 +828,7 @@ class NLPPlanner(PlannerBase):
         rejected = 0
         while True:
             if run.should_stop():
-                status = PlanStatus.STOPPED_BY_CALLBACK if getattr(run, "stopped_by_callback", False) else PlanStatus.BUDGET_EXHAUSTED
+                status = PlanStatus.STOPPED_BY_CALLBACK if run.stopped_by_callback else PlanStatus.BUDGET_EXHAUSTED
                 message = "budget reached during refinement"
                 break
             if solves >= cfg.max_solves:
@@ -877,7 +900,7 @@ class NLPPlanner(PlannerBase):
                     stop = True
             if run.iteration_done() or stop:
                 if not stop:
-                    status = PlanStatus.STOPPED_BY_CALLBACK if getattr(run, "stopped_by_callback", False) else PlanStatus.BUDGET_EXHAUSTED
+                    status = PlanStatus.STOPPED_BY_CALLBACK if run.stopped_by_callback else PlanStatus.BUDGET_EXHAUSTED
                     message = "budget reached during refinement"
                 break
         if not message:
@@ -887,46 +910,25 @@ class NLPPlanner(PlannerBase):
         )
 
     # -- the Planner interface ----------------------------------------------------------------------
-    def solve(
-        self,
-        problem: Problem,
-        budget: Budget,
-        *,
-        initial: np.ndarray | None = None,
-        callback: Callback | None = None,
-        rng: np.random.Generator | None = None,
-    ) -> PlanResult:
-        """Refine ``initial`` within ``budget``; without one, refine :func:`default_starts`
+    def search(self, run: Run, rng: np.random.Generator, initial: np.ndarray | None) -> PlanResult | None:
+        """Refine ``initial`` inside ``run``; without one, refine :func:`default_starts`
         (the planar route around the obstacles, then the line lifted over them; the
-        exactly feasible ones first, which costs one evaluation each) and return the
+        exactly feasible ones first, which costs one evaluation each) and keep the
         better.
 
-        See :meth:`planners.base.Planner.solve` for the parameters; ``rng`` is
-        accepted and unused (the planner is deterministic). The result's ``status``
-        is the winning refinement's (``SOLVER_FAILED`` when IPOPT failed and the
-        initial path is returned); ``extras`` holds its :meth:`RefineReport.as_extras`
-        and ``start_from``. An infeasible ``initial`` that the refinement cannot
-        repair is followed, budget permitting, by refinements of the default starts.
-
-        Raises
-        ------
-        ValueError
-            If ``initial`` is not a path of shape (K, 3) with K >= 2 and finite values.
+        See :meth:`planners.base.PlannerBase.search`; ``rng`` is unused (the planner
+        is deterministic). The compilation of the problem's structure
+        (:meth:`prepare`, 10-30 ms the first time) is inside the budget. The
+        result's ``status`` is the winning refinement's (``SOLVER_FAILED`` when
+        IPOPT failed and the initial path is returned); ``extras`` holds its
+        :meth:`RefineReport.as_extras`, ``start_from`` and ``setup_s``. An
+        infeasible ``initial`` that the refinement cannot repair is followed, budget
+        permitting, by refinements of the default starts.
         """
-        if rng is not None and not isinstance(rng, np.random.Generator):
-            raise ValueError(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
-        setup_s = self.prepare(problem)
-        run = Run(problem, budget, planner=self.name, callback=callback)
-        run.extras["setup_s"] = setup_s
+        problem = run.problem
+        run.extras["setup_s"] = self.prepare(problem)
         if initial is not None:
-            init = np.asarray(initial, dtype=float)
-            if init.ndim != 2 or init.shape[1] != 3 or init.shape[0] < 2 or not np.all(np.isfinite(init)):
-                raise ValueError(f"nlp: initial must be a finite path of shape (K, 3) with K >= 2, got {init.shape}")
-            from .pso import resample_path
-
-            path = resample_path(init, problem.n_waypoints)
-            path[0], path[-1] = problem.start, problem.goal
-            starts = [("initial", path)]
+            starts = [("initial", initial)]
         else:
             starts = default_starts(problem)
             if len(starts) > 1 and not run.should_stop():
@@ -934,7 +936,7 @@ class NLPPlanner(PlannerBase):
                 _, viol, _ = run.evaluate(np.stack([p for _, p in starts]))
                 starts = [starts[i] for i in np.argsort(viol > 0, kind="stable")]
         if run.should_stop():
-            return run.result()
+            return None
         reps: list[tuple[str, RefineReport]] = []
         for source, path in starts:
             if reps and run.should_stop():

@@ -86,7 +86,7 @@ from typing import Any
 
 import numpy as np
 
-from .base import Budget, Callback, PlannerBase, PlanResult, PlanStatus, Run
+from .base import PlannerBase, PlanResult, PlanStatus, Run
 from .problem import Problem
 
 __all__ = ["OMPLConfig", "OMPLPlanner", "ALGORITHMS", "ompl_available", "MISSING_MESSAGE"]
@@ -252,6 +252,8 @@ class OMPLPlanner(PlannerBase):
     #: Same seed + evaluation budget give the same path (set per instance: False for
     #: PRM*, whose solutions are found by a second thread, so depend on its timing).
     reproducible = True
+    #: Any number of vertices: OMPL plans even without free waypoints.
+    waypoint_planner = False
 
     def __init__(self, seed: int | None = None, **overrides: Any) -> None:
         super().__init__(seed)
@@ -350,25 +352,16 @@ class OMPLPlanner(PlannerBase):
         return self._points(path)
 
     # -- solve -----------------------------------------------------------------------------
-    def solve(
-        self,
-        problem: Problem,
-        budget: Budget,
-        *,
-        initial: np.ndarray | None = None,
-        callback: Callback | None = None,
-        rng: np.random.Generator | None = None,
-    ) -> PlanResult:
-        """Plan with OMPL within the budget; return the best path by Eq. 1.
+    def search(self, run: Run, rng: np.random.Generator, initial: np.ndarray | None) -> PlanResult | None:
+        """Plan with OMPL until ``run``'s budget is spent; the best path by Eq. 1 is kept.
 
-        See :meth:`planners.base.Planner.solve` for the parameters. ``initial`` is
-        ignored (OMPL's planners take no initial path; ``accepts_initial`` is False).
-        An iteration budget counts slices.
+        See :meth:`planners.base.PlannerBase.search`. ``initial`` is ignored (OMPL's
+        planners take no initial path; ``accepts_initial`` is False). An iteration
+        budget counts slices.
         """
-        rng = self.make_rng(rng)
+        problem, budget = run.problem, run.budget
         cfg = self.config
         ob, og, ou = _import_ompl()
-        run = Run(problem, budget, planner=self.name, callback=callback)
         segs = problem.n_waypoints + 1
         total = math.inf if budget.evaluations is None else budget.evaluations * segs
         share = cfg.simplify_share if cfg.simplify else 0.0

@@ -47,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from .base import Budget, Callback, PlannerBase, PlanResult, PlanStatus, Run
+from .base import PlannerBase, PlanResult, Run, resample_path
 from .problem import Problem
 
 __all__ = ["PSOConfig", "PSOPlanner", "SwarmState", "structured_swarm", "resample_path"]
@@ -212,22 +212,6 @@ class SwarmState:
     gbest_x: np.ndarray
     gbest_cost: float
     gbest_viol: float
-
-
-def resample_path(path: np.ndarray, n_waypoints: int) -> np.ndarray:
-    """Resample a polyline (K, 3) to ``n_waypoints + 2`` points evenly spaced by arc length.
-
-    Keeps the end points; used to warm-start from a path with another number of points.
-    """
-    p = np.asarray(path, dtype=float)
-    if p.shape[0] == n_waypoints + 2:
-        return p.copy()
-    seg = np.sqrt((np.diff(p, axis=0) ** 2).sum(axis=1))
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    if s[-1] == 0:
-        return np.repeat(p[:1], n_waypoints + 2, axis=0)
-    target = np.linspace(0.0, s[-1], n_waypoints + 2)
-    return np.stack([np.interp(target, s, p[:, a]) for a in range(3)], axis=1)
 
 
 def _crossed_height(problem: Problem) -> float:
@@ -406,46 +390,22 @@ class PSOPlanner(PlannerBase):
         x[0] = center
         return x
 
-    def _make_run(self, problem: Problem, budget: Budget, callback: Callback | None) -> Run:
-        """The :class:`~planners.base.Run` one :meth:`solve` works in.
-
-        A hook (the only one): :class:`planners.hybrid.HybridPlanner` overrides it in a
-        private subclass to run the PSO as a phase of its own run, so that the
-        evaluation count, the incumbent and the anytime trace are shared.
-        """
-        return Run(problem, budget, planner=self.name, callback=callback)
-
     # -- the anytime loop (Algorithm 1) ---------------------------------------------------------
-    def solve(
-        self,
-        problem: Problem,
-        budget: Budget,
-        *,
-        initial: np.ndarray | None = None,
-        callback: Callback | None = None,
-        rng: np.random.Generator | None = None,
-    ) -> PlanResult:
-        """Run the anytime PSO until the budget is spent; return the best path found.
+    def search(self, run: Run, rng: np.random.Generator, initial: np.ndarray | None) -> PlanResult | None:
+        """Run the anytime PSO until ``run`` stops; the best path is ``run``'s incumbent.
 
-        See :meth:`planners.base.Planner.solve` for the parameters.
+        See :meth:`planners.base.PlannerBase.search`. ``initial`` puts half the swarm
+        around it (its first particle on it).
         """
-        rng = self.make_rng(rng)
-        run = self._make_run(problem, budget, callback)
+        problem = run.problem
         cfg = self.config
         n, d = cfg.n_particles, problem.dim
-        if d == 0:
-            run.evaluate(problem.straight_line()[None])
-            run.iterations = 1
-            return run.result(PlanStatus.CONVERGED, "no free waypoints: the straight line")
         lo = np.tile(problem.world.lower, problem.n_waypoints)
         hi = np.tile(problem.world.upper, problem.n_waypoints)
         vmax = self._velocity_limit(problem)
         x = self._initial_positions(problem, n, rng)
         if initial is not None:
-            init = np.asarray(initial, dtype=float)
-            if init.ndim != 2 or init.shape[1] != 3 or init.shape[0] < 2:
-                raise ValueError(f"pso: initial must be a path of shape (K, 3), got {init.shape}")
-            seed_x = resample_path(init, problem.n_waypoints)[1:-1].reshape(-1)
+            seed_x = initial[1:-1].reshape(-1)
             k = max(1, n // 2)
             dist = float(np.linalg.norm(problem.goal - problem.start)) or 1.0
             x[:k] = seed_x[None] + rng.normal(size=(k, d)) * (cfg.init_noise * dist * 0.3)
@@ -457,7 +417,7 @@ class PSOPlanner(PlannerBase):
         else:
             v = np.zeros((n, d))
         if run.should_stop():
-            return run.result()
+            return None
         costs, viol = self._score(run, problem, x)
         empty = SwarmState(
             x, v, x.copy(), np.full(n, np.inf), np.full(n, np.inf), x[0].copy(), math.inf, math.inf
@@ -518,4 +478,4 @@ class PSOPlanner(PlannerBase):
                 if run.iteration_done():
                     break
         run.extras.update({"variant": self.variant, "restarts": restarts, "n_particles": n})
-        return run.result()
+        return None

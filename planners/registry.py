@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Callable, Mapping
 
+from .base import warm_up
+
 __all__ = ["PlannerSpec", "make", "available", "register", "spec", "ENTRY_POINT_GROUP", "BUILTIN"]
 
 ENTRY_POINT_GROUP = "uavplan.planners"
@@ -196,6 +198,12 @@ def make(name: str, seed: int | None = None, **params: Any) -> Any:
     ValueError
         If the planner is unknown or a parameter is invalid.
 
+    Notes
+    -----
+    The first call in a process runs :func:`planners.warm_up` (compiles or loads the
+    shared model's kernels, about a second without numba's on-disk cache), so that
+    no ``solve`` waits for them.
+
     Examples
     --------
     >>> planner = make("pso", seed=0)
@@ -204,6 +212,7 @@ def make(name: str, seed: int | None = None, **params: Any) -> Any:
     """
     s = spec(name)
     factory = s.resolve()
+    warm_up()  # compiled kernels before the planner exists (PlannerBase does it too)
     kwargs = {**s.defaults, **params}
     try:
         planner = factory(seed=seed, **kwargs)

@@ -40,6 +40,14 @@ PROBLEMS = ((0, 0, 5), (0, 2, 5), (1, 1, 5), (1, 4, 5), (0, 3, 3), (1, 0, 0))
 #: extras that hold seconds (set-up time, per-phase seconds), not compared
 TIMED_EXTRAS = ("setup_s", "phase_log")
 
+#: The one intended change: without free waypoints the template answers every waypoint
+#: planner with the straight line (one evaluation, one iteration); the NLP used to run
+#: a refinement that did nothing (no iteration, its own message and extras). Path,
+#: trace, cost, evaluations and status are unchanged.
+CHANGED = {
+    "nlp-p5-e3000-s4": {"iterations": 1, "message": "no free waypoints: the straight line", "extras": {}},
+}
+
 
 def _cases() -> list[dict]:
     cases = []
@@ -172,7 +180,7 @@ def test_same_result_as_before_the_template(case, reference, problems):
     result = _run(case, problems[case["problem"]])
     np.testing.assert_array_equal(result.path, reference[f"{cid}/path"])
     np.testing.assert_array_equal(result.trace[:, 1:], reference[f"{cid}/trace"])
-    assert _meta(result) == json.loads(str(reference[f"{cid}/meta"]))
+    assert _meta(result) == {**json.loads(str(reference[f"{cid}/meta"])), **CHANGED.get(cid, {})}
 
 
 if __name__ == "__main__":  # pragma: no cover - records the fixture
