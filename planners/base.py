@@ -121,20 +121,29 @@ def warm_up() -> float:
 
 
 def _warm_up_model() -> None:
-    """The shared model's kernels: static boxes, moving boxes, flight limits, a batch of paths."""
+    """The shared model's kernels, for every argument type a planner's search passes them.
+
+    numba compiles one specialisation per argument type, and read-only arrays are a
+    type of their own: the kernel receives the (read-only) sorted boxes of a problem
+    as a view when there are 0 or 1 boxes and as a copy from 2 on, so both are warmed
+    up, on a static problem and on one with moving boxes and flight limits.
+    """
     from .problem import Box, MovingBox, World
 
-    world = World(((0.0, 100.0), (0.0, 100.0), (0.0, 100.0)), [Box(40.0, 40.0, 0.0, 60.0, 60.0, 50.0)])
+    boxes = [Box(40.0, 40.0, 0.0, 60.0, 60.0, 50.0), Box(70.0, 10.0, 0.0, 80.0, 20.0, 50.0)]
     moving = (MovingBox(Box(10.0, 70.0, 0.0, 20.0, 80.0, 30.0), (1.0, 0.0, 0.0)),)
-    for problem in (
-        Problem(world, (5.0, 50.0, 10.0), (95.0, 50.0, 10.0), n_waypoints=2),
-        Problem(world, (5.0, 50.0, 10.0), (95.0, 50.0, 10.0), n_waypoints=2, moving=moving, speed=10.0,
-                max_turn=1.0, max_slope=1.0),
-    ):
-        paths = np.stack([problem.straight_line(), problem.straight_line() + [0.0, 0.0, 60.0]])
-        paths[:, [0, -1]] = problem.start, problem.goal
-        problem.evaluate(paths)
-        problem.evaluate_full(paths)
+    bounds = ((0.0, 100.0), (0.0, 100.0), (0.0, 100.0))
+    ends = ((5.0, 50.0, 10.0), (95.0, 50.0, 10.0))
+    for k in (1, 2):
+        world = World(bounds, boxes[:k])
+        for problem in (
+            Problem(world, *ends, n_waypoints=2),
+            Problem(world, *ends, n_waypoints=2, moving=moving, speed=10.0, max_turn=1.0, max_slope=1.0),
+        ):
+            paths = np.stack([problem.straight_line(), problem.straight_line()])
+            paths[1, 1:-1, 2] += 60.0
+            problem.evaluate(paths)
+            problem.evaluate_full(paths)
 
 
 register_warm_up("model", _warm_up_model)

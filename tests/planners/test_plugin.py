@@ -1,11 +1,13 @@
-"""Planner plugins: an outside package registers a planner through the entry-point group.
+"""Planner plugins: an outside package registers planners through the entry-point group.
 
 The example package ``tests/plugin_example`` is pip-installed into a temporary
 ``--target`` directory (so the test environment itself is not changed); a fresh
-Python process with that directory on its path must then find ``straight-lift``
-through ``planners.available()`` and ``planners.make()`` and solve a problem with it,
-and the planner contract suite must pass for it. (The registry reads entry points
-once per process, hence the subprocesses.)
+Python process with that directory on its path must then find its two planners
+through ``planners.available()`` and ``planners.make()`` and solve a problem with
+them: ``straight-lift-search`` implements only the template's ``search`` method,
+``straight-lift`` overrides ``solve``; they give the same path. The planner contract
+suite must pass for both kinds. (The registry reads entry points once per process,
+hence the subprocesses.)
 """
 
 from __future__ import annotations
@@ -57,25 +59,32 @@ def test_entry_point_is_declared(plugin_path):
         for ep in dist.entry_points
         if ep.group == "uavplan.planners"
     ]
-    assert [(ep.name, ep.value) for ep in eps] == [("straight-lift", "uavplan_example_plugin:StraightLiftPlanner")]
+    assert sorted((ep.name, ep.value) for ep in eps) == [
+        ("straight-lift", "uavplan_example_plugin:StraightLiftPlanner"),
+        ("straight-lift-search", "uavplan_example_plugin:StraightLiftSearch"),
+    ]
 
 
 SCRIPT = r"""
 import json
-from planners import Box, Budget, Problem, World, available, make, spec
+from planners import Box, Budget, PlannerBase, Problem, World, available, make, spec
 world = World(((0, 1000), (0, 1000), (0, 600)), [Box.from_footprint(500, 500, 200, 200, 400)])
 problem = Problem(world, (50, 500, 60), (950, 500, 60))
-result = make("straight-lift", batch=4).solve(problem, Budget(evaluations=32))
-print(json.dumps({
-    "available": available(),
-    "source": spec("straight-lift").source,
-    "feasible": result.feasible,
-    "exact": problem.is_feasible(result.path),
-    "cost": result.cost,
-    "evaluations": result.evaluations,
-    "iterations": result.iterations,
-    "planner": result.planner,
-}))
+out = {"available": available()}
+for name in ("straight-lift", "straight-lift-search"):
+    planner = make(name, batch=4)
+    result = planner.solve(problem, Budget(evaluations=32))
+    out[name] = {
+        "source": spec(name).source,
+        "template": type(planner).solve is PlannerBase.solve,
+        "feasible": result.feasible,
+        "exact": problem.is_feasible(result.path),
+        "path": result.path.tolist(),
+        "evaluations": result.evaluations,
+        "iterations": result.iterations,
+        "planner": result.planner,
+    }
+print(json.dumps(out))
 """
 
 
@@ -85,12 +94,14 @@ def test_found_by_available_and_make(plugin_path):
     )
     assert proc.returncode == 0, proc.stderr
     info = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert "straight-lift" in info["available"]
-    assert "pso" in info["available"]
-    assert info["source"] == "entry-point"
-    assert info["feasible"] and info["exact"]
-    assert info["evaluations"] == 32 and info["iterations"] == 8
-    assert info["planner"] == "straight-lift"
+    assert {"straight-lift", "straight-lift-search", "pso"} <= set(info["available"])
+    for name, template in (("straight-lift", False), ("straight-lift-search", True)):
+        got = info[name]
+        assert got["source"] == "entry-point" and got["template"] is template
+        assert got["feasible"] and got["exact"]
+        assert got["evaluations"] == 32 and got["iterations"] == 8
+        assert got["planner"] == name
+    assert info["straight-lift"]["path"] == info["straight-lift-search"]["path"]
 
 
 def test_not_available_without_the_plugin():
@@ -114,9 +125,10 @@ def test_plugin_passes_the_contract_suite(plugin_path):
     )
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
     summary = proc.stdout.strip().splitlines()[-1]
-    # every contract test ran for the plugin (it declares itself anytime: nothing skipped)
+    # every contract test ran for both plugin planners, the search method and the solve
+    # override ("-k straight-lift" selects both; they declare themselves anytime: nothing skipped)
     n_tests = sum(1 for line in (ROOT / "tests" / "planners" / "test_contract.py").read_text().splitlines() if line.startswith("def test_"))
-    assert summary.startswith(f"{n_tests} passed"), summary
+    assert summary.startswith(f"{2 * n_tests} passed"), summary
 
 
 def test_readme_example_planner_runs():
