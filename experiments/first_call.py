@@ -7,8 +7,10 @@ paper's problem (seed 0, UAV 0) and the planner with :func:`planners.make`, then
 times ``solve(problem, Budget(seconds=B))`` from the caller's side (``time.perf_counter``
 around the call), twice: the first call and a second one (the steady state). The
 overrun is that wall time minus ``B``. The time spent in ``import planners`` and in
-``make`` (where the compiled kernels are loaded, see :func:`planners.warm_up`) is
-reported beside it, since the caller waits for it too.
+``make`` (where the compiled kernels are compiled or loaded, see
+:func:`planners.warm_up`) is reported beside it, since the caller waits for it too:
+without the caches (a fresh install: numba compiles) and, from one more fresh
+process right after, with them (numba loads what the first process wrote).
 
 Prints a markdown table (median and worst over the runs)::
 
@@ -111,20 +113,22 @@ def measure(name: str, budget_s: float, *, cold: bool = True) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def table(rows: dict[str, list[dict]], budget_s: float) -> str:
-    """The markdown table of overruns (milliseconds) per planner."""
+def table(rows: dict[str, list[dict]], cached: dict[str, list[dict]], budget_s: float) -> str:
+    """The markdown table per planner: overruns (milliseconds) of the cold runs ``rows``,
+    import + make seconds of those and of the ``cached`` runs."""
     head = (
-        f"| planner | first call: overrun median / worst (ms) | steady state: overrun median / worst (ms) "
-        f"| import + make, median (s) |\n| --- | --- | --- | --- |"
+        "| planner | first call: overrun median / worst (ms) | steady state: overrun median / worst (ms) "
+        "| import + make, median (s): no cache / cache |\n| --- | --- | --- | --- |"
     )
     lines = [head]
     for name, runs in rows.items():
         first = [1000 * (r["walls"][0] - budget_s) for r in runs]
         steady = [1000 * (r["walls"][1] - budget_s) for r in runs]
-        setup = [r["import_s"] + r["make_s"] for r in runs]
+        cold = statistics.median(r["import_s"] + r["make_s"] for r in runs)
+        warm = statistics.median(r["import_s"] + r["make_s"] for r in cached[name])
         lines.append(
             f"| {name} | {statistics.median(first):+.0f} / {max(first):+.0f} "
-            f"| {statistics.median(steady):+.0f} / {max(steady):+.0f} | {statistics.median(setup):.2f} |"
+            f"| {statistics.median(steady):+.0f} / {max(steady):+.0f} | {cold:.2f} / {warm:.2f} |"
         )
     return "\n".join(lines)
 
@@ -139,12 +143,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.runs < 1 or not args.budget > 0:
         ap.error("--runs must be >= 1 and --budget > 0")
     names = args.planners.split(",") if args.planners else default_planners()
-    rows: dict[str, list[dict]] = {}
+    rows: dict[str, list[dict]] = {name: [] for name in names}
+    cached: dict[str, list[dict]] = {name: [] for name in names}
     for name in names:
-        rows[name] = [measure(name, args.budget) for _ in range(args.runs)]
+        for _ in range(args.runs):
+            rows[name].append(measure(name, args.budget, cold=True))
+            cached[name].append(measure(name, args.budget, cold=False))
         print(f"{name}: first {[round(r['walls'][0], 3) for r in rows[name]]} s", file=sys.stderr, flush=True)
-    print(f"Budget(seconds={args.budget:g}), {args.runs} fresh processes per planner, compiled caches removed before each:\n")
-    print(table(rows, args.budget))
+    print(
+        f"Budget(seconds={args.budget:g}), {args.runs} fresh processes per planner with the compiled caches "
+        f"removed (and {args.runs} right after each, with them):\n"
+    )
+    print(table(rows, cached, args.budget))
     return 0
 
 

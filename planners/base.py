@@ -102,7 +102,8 @@ def warm_up() -> float:
     Called by :class:`PlannerBase` when a planner is constructed and by :class:`Run`
     before its clock starts; call it yourself to pay the compilation at a moment of
     your choice (e.g. at start-up). Without numba's on-disk cache (a fresh install)
-    it compiles the kernels (about a second), with it it loads them.
+    it compiles the kernels (several seconds: 3-10 s on 2 shared cores), with it
+    it loads them (a fraction of a second).
 
     Returns
     -------

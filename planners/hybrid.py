@@ -56,13 +56,13 @@ offers every evaluated batch to the route archive; an NLP phase is
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, Mapping
 
 import numpy as np
 
 from .base import PlannerBase, PlanResult, Run
-from .nlp import NLPPlanner, lifted_line, planar_route
+from .nlp import NLPPlanner, RefineReport, lifted_line, planar_route
 from .problem import Problem
 from .pso import PSOPlanner
 
@@ -337,93 +337,105 @@ class HybridPlanner(PlannerBase):
         (IPOPT objective evaluations, not counted in ``evaluations``) and ``setup_s``
         (the NLP compilation for the problem's structure, inside the budget).
         """
-        problem, budget = run.problem, run.budget
-        cfg = self.config
+        problem, cfg = run.problem, self.config
         run.extras["setup_s"] = self.nlp.prepare(problem)
-        refined: set[bytes] = set()
-        phases: list[str] = []
-        spent: list[str] = []
-        n_refined = n_improved = f_evals = 0
+        log = _Log()
         seed_path = initial
         phase_evals = float(cfg.pso_evaluations)
         cycle = 0
         nlp_active = True
-        timed = budget.seconds is not None
+        timed = run.budget.seconds is not None
         route = planar_route(problem) if cfg.planar else None
         if route is not None and timed and not run.should_stop():
             # phase 0: refine the planar route around the obstacles (cheap, often the best route)
             nphase = run.phase(seconds=cfg.nlp_fraction * run.remaining_seconds())
-            t_phase, e_phase = run.elapsed(), run.evaluations
-            rep = self.nlp.refine(nphase, problem, route)
-            spent.append(f"N:{run.evaluations - e_phase}e/{run.elapsed() - t_phase:.4f}s")
-            phases.append("N")
-            n_refined += 1
-            f_evals += rep.nlp_f_evals
-            signer = RouteArchive(1, problem)
-            refined.add(signer.signature(route))
-            if rep.feasible:
-                refined.add(signer.signature(rep.path))
-                n_improved += 1
-                if seed_path is None:
-                    seed_path = rep.path
+            rep = self._refine(run, nphase, route, RouteArchive(1, problem), log)
+            if rep.feasible and seed_path is None:
+                seed_path = rep.path
         while not run.should_stop():
-            # -- PSO phase
-            archive = RouteArchive(cfg.routes, problem)
-            # a PSO phase after an NLP phase that had nothing new to refine runs on
+            # -- PSO phase; one after an NLP phase that had nothing new to refine runs on
             # without a time limit of its own (restarting the swarm would only waste it)
+            archive = RouteArchive(cfg.routes, problem)
             if timed:
                 share = {"seconds": cfg.pso_fraction * run.remaining_seconds() if nlp_active else None}
             else:
                 share = {"evaluations": int(phase_evals)}
-            phase = run.phase(**share, observe=archive.add)
             t_phase, e_phase = run.elapsed(), run.evaluations
-            self.pso.search(phase, rng, seed_path)
-            phases.append("P")
-            spent.append(f"P:{run.evaluations - e_phase}e/{run.elapsed() - t_phase:.4f}s")
+            self.pso.search(run.phase(**share, observe=archive.add), rng, seed_path)
+            log.phase("P", run, t_phase, e_phase)
             phase_evals *= cfg.growth
             if run.should_stop():
                 break
-            # -- NLP phase: the archived routes, best first (and the lifted line once)
+            # -- NLP phase: the archived routes, best first (and, first cycle only, the
+            # planar route without a time budget, the initial path, the lifted line)
             ranked = archive.best_first()
             candidates = [p for p, c in ranked if c <= (1.0 + cfg.route_slack) * ranked[0][1]]
-            if cycle == 0 and route is not None and not timed:
-                candidates.insert(0, route)
-            if cycle == 0 and initial is not None:
-                candidates.append(initial)
-            if cycle == 0 and cfg.lifted:
-                candidates.append(lifted_line(problem))
-            nlp_active = False
+            if cycle == 0:
+                candidates = (
+                    ([route] if route is not None and not timed else [])
+                    + candidates
+                    + ([initial] if initial is not None else [])
+                    + ([lifted_line(problem)] if cfg.lifted else [])
+                )
             nphase = run.phase(seconds=cfg.nlp_fraction * run.remaining_seconds() if timed else None)
-            for path in candidates:
-                if nphase.should_stop():
-                    break
-                key = archive.signature(path)
-                if key in refined:
-                    continue
-                path = np.array(path, dtype=float)
-                path[0], path[-1] = problem.start, problem.goal
-                cost_before = run.best_cost
-                t_phase, e_phase = run.elapsed(), run.evaluations
-                rep = self.nlp.refine(nphase, problem, path)
-                spent.append(f"N:{run.evaluations - e_phase}e/{run.elapsed() - t_phase:.4f}s")
-                n_refined += 1
-                f_evals += rep.nlp_f_evals
-                n_improved += run.best_cost < cost_before
-                refined.add(key)
-                if rep.feasible:
-                    refined.add(archive.signature(rep.path))
-                phases.append("N")
-                nlp_active = True
+            refined = [self._refine(run, nphase, p, archive, log) for p in self._unrefined(nphase, candidates, archive, log)]
+            nlp_active = bool(refined)
             seed_path = run.best_path if run.best_path is not None else seed_path
             cycle += 1
-        run.extras.update(
-            {
-                "phases": "".join(phases),
-                "phase_log": " ".join(spent),
-                "cycles": cycle,
-                "routes_refined": n_refined,
-                "nlp_improved": n_improved,
-                "nlp_f_evals": f_evals,
-            }
-        )
+        run.extras.update(log.extras(cycles=cycle))
         return None
+
+    @staticmethod
+    def _unrefined(phase: Run, candidates: list[np.ndarray], archive: RouteArchive, log: "_Log"):
+        """The candidates whose route was not refined before, while ``phase`` lasts."""
+        for path in candidates:
+            if phase.should_stop():
+                return
+            if archive.signature(path) not in log.refined:
+                yield path
+
+    def _refine(self, run: Run, phase: Run, path: np.ndarray, archive: RouteArchive, log: "_Log") -> RefineReport:
+        """One NLP refinement of ``path`` in ``phase`` (a phase of ``run``), logged; its
+        route before and after the refinement is marked as refined."""
+        key = archive.signature(path)
+        path = np.array(path, dtype=float)
+        path[0], path[-1] = run.problem.start, run.problem.goal
+        cost_before = run.best_cost
+        t_phase, e_phase = run.elapsed(), run.evaluations
+        rep = self.nlp.refine(phase, run.problem, path)
+        log.phase("N", run, t_phase, e_phase)
+        log.refinements += 1
+        log.f_evals += rep.nlp_f_evals
+        log.improved += run.best_cost < cost_before
+        log.refined.add(key)
+        if rep.feasible:
+            log.refined.add(archive.signature(rep.path))
+        return rep
+
+
+@dataclass
+class _Log:
+    """What the hybrid's phases did (its ``extras``) and the routes refined so far."""
+
+    phases: list[str] = field(default_factory=list)
+    spent: list[str] = field(default_factory=list)
+    refined: set[bytes] = field(default_factory=set)
+    refinements: int = 0
+    improved: int = 0
+    f_evals: int = 0
+
+    def phase(self, letter: str, run: Run, t0: float, e0: int) -> None:
+        """Log one phase that started at elapsed ``t0`` with ``e0`` evaluations."""
+        self.phases.append(letter)
+        self.spent.append(f"{letter}:{run.evaluations - e0}e/{run.elapsed() - t0:.4f}s")
+
+    def extras(self, *, cycles: int) -> dict[str, Any]:
+        """The hybrid's ``extras`` (see :meth:`HybridPlanner.search`)."""
+        return {
+            "phases": "".join(self.phases),
+            "phase_log": " ".join(self.spent),
+            "cycles": cycles,
+            "routes_refined": self.refinements,
+            "nlp_improved": self.improved,
+            "nlp_f_evals": self.f_evals,
+        }

@@ -99,7 +99,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from .base import PlannerBase, PlanResult, PlanStatus, Run, register_warm_up
+from .base import PlannerBase, PlanResult, PlanStatus, Run, register_warm_up, resample_path
 from .collision import segments_hit_boxes
 from .cost import CostModel, path_cost_casadi
 from .problem import Problem
@@ -510,8 +510,6 @@ def planar_route(problem: Problem, clearance: float = 1.0, max_boxes: int = 40) 
         (a, ta), (b, tb) = pts[k], pts[k + 1]
         pts.insert(k + 1, ([(a[0] + b[0]) / 2, (a[1] + b[1]) / 2], (ta + tb) / 2))
     if len(pts) - 2 > n:
-        from .pso import resample_path
-
         flat = np.array([[x, y, t] for (x, y), t in pts])
         flat = resample_path(flat, n)
         pts = [([x, y], t) for x, y, t in flat]

@@ -8,6 +8,11 @@ world, confirmed by the one exact feasibility test; the callback stop; the same 
 for the same seed (and a different one for another seed, for stochastic planners);
 more evaluation budget never worse for planners that declare ``anytime``.
 
+Both kinds of planner are checked: the built-ins implement the template's
+``search`` method (:class:`planners.PlannerBase` does the rest); run through
+``tests/planners/test_plugin.py``, the example plugin adds one planner of each kind
+(``straight-lift-search`` implements ``search``, ``straight-lift`` overrides ``solve``).
+
 Capabilities are read from the planner: ``anytime``, ``stochastic`` (the
 :class:`planners.base.Planner` protocol), ``reproducible`` (default True: same seed
 and evaluation budget give the same path; the OMPL PRM* adapter declares False) and
@@ -197,3 +202,13 @@ def test_more_budget_never_worse_when_anytime(name, paper_problem):
         pytest.skip(f"{name} does not declare itself anytime")
     costs = [planner.solve(paper_problem, Budget(evaluations=n)).cost for n in (100, 400, 1200)]
     assert costs[1] <= costs[0] and costs[2] <= costs[1], f"{name}: costs {costs} for 100/400/1200 evaluations"
+
+
+@pytest.mark.parametrize("name", PARAMS)
+def test_a_valid_initial_path_is_accepted(name, paper_problem):
+    # any number of points from start to goal: used by planners that accept it, ignored by the others
+    initial = paper_problem.straight_line(4)
+    initial[1:-1, 2] += 50.0
+    result = make(name, seed=0).solve(paper_problem, SMALL, initial=initial)
+    _check_result(result, paper_problem, name)
+    _check_trace(result)
