@@ -265,25 +265,41 @@ class FlyablePath:
         s = np.append(np.arange(0.0, total, float(step)), total)
         return np.array([self.point_at(v) for v in s])
 
-    def densify(self, tol: float = 0.05) -> np.ndarray:
-        """A polyline within ``tol`` metres (horizontal sagitta) of the flown curve, shape (n, 3).
+    def chords(self, tol: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+        """Vertices on the flown curve whose chords stay within ``tol`` of it, and the
+        distance flown to each (3D arc length).
 
         Lines stay single segments; every arc is split into equal chords of angle at
-        most ``2 acos(1 - tol / radius)``. Its vertices lie on the flown curve.
+        most ``min(2 acos(1 - tol / radius), pi / 2)`` (horizontal sagitta <= ``tol``).
+        A chord flown in the time of its arc is within ``1.01 tol`` (horizontally) of the
+        UAV at every instant (:mod:`planners.flyable_kernel`).
+
+        Returns
+        -------
+        points : ndarray, shape (n, 3)
+        distance : ndarray, shape (n,)
         """
         if not tol > 0:
-            raise ValueError(f"FlyablePath.densify: tol must be > 0, got {tol!r}")
-        if not self.pieces:
-            return np.zeros((0, 3))
+            raise ValueError(f"FlyablePath.chords: tol must be > 0, got {tol!r}")
         pts = [self.pieces[0].start[None, :]]
+        dist = [np.zeros(1)]
+        flown = 0.0
         for p in self.pieces:
             n = 1
             if p.is_arc:
-                d_max = 2.0 * math.acos(max(1.0 - tol / p.radius, -1.0))
+                ratio = 1.0 - tol / p.radius
+                d_max = math.pi / 2 if ratio <= math.cos(math.pi / 4) else 2.0 * math.acos(ratio)
                 n = max(1, math.ceil(abs(p.sweep) / d_max))
             f = np.arange(1, n + 1) / n
             pts.append(p.point_at(f))
-        return np.vstack(pts)
+            dist.append(flown + f * p.length)
+            flown += p.length
+        return np.vstack(pts), np.concatenate(dist)
+
+    def densify(self, tol: float = 0.05) -> np.ndarray:
+        """A polyline within ``tol`` metres (horizontal sagitta) of the flown curve, shape (n, 3);
+        its vertices lie on the curve (:meth:`chords`)."""
+        return self.chords(tol)[0]
 
 
 # -- construction ---------------------------------------------------------------------------

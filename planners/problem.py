@@ -334,7 +334,21 @@ class Problem:
     max_turn : float, radians, optional
         Flight limit: largest heading change at a waypoint (see :mod:`planners.limits`).
     max_slope : float, optional
-        Flight limit: largest ``|dz| / horizontal length`` of a segment.
+        Flight limit: largest ``|dz| / horizontal length`` of a segment; with
+        ``turn_radius``, of every station interval of the flown path instead (default
+        there :data:`planners.flyable.DEFAULT_MAX_SLOPE`, ``tan(40 deg)``).
+    turn_radius : float, metres, optional
+        With a radius ``R``, cost and feasibility are those of the path as flown
+        (:mod:`planners.flyable`): corners rounded by arcs of radius ``R``, altitude
+        linear in distance along the rounded path, slopes within ``max_slope``, room
+        for neighbouring fillets, arcs checked conservatively (by at most 0.1 m, never
+        missing a contact; :mod:`planners.flyable_kernel`). With ``speed`` given, ``R``
+        below the UAV's minimum turn radius ``speed^2 / (g tan 45 deg)`` is refused.
+        ``max_turn`` still limits the polyline's heading change at each waypoint.
+        ``None`` (default): the polyline itself is flown, as before.
+    start_heading : float, radians, optional
+        Heading at ``start`` (the guidance's ``psi``: from x toward y); the flown path
+        starts with a turn of radius ``turn_radius`` from it. Requires ``turn_radius``.
 
     Raises
     ------
@@ -342,7 +356,9 @@ class Problem:
         If start or goal is malformed, outside the bounds or inside an (inflated)
         obstacle, if ``n_waypoints`` is negative, or ``clearance`` is negative; if
         ``moving`` holds something else than moving boxes, or is given without a
-        positive finite ``speed``, or ``t_start`` is not finite.
+        positive finite ``speed``, or ``t_start`` is not finite; if ``turn_radius`` is
+        not finite and positive or is below the minimum turn radius at ``speed``; if
+        ``start_heading`` is not finite or is given without ``turn_radius``.
     """
 
     world: World
@@ -356,6 +372,8 @@ class Problem:
     speed: float | None = None
     max_turn: float | None = None
     max_slope: float | None = None
+    turn_radius: float | None = None
+    start_heading: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.world, World):
@@ -422,6 +440,16 @@ class Problem:
             tb = timed_box_array(moving, self.clearance)
             tb.setflags(write=False)
             object.__setattr__(self, "_timed", tb)
+        # flown paths (optional): turn radius and start heading
+        if self.turn_radius is not None:
+            from .flyable import check_turn_radius
+
+            object.__setattr__(self, "turn_radius", check_turn_radius(self.turn_radius, self.speed))
+        if self.start_heading is not None:
+            if self.turn_radius is None:
+                raise ValueError("Problem.start_heading: requires turn_radius (a heading means nothing to a polyline)")
+            _finite("Problem.start_heading", self.start_heading)
+            object.__setattr__(self, "start_heading", float(self.start_heading))
 
     # -- geometry ------------------------------------------------------------------
     @property
@@ -499,7 +527,7 @@ class Problem:
             arr = arr[None]
         if arr.ndim != 3 or arr.shape[2] != 3 or arr.shape[1] < 2:
             raise ValueError(f"Problem.evaluate: expected paths of shape (N, K, 3) with K >= 2, got {arr.shape}")
-        if self.moving or self.max_turn is not None or self.max_slope is not None:
+        if self.moving or self.max_turn is not None or self.max_slope is not None or self.turn_radius is not None:
             costs, viol, _ = self.evaluate_full(arr)
             return costs, viol
         costs, viol, _ = evaluate_batch(
@@ -515,11 +543,13 @@ class Problem:
         costs, violations, raw_costs : ndarray, shape (N,)
             ``raw_costs`` is Eq. 1 whatever the feasibility (used by penalty methods).
         """
-        from .collision import evaluate_batch
-
         arr = np.asarray(paths, dtype=float)
         if arr.ndim == 2:
             arr = arr[None]
+        if self.turn_radius is not None:
+            return self._evaluate_flown(arr)
+        from .collision import evaluate_batch
+
         costs, viol, raw = evaluate_batch(
             arr, self._sorted, self.world.lower, self.world.upper, self.cost.k_c, self.cost.k_d, presorted=True
         )
@@ -535,6 +565,49 @@ class Problem:
             costs = np.where(viol == 0.0, raw, np.inf)
         return costs, viol, raw
 
+    def _evaluate_flown(self, arr: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`evaluate_full` of the flown paths (``turn_radius`` set)."""
+        from .flyable_kernel import evaluate_flyable
+
+        if arr.ndim != 3 or arr.shape[2] != 3 or arr.shape[1] < 2:
+            raise ValueError(f"Problem.evaluate: expected paths of shape (N, K, 3) with K >= 2, got {arr.shape}")
+        costs, viol, raw = evaluate_flyable(
+            arr, self._sorted, self.world.lower, self.world.upper, self.cost.k_c, self.cost.k_d,
+            self.turn_radius, self.start_heading, self.max_slope,
+            timed=self.timed_boxes if self.moving else None, t_start=self.t_start, speed=self.speed,
+        )
+        if self.max_turn is not None:
+            from .limits import limit_violations
+
+            viol = viol + limit_violations(arr, max_turn=self.max_turn)
+            costs = np.where(viol == 0.0, raw, np.inf)
+        return costs, viol, raw
+
+    def flown(self, path: np.ndarray):
+        """The flown geometry of one path (:class:`planners.flyable.FlyablePath`), or
+        ``None`` without ``turn_radius`` (the polyline itself is flown)."""
+        if self.turn_radius is None:
+            return None
+        from .flyable import flyable_path
+
+        return flyable_path(path, self.turn_radius, self.start_heading, max_slope=self.max_slope)
+
+    def describe(self) -> dict:
+        """The model settings as plain JSON values (for ``result.json`` and logs)."""
+        return {
+            "n_waypoints": self.n_waypoints,
+            "clearance": self.clearance,
+            "k_c": self.cost.k_c,
+            "k_d": self.cost.k_d,
+            "turn_radius": self.turn_radius,
+            "start_heading": self.start_heading,
+            "max_turn": self.max_turn,
+            "max_slope": self.max_slope,
+            "speed": self.speed,
+            "t_start": self.t_start,
+            "moving": len(self.moving),
+        }
+
     def is_feasible(self, path: np.ndarray) -> bool:
         """Exact feasibility of one path, shape (K, 3)."""
         _, v = self.evaluate(np.asarray(path, dtype=float)[None])
@@ -547,5 +620,6 @@ class Problem:
     def __repr__(self) -> str:
         return (
             f"Problem(start={self.start.tolist()}, goal={self.goal.tolist()}, n_waypoints={self.n_waypoints}, "
-            f"cost={self.cost}, clearance={self.clearance}, world={self.world!r})"
+            f"cost={self.cost}, clearance={self.clearance}, turn_radius={self.turn_radius}, "
+            f"start_heading={self.start_heading}, world={self.world!r})"
         )

@@ -1,8 +1,11 @@
 """Slow, obviously-correct reference implementations of the shared model.
 
 These straightforward pure-Python loops over segments and boxes are what the fast
-compiled kernel (:mod:`planners.collision`) is checked against in the tests and
-measured against by ``uavplan bench``. Do not optimise them.
+compiled kernels (:mod:`planners.collision`, :mod:`planners.timed`,
+:mod:`planners.flyable_kernel`) are checked against in the tests and measured against
+by ``uavplan bench``. Do not optimise them. Arcs of flown paths are intersected with
+boxes exactly by angle intervals (:func:`arc_box_fractions`); timed boxes against flown
+paths by dense time sampling (:func:`flown_hits_timed_box`).
 """
 
 from __future__ import annotations
@@ -20,6 +23,10 @@ __all__ = [
     "timed_pair_reference",
     "timed_pair_exact",
     "timed_violations_reference",
+    "arc_box_fractions",
+    "flown_hits_box",
+    "flown_positions",
+    "flown_hits_timed_box",
 ]
 
 
@@ -226,3 +233,138 @@ def timed_violations_reference(paths, tboxes, speed: float, t_start: float = 0.0
             ta = tb
         out.append(v)
     return out
+
+
+# --------------------------------------------------------------------------------------------
+# flown paths (planners.flyable, planners.flyable_kernel)
+
+
+def _periodic(lo: float, hi: float, a: float, b: float) -> list[tuple[float, float]]:
+    """``[a, b]`` intersected with the union over k of ``[lo + 2 pi k, hi + 2 pi k]``."""
+    out = []
+    two_pi = 2.0 * math.pi
+    k = math.floor((a - hi) / two_pi)
+    while lo + two_pi * k <= b:
+        s, e = max(a, lo + two_pi * k), min(b, hi + two_pi * k)
+        if s <= e:
+            out.append((s, e))
+        k += 1
+    return out
+
+
+def _intersect(u: list[tuple[float, float]], v: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    out = []
+    for a0, a1 in u:
+        for b0, b1 in v:
+            s, e = max(a0, b0), min(a1, b1)
+            if s <= e:
+                out.append((s, e))
+    return sorted(out)
+
+
+def _angles_where(lo: float, hi: float, fn: str, a: float, b: float) -> list[tuple[float, float]]:
+    """Angles in ``[a, b]`` where ``fn(theta)`` (``cos`` or ``sin``) lies in ``[lo, hi]``."""
+    full = [(a, b)]
+    # fn >= lo
+    if lo <= -1.0:
+        ge = full
+    elif lo > 1.0:
+        return []
+    elif fn == "cos":
+        ge = _periodic(-math.acos(lo), math.acos(lo), a, b)
+    else:
+        ge = _periodic(math.asin(lo), math.pi - math.asin(lo), a, b)
+    # fn <= hi
+    if hi >= 1.0:
+        le = full
+    elif hi < -1.0:
+        return []
+    elif fn == "cos":
+        le = _periodic(math.acos(hi), 2.0 * math.pi - math.acos(hi), a, b)
+    else:
+        le = _periodic(-math.pi - math.asin(hi), math.asin(hi), a, b)
+    return _intersect(ge, le)
+
+
+def arc_box_fractions(piece, box) -> list[tuple[float, float]]:
+    """The fractions ``[f0, f1]`` of an arc piece (:class:`planners.flyable.Piece`) inside a
+    closed box (6,), exactly by angle intervals.
+
+    The arc point at fraction ``f`` is ``centre + r (cos theta, sin theta)`` with
+    ``theta = theta_0 + sweep f`` and ``z = z0 + f (z1 - z0)``: ``x`` in the box's x range
+    is ``cos theta`` in an interval (``acos``), ``y`` likewise with ``asin``, ``z`` an
+    interval of ``f``; the answer is the intersection of the three sets.
+    """
+    r = piece.radius
+    th0 = piece.heading0 - piece.turn * (math.pi / 2.0)
+    sw = piece.sweep
+    a, b = (th0, th0 + sw) if sw >= 0 else (th0 + sw, th0)
+    cx, cy = float(piece.center[0]), float(piece.center[1])
+    ang = _angles_where((box[0] - cx) / r, (box[3] - cx) / r, "cos", a, b)
+    ang = _intersect(ang, _angles_where((box[1] - cy) / r, (box[4] - cy) / r, "sin", a, b))
+    if sw == 0.0:
+        fr = [(0.0, 1.0)] if ang else []
+    elif sw > 0:
+        fr = [((s - th0) / sw, (e - th0) / sw) for s, e in ang]
+    else:
+        fr = [((th0 - e) / -sw, (th0 - s) / -sw) for s, e in ang]
+    dz = piece.z1 - piece.z0
+    if dz == 0.0:
+        fz = [(0.0, 1.0)] if box[2] <= piece.z0 <= box[5] else []
+    else:
+        f_lo, f_hi = sorted(((box[2] - piece.z0) / dz, (box[5] - piece.z0) / dz))
+        fz = [(max(f_lo, 0.0), min(f_hi, 1.0))] if max(f_lo, 0.0) <= min(f_hi, 1.0) else []
+    return _intersect([(max(0.0, s), min(1.0, e)) for s, e in fr], fz)
+
+
+def flown_hits_box(flown, box) -> bool:
+    """Whether a flown path (:class:`planners.flyable.FlyablePath`) meets a closed box:
+    lines in exact rational arithmetic, arcs by :func:`arc_box_fractions`."""
+    for p in flown.pieces:
+        if p.is_arc:
+            if arc_box_fractions(p, box):
+                return True
+        elif segment_hits_box_exact(p.start, p.end, box):
+            return True
+    return False
+
+
+def flown_positions(flown, distance):
+    """Positions (n, 3) after flying ``distance`` (n,) metres along a flown path."""
+    import numpy as np
+
+    s = np.asarray(distance, dtype=float)
+    out = np.empty(s.shape + (3,))
+    cum = np.concatenate([[0.0], np.cumsum([p.length for p in flown.pieces])])
+    idx = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(flown.pieces) - 1)
+    for k, p in enumerate(flown.pieces):
+        sel = idx == k
+        if sel.any():
+            f = np.clip((s[sel] - cum[k]) / p.length, 0.0, 1.0) if p.length > 0 else np.zeros(sel.sum())
+            out[sel] = p.point_at(f)
+    return out
+
+
+def flown_hits_timed_box(flown, tbox, speed: float, t_start: float = 0.0, step: float = 0.005) -> bool:
+    """Whether a flown path flown at ``speed`` from ``t_start`` meets a timed box (12,), by
+    dense time sampling: every ``step`` metres of relative motion (UAV plus box), the
+    pieces' ends and the box's window ends. It can miss a contact shorter than a step
+    (it is the ground truth for the *conservative* side of the tests only with a grown box).
+    """
+    import numpy as np
+
+    total = flown.length
+    t_end = t_start + total / speed
+    t_on, t_off = max(t_start, tbox[10]), min(t_end, tbox[11])
+    if t_on > t_off:
+        return False
+    rel = speed + float(np.linalg.norm(tbox[6:9]))
+    n = max(2, int(math.ceil((t_off - t_on) * rel / step)) + 1)
+    cum = np.cumsum([p.length for p in flown.pieces])
+    t = np.concatenate([np.linspace(t_on, t_off, n), t_start + cum / speed])
+    t = t[(t >= t_on) & (t <= t_off)]
+    pos = flown_positions(flown, (t - t_start) * speed)
+    shift = np.asarray(tbox[6:9])[None, :] * (t - tbox[9])[:, None]
+    lo = np.asarray(tbox[:3])[None, :] + shift
+    hi = np.asarray(tbox[3:6])[None, :] + shift
+    return bool(np.any(np.all((pos >= lo) & (pos <= hi), axis=1)))

@@ -30,6 +30,14 @@ Other UAVs
 half-size ``separation`` per segment, centred on the UAV and moving with it, present
 only while it flies that segment. A path that stays out of those boxes keeps the two
 UAVs more than ``separation`` apart (the box contains the ball of that radius).
+:func:`flyable_tube` does the same for the path another UAV flies with a turn radius
+(:mod:`planners.flyable`), from chords of the flown curve.
+
+Flown paths
+-----------
+With ``Problem(turn_radius=...)`` the planned path itself is evaluated as flown, arcs
+against timed boxes by conservative chords (:mod:`planners.flyable_kernel`), with this
+module's exact box-frame test for every chord and line.
 """
 
 from __future__ import annotations
@@ -49,6 +57,7 @@ __all__ = [
     "timed_box_array",
     "path_times",
     "path_tube",
+    "flyable_tube",
     "timed_violations",
     "timed_contacts",
     "first_contact_time",
@@ -213,7 +222,13 @@ def position_at(path: np.ndarray, times: np.ndarray, t: float) -> np.ndarray:
 
 
 def path_tube(
-    path: np.ndarray, speed: float, t_start: float, half_size: float, *, hold_end: float = 0.0
+    path: np.ndarray,
+    speed: float,
+    t_start: float,
+    half_size: float,
+    *,
+    hold_end: float = 0.0,
+    times: np.ndarray | None = None,
 ) -> list[TimedBox]:
     """Another UAV's timed path as timed boxes of half-size ``half_size`` (one per segment).
 
@@ -228,13 +243,18 @@ def path_tube(
     hold_end : float, s
         Keep a box at rest at the last point for this long after arrival (0: the UAV
         leaves the airspace when it arrives).
+    times : ndarray, shape (K,), s, optional
+        When the UAV is at each point (default: :func:`path_times`, the polyline flown
+        at ``speed`` from ``t_start``); :func:`flyable_tube` passes the flown times.
 
     Returns
     -------
     list of TimedBox
     """
     p = np.asarray(path, dtype=float).reshape(-1, 3)
-    ts = path_times(p, speed, t_start)
+    ts = path_times(p, speed, t_start) if times is None else np.asarray(times, dtype=float).reshape(-1)
+    if ts.shape != (len(p),):
+        raise ValueError(f"path_tube: expected {len(p)} times, got shape {ts.shape}")
     h = float(half_size)
     out = []
     for k in range(len(p) - 1):
@@ -248,6 +268,57 @@ def path_tube(
         c = p[-1]
         out.append(TimedBox(Box(c[0] - h, c[1] - h, c[2] - h, c[0] + h, c[1] + h, c[2] + h), (0.0, 0.0, 0.0), float(ts[-1]), float(ts[-1]), float(ts[-1]) + hold_end))
     return out
+
+
+def flyable_tube(
+    path: np.ndarray,
+    turn_radius: float,
+    speed: float,
+    t_start: float,
+    half_size: float,
+    *,
+    start_heading: float | None = None,
+    hold_end: float = 0.0,
+    tol: float = 0.05,
+) -> list[TimedBox]:
+    """Another UAV's *flown* path (:func:`planners.flyable.flyable_path`) as timed boxes.
+
+    The flown curve is replaced by chords within ``tol`` of it
+    (:meth:`planners.flyable.FlyablePath.chords`), each flown in the time of its piece of
+    curve (3D arc length / ``speed``), so the chord point at any instant is within
+    ``1.01 tol`` of the UAV horizontally; the boxes are grown by ``2 tol`` in x and y on
+    top of ``half_size``, so they still contain the ball of radius ``half_size`` around
+    the UAV at every instant.
+
+    Parameters
+    ----------
+    path : ndarray, shape (K, 3), metres
+        The other UAV's waypoints.
+    turn_radius : float, m
+    speed : float, m/s
+    t_start : float, s
+        When the UAV is at ``path[0]``.
+    half_size : float, metres
+    start_heading : float, rad, optional
+    hold_end : float, s
+        As :func:`path_tube`.
+    tol : float, m
+        Chord tolerance.
+
+    Returns
+    -------
+    list of TimedBox
+    """
+    from .flyable import flyable_path
+
+    pts, dist = flyable_path(path, turn_radius, start_heading).chords(tol)
+    tube = path_tube(pts, speed, t_start, half_size, hold_end=hold_end, times=t_start + dist / float(speed))
+    g = 2.0 * float(tol)
+    return [
+        TimedBox(Box(b.box.xmin - g, b.box.ymin - g, b.box.zmin, b.box.xmax + g, b.box.ymax + g, b.box.zmax),
+                 b.velocity, b.t0, b.t_on, b.t_off)
+        for b in tube
+    ]
 
 
 @numba.njit(cache=True)
