@@ -50,7 +50,7 @@ import numpy as np
 from .collision import CONTACT_VIOLATION, T_EPS
 from .timed import _pair
 
-__all__ = ["evaluate_flyable", "ARC_MARGIN", "SAGITTA", "chord_count", "grow_xy"]
+__all__ = ["evaluate_flyable", "ARC_MARGIN", "SAGITTA", "MAX_CHORD_ANGLE", "chord_count", "max_chord_angle", "grow_xy"]
 
 #: Target horizontal sagitta of the chords that stand for an arc (m).
 SAGITTA = 0.025
@@ -64,9 +64,56 @@ _TWO_PI = 2.0 * math.pi
 _TINY = 1e-300
 _SWEEP_TOL = 1e-9  # as planners.flyable
 
-# piece columns
-_KIND, _X0, _Y0, _Z0, _X1, _Y1, _Z1, _CX, _CY, _R, _TURN, _H0, _SW, _LH, _L3, _S0, _J = range(17)
-NCOL = 17
+# piece columns: kind (0 line, 1 arc), ends, arc centre and radius, signed sweep
+# (|sweep| <= pi / 2: the first turn is split), horizontal and 3D length, distance flown
+# to the start, and the piece's exact bounding box
+_KIND, _X0, _Y0, _Z0, _X1, _Y1, _Z1, _CX, _CY, _R, _SW, _LH, _L3, _S0, _BX0, _BX1, _BY0, _BY1, _BZ0, _BZ1 = range(20)
+NCOL = 20
+_QUARTER = math.pi / 2.0
+#: Most pieces of one station interval: the first turn in up to 4 quarter arcs, the
+#: second half of a fillet, a line, the first half of the next fillet.
+_GROUP_MAX = 7
+
+
+# Cephes' double-precision arctangent (S. L. Moshier): range reduction to |x| <= 0.66
+# and a rational approximation, within about 1 ulp; several times faster than libm's
+# atan2 in the compiled loop, where it is the main cost of the fillet geometry.
+_ATAN_P = (-8.750608600031904122785e-1, -1.615753718733365076637e1, -7.500855792314704667340e1,
+           -1.228866684490136173410e2, -6.485021904942025371773e1)
+_ATAN_Q = (2.485846490142306297962e1, 1.650270098316988542046e2, 4.328810604912902668951e2,
+           4.853903996359136964868e2, 1.945506571482613964425e2)
+_MOREBITS = 6.123233995736765886130e-17
+_T3P8 = 2.41421356237309504880
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _atan_pos(x):  # pragma: no cover - compiled
+    """arctan(x) for x >= 0 (inf gives pi / 2)."""
+    if x > _T3P8:
+        y = math.pi / 2.0
+        extra = _MOREBITS
+        x = -1.0 / x
+    elif x <= 0.66:
+        y = 0.0
+        extra = 0.0
+    else:
+        y = math.pi / 4.0
+        extra = 0.5 * _MOREBITS
+        x = (x - 1.0) / (x + 1.0)
+    z = x * x
+    num = (((_ATAN_P[0] * z + _ATAN_P[1]) * z + _ATAN_P[2]) * z + _ATAN_P[3]) * z + _ATAN_P[4]
+    den = ((((z + _ATAN_Q[0]) * z + _ATAN_Q[1]) * z + _ATAN_Q[2]) * z + _ATAN_Q[3]) * z + _ATAN_Q[4]
+    return y + ((x * (z * num / den) + x) + extra)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def atan_half_turn(sa, dt):  # pragma: no cover - compiled
+    """The angle atan2(sa, dt) in [0, pi] for sa >= 0 (the fast arctangent)."""
+    if dt > 0.0:
+        return _atan_pos(sa / dt)
+    if dt == 0.0:
+        return math.pi / 2.0 if sa > 0.0 else 0.0
+    return math.pi - _atan_pos(sa / -dt)
 
 
 def grow_xy(boxes: np.ndarray, margin: float) -> np.ndarray:
@@ -77,17 +124,23 @@ def grow_xy(boxes: np.ndarray, margin: float) -> np.ndarray:
     return b
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
+def max_chord_angle(radius):  # pragma: no cover - compiled
+    """Largest chord angle (rad) of an arc of ``radius``: sagitta :data:`SAGITTA`, at most
+    :data:`MAX_CHORD_ANGLE`."""
+    ratio = 1.0 - SAGITTA / radius
+    return MAX_CHORD_ANGLE if ratio <= math.cos(MAX_CHORD_ANGLE / 2.0) else 2.0 * math.acos(ratio)
+
+
+@numba.njit(cache=True, error_model="numpy")
 def chord_count(radius, sweep_abs):  # pragma: no cover - compiled
     """Number of equal chords for an arc of ``radius`` and unsigned ``sweep_abs``."""
     if sweep_abs <= 0.0:
         return 1
-    ratio = 1.0 - SAGITTA / radius
-    d = MAX_CHORD_ANGLE if ratio <= math.cos(MAX_CHORD_ANGLE / 2.0) else 2.0 * math.acos(ratio)
-    return max(1, int(math.ceil(sweep_abs / d)))
+    return max(1, int(math.ceil(sweep_abs / max_chord_angle(radius))))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _start_turn(x0, y0, x1, y1, psi0, r):  # pragma: no cover - compiled
     """As planners.flyable._start_turn: (side, cx, cy, sweep, qx, qy, violation)."""
     best = math.inf
@@ -127,44 +180,95 @@ def _start_turn(x0, y0, x1, y1, psi0, r):  # pragma: no cover - compiled
     return b_side, b_cx, b_cy, b_sw, b_qx, b_qy, 0.0
 
 
-@numba.njit(cache=True, inline="always")
-def _put(out, n, kind, x0, y0, x1, y1, cx, cy, r, turn, h0, sw, lh, j):  # pragma: no cover - compiled
-    out[n, _KIND] = kind
-    out[n, _X0] = x0
-    out[n, _Y0] = y0
-    out[n, _X1] = x1
-    out[n, _Y1] = y1
-    out[n, _CX] = cx
-    out[n, _CY] = cy
-    out[n, _R] = r
-    out[n, _TURN] = turn
-    out[n, _H0] = h0
-    out[n, _SW] = sw
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _put_line(out, n, ax, ay, bx, by, lh):  # pragma: no cover - compiled
+    out[n, _KIND] = 0.0
+    out[n, _X0] = ax
+    out[n, _Y0] = ay
+    out[n, _X1] = bx
+    out[n, _Y1] = by
+    out[n, _CX] = math.nan
+    out[n, _CY] = math.nan
+    out[n, _R] = math.inf
+    out[n, _SW] = 0.0
     out[n, _LH] = lh
-    out[n, _J] = j
+    out[n, _BX0] = min(ax, bx)
+    out[n, _BX1] = max(ax, bx)
+    out[n, _BY0] = min(ay, by)
+    out[n, _BY1] = max(ay, by)
     return n + 1
 
 
-@numba.njit(cache=True)
-def _geometry(P, r, psi0, has_psi, slope, k_c, k_d, out, ws):  # pragma: no cover - compiled
-    """The flown pieces of one path into ``out``; returns (n, raw cost, room, slope, start)."""
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _put_arc(out, n, ax, ay, bx, by, cx, cy, r, sw):  # pragma: no cover - compiled
+    out[n, _KIND] = 1.0
+    out[n, _X0] = ax
+    out[n, _Y0] = ay
+    out[n, _X1] = bx
+    out[n, _Y1] = by
+    out[n, _CX] = cx
+    out[n, _CY] = cy
+    out[n, _R] = r
+    out[n, _SW] = sw
+    out[n, _LH] = r * abs(sw)
+    # exact bounding box: an axis direction lies strictly inside the arc when it is on the
+    # turning side of the start radius and before the end radius (the sweep is below pi)
+    xlo = min(ax, bx)
+    xhi = max(ax, bx)
+    ylo = min(ay, by)
+    yhi = max(ay, by)
+    s = 1.0 if sw >= 0.0 else -1.0
+    vx = ax - cx
+    vy = ay - cy
+    wx = bx - cx
+    wy = by - cy
+    if s * -vy > 0.0 and s * wy > 0.0:  # +x
+        xhi = max(xhi, cx + r)
+    if s * vy > 0.0 and s * -wy > 0.0:  # -x
+        xlo = min(xlo, cx - r)
+    if s * vx > 0.0 and s * -wx > 0.0:  # +y
+        yhi = max(yhi, cy + r)
+    if s * -vx > 0.0 and s * wx > 0.0:  # -y
+        ylo = min(ylo, cy - r)
+    out[n, _BX0] = xlo
+    out[n, _BX1] = xhi
+    out[n, _BY0] = ylo
+    out[n, _BY1] = yhi
+    return n + 1
+
+
+# rows of the per-vertex / per-interval work array
+_L, _UX, _UY, _ANG, _SGN, _TH, _T, _FIT, _TF, _RF, _MID, _MX, _MY, _DS, _DZ, _S, _STR = range(17)
+_WS_ROWS = 17
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no cover - compiled
+    """Everything but the pieces: per vertex the fillet (turn, tangent length, radius,
+    middle), per station interval its horizontal length, climb, 3D length, the distance
+    flown to its start and a coarse bounding box ``gc`` that contains its pieces (the
+    two waypoints and the two fillet middles: a half-fillet lies in the triangle of its
+    middle, its vertex and its tangent point). ``st`` receives the first turn: side,
+    sweep, centre, tangent point. Returns (raw cost, room, slope, start violations)."""
     k = P.shape[0]
-    L = ws[0]
-    ux = ws[1]
-    uy = ws[2]
-    ang = ws[3]
-    trn = ws[4]
-    th = ws[5]
-    t = ws[6]
-    fit = ws[7]
-    ds = ws[8]
-    acc = ws[9]
-    n = 0
+    L = ws[_L]
+    ux = ws[_UX]
+    uy = ws[_UY]
+    ang = ws[_ANG]
+    sgn = ws[_SGN]
+    th = ws[_TH]
+    t = ws[_T]
+    fit = ws[_FIT]
+    tf = ws[_TF]
+    rf = ws[_RF]
+    mid = ws[_MID]
     qx = P[0, 0]
     qy = P[0, 1]
     fx = 1.0
     fy = 0.0
     start_v = 0.0
+    st[0] = 0.0
+    st[1] = 0.0
     if has_psi:
         fx = math.cos(psi0)
         fy = math.sin(psi0)
@@ -172,14 +276,18 @@ def _geometry(P, r, psi0, has_psi, slope, k_c, k_d, out, ws):  # pragma: no cove
         if side != 0:
             qx = sqx
             qy = sqy
-            if sw > 0.0:
-                n = _put(out, n, 1.0, P[0, 0], P[0, 1], qx, qy, cx, cy, r, side, psi0, side * sw, r * sw, 0)
+            st[0] = side
+            st[1] = sw
+            st[2] = cx
+            st[3] = cy
+    st[4] = qx
+    st[5] = qy
     # segment directions; a zero-length segment inherits its neighbour's
     first = -1
     for j in range(k - 1):
         dx = P[j + 1, 0] - (qx if j == 0 else P[j, 0])
         dy = P[j + 1, 1] - (qy if j == 0 else P[j, 1])
-        L[j] = math.hypot(dx, dy)
+        L[j] = math.sqrt(dx * dx + dy * dy)
         if L[j] > 0.0:
             ux[j] = dx / L[j]
             uy[j] = dy / L[j]
@@ -197,164 +305,202 @@ def _geometry(P, r, psi0, has_psi, slope, k_c, k_d, out, ws):  # pragma: no cove
             if not L[j] > 0.0:
                 ux[j] = ux[j - 1]
                 uy[j] = uy[j - 1]
-    # turn angles and tangent lengths
-    ang[0] = 0.0
-    ang[k - 1] = 0.0
-    t[0] = 0.0
-    t[k - 1] = 0.0
-    th[0] = 0.0
-    th[k - 1] = 0.0
+    # turn angles; tan(a / 2) from the cross and dot products (stable on both sides)
+    for i in (0, k - 1):
+        ang[i] = 0.0
+        th[i] = 0.0
+        t[i] = 0.0
+        tf[i] = 0.0
+        rf[i] = 0.0
+        ws[_MX, i] = P[i, 0]
+        ws[_MY, i] = P[i, 1]
     for i in range(1, k - 1):
         cr = ux[i - 1] * uy[i] - uy[i - 1] * ux[i]
         dt = ux[i - 1] * ux[i] + uy[i - 1] * uy[i]
-        ang[i] = math.atan2(abs(cr), dt)
-        trn[i] = -1.0 if cr < 0 else 1.0
-        th[i] = math.tan(ang[i] / 2.0)
+        sa = abs(cr)
+        ang[i] = atan_half_turn(sa, dt)
+        sgn[i] = -1.0 if cr < 0 else 1.0
+        if dt >= 0.0:
+            h = sa / (1.0 + dt)
+        elif sa > 0.0:
+            h = (1.0 - dt) / sa
+        else:
+            h = 1e300  # an exact reversal
+        th[i] = min(h, 1e300)
         t[i] = r * th[i]
     room = 0.0
     for j in range(k - 1):
         need = t[j] + t[j + 1]
-        short = max(need - L[j], 0.0)
-        room += min(short, L[j] + r)
+        room += min(max(need - L[j], 0.0), L[j] + r)
         fit[j] = L[j] / need if need > L[j] else 1.0
-    # horizontal pieces: segment j from after fillet j to before fillet j + 1
-    for j in range(k - 1):
-        tj = 0.0 if j == 0 else t[j] * min(fit[j - 1], fit[j])
-        ax = qx if j == 0 else P[j, 0] + tj * ux[j]
-        ay = qy if j == 0 else P[j, 1] + tj * uy[j]
-        i = j + 1
-        ti = 0.0 if i == k - 1 else t[i] * min(fit[j], fit[i])
-        bx = P[i, 0] - ti * ux[j]
-        by = P[i, 1] - ti * uy[j]
-        hj = math.atan2(uy[j], ux[j])
-        if j >= 1 and ang[j] > 0.0:  # second half of fillet j
-            rj = tj / th[j]
-            half = ang[j] / 2.0
-            s = trn[j]
-            hp = math.atan2(uy[j - 1], ux[j - 1])
-            ccx = P[j, 0] - tj * ux[j - 1] + s * rj * (-uy[j - 1])
-            ccy = P[j, 1] - tj * uy[j - 1] + s * rj * ux[j - 1]
-            hm = hp + s * half
-            theta = hm - s * (math.pi / 2.0)
-            mx = ccx + rj * math.cos(theta)
-            my = ccy + rj * math.sin(theta)
-            n = _put(out, n, 1.0, mx, my, ax, ay, ccx, ccy, rj, s, hm, s * half, rj * half, j)
-        n = _put(out, n, 0.0, ax, ay, bx, by, math.nan, math.nan, math.inf, 0.0, hj, 0.0, math.hypot(bx - ax, by - ay), j)
-        if i < k - 1 and ang[i] > 0.0:  # first half of fillet i
-            ri = ti / th[i]
-            half = ang[i] / 2.0
-            s = trn[i]
-            ccx = bx + s * ri * (-uy[j])
-            ccy = by + s * ri * ux[j]
-            hm = hj + s * half
-            theta = hm - s * (math.pi / 2.0)
-            mx = ccx + ri * math.cos(theta)
-            my = ccy + ri * math.sin(theta)
-            n = _put(out, n, 1.0, bx, by, mx, my, ccx, ccy, ri, s, hj, s * half, ri * half, j)
-    # altitude: linear in horizontal arc length between stations; drop empty pieces
-    for j in range(k - 1):
-        ds[j] = 0.0
-        acc[j] = 0.0
-    for m in range(n):
-        ds[int(out[m, _J])] += out[m, _LH]
+    for i in range(1, k - 1):
+        # a fillet without room is scaled down: tangent length t * fit, radius r * fit
+        rf[i] = r * min(fit[i - 1], fit[i])
+        tf[i] = rf[i] * th[i]
+        if th[i] > 0.0 and rf[i] * ang[i] > 0.0:
+            mid[i] = 1.0 / math.sqrt(1.0 + th[i] * th[i])  # |middle - centre| / |vertex - centre|
+            s = sgn[i]
+            cx = P[i, 0] - tf[i] * ux[i - 1] - s * rf[i] * uy[i - 1]
+            cy = P[i, 1] - tf[i] * uy[i - 1] + s * rf[i] * ux[i - 1]
+            ws[_MX, i] = cx + (P[i, 0] - cx) * mid[i]
+            ws[_MY, i] = cy + (P[i, 1] - cy) * mid[i]
+        else:
+            ang[i] = 0.0  # no fillet
+            ws[_MX, i] = P[i, 0]
+            ws[_MY, i] = P[i, 1]
+    # station intervals
     cost = 0.0
     slope_v = 0.0
+    flown = 0.0
     for j in range(k - 1):
-        dz = P[j + 1, 2] - P[j, 2]
-        seg = math.sqrt(ds[j] * ds[j] + dz * dz)
+        i = j + 1
+        ds = max(L[j] - tf[j] - tf[i], 0.0) + 0.5 * (rf[j] * ang[j] + rf[i] * ang[i])
+        gx0 = min(min(P[j, 0], P[i, 0]), min(ws[_MX, j], ws[_MX, i]))
+        gx1 = max(max(P[j, 0], P[i, 0]), max(ws[_MX, j], ws[_MX, i]))
+        gy0 = min(min(P[j, 1], P[i, 1]), min(ws[_MY, j], ws[_MY, i]))
+        gy1 = max(max(P[j, 1], P[i, 1]), max(ws[_MY, j], ws[_MY, i]))
+        if j == 0 and st[1] > 0.0:
+            ds += r * st[1]
+            gx0 = min(gx0, st[2] - r)
+            gx1 = max(gx1, st[2] + r)
+            gy0 = min(gy0, st[3] - r)
+            gy1 = max(gy1, st[3] + r)
+        gc[j, 0] = gx0
+        gc[j, 1] = gx1
+        gc[j, 2] = gy0
+        gc[j, 3] = gy1
+        gc[j, 4] = min(P[j, 2], P[i, 2])
+        gc[j, 5] = max(P[j, 2], P[i, 2])
+        dz = P[i, 2] - P[j, 2]
+        seg = math.sqrt(ds * ds + dz * dz)
+        ws[_DS, j] = ds
+        ws[_DZ, j] = dz
+        ws[_S, j] = flown
+        ws[_STR, j] = seg / ds if ds > 0.0 else 0.0  # 3D length per horizontal metre
+        flown += seg
         if dz > 0.0:
             cost += seg + k_c * dz
         else:
             cost += seg + k_d * dz
-        slope_v += max(abs(dz) - slope * ds[j], 0.0)
-    kept = 0
-    flown = 0.0
+        slope_v += max(abs(dz) - slope * ds, 0.0)
+    return cost, room, slope_v, start_v
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _emit(P, j, r, psi0, ws, st, out):  # pragma: no cover - compiled
+    """The pieces of station interval ``j`` into ``out`` (at most ``_GROUP_MAX``), with
+    altitude, 3D length, distance flown to their start and exact bounding boxes;
+    returns their count."""
+    k = P.shape[0]
+    i = j + 1
+    n = 0
+    ux = ws[_UX]
+    uy = ws[_UY]
+    tf = ws[_TF]
+    rf = ws[_RF]
+    ang = ws[_ANG]
+    sgn = ws[_SGN]
+    qx = st[4]
+    qy = st[5]
+    if j == 0 and st[1] > 0.0:  # the first turn, in quarter arcs at most
+        side = st[0]
+        sw = st[1]
+        m = int(math.ceil(sw / _QUARTER))
+        sub = sw / m
+        theta0 = psi0 - side * _QUARTER
+        px = P[0, 0]
+        py = P[0, 1]
+        for c in range(1, m + 1):
+            if c == m:
+                ex = qx
+                ey = qy
+            else:
+                a = theta0 + side * sub * c
+                ex = st[2] + r * math.cos(a)
+                ey = st[3] + r * math.sin(a)
+            n = _put_arc(out, n, px, py, ex, ey, st[2], st[3], r, side * sub)
+            px = ex
+            py = ey
+    ax = qx if j == 0 else P[j, 0] + tf[j] * ux[j]
+    ay = qy if j == 0 else P[j, 1] + tf[j] * uy[j]
+    bx = P[i, 0] - tf[i] * ux[j]
+    by = P[i, 1] - tf[i] * uy[j]
+    if ang[j] > 0.0:  # second half of fillet j (ang is 0 at the start)
+        s = sgn[j]
+        cx = P[j, 0] - tf[j] * ux[j - 1] - s * rf[j] * uy[j - 1]
+        cy = P[j, 1] - tf[j] * uy[j - 1] + s * rf[j] * ux[j - 1]
+        n = _put_arc(out, n, ws[_MX, j], ws[_MY, j], ax, ay, cx, cy, rf[j], s * ang[j] / 2.0)
+    lh = max(ws[_L, j] - tf[j] - tf[i], 0.0)  # along u_j (segment 0 starts at q)
+    dz = ws[_DZ, j]
+    if lh > 0.0 or (n == 0 and not ang[i] > 0.0 and dz != 0.0):
+        n = _put_line(out, n, ax, ay, bx, by, lh)
+    if ang[i] > 0.0:  # first half of fillet i (ang is 0 at the goal)
+        s = sgn[i]
+        cx = bx - s * rf[i] * uy[j]
+        cy = by + s * rf[i] * ux[j]
+        n = _put_arc(out, n, bx, by, ws[_MX, i], ws[_MY, i], cx, cy, rf[i], s * ang[i] / 2.0)
+    # altitude linear in horizontal arc length over the interval
+    ds = ws[_DS, j]
+    inv = 1.0 / ds if ds > 0.0 else 0.0
+    stretch = ws[_STR, j]
+    acc = 0.0
+    flown = ws[_S, j]
     for m in range(n):
-        j = int(out[m, _J])
-        dz = P[j + 1, 2] - P[j, 2]
-        lh = out[m, _LH]
-        if lh == 0.0 and not (ds[j] == 0.0 and dz != 0.0 and out[m, _KIND] == 0.0):
-            continue
-        f0 = acc[j] / ds[j] if ds[j] > 0.0 else 0.0
-        acc[j] += lh
-        f1 = acc[j] / ds[j] if ds[j] > 0.0 else 1.0
+        f0 = acc * inv
+        acc += out[m, _LH]
+        f1 = acc * inv if ds > 0.0 else 1.0
         z0 = P[j, 2] + f0 * dz
-        z1 = P[j + 1, 2] if f1 >= 1.0 else P[j, 2] + f1 * dz
-        if kept != m:
-            for c in range(NCOL):
-                out[kept, c] = out[m, c]
-        out[kept, _Z0] = z0
-        out[kept, _Z1] = z1
-        l3 = math.sqrt(lh * lh + (z1 - z0) * (z1 - z0))
-        out[kept, _L3] = l3
-        out[kept, _S0] = flown
+        z1 = P[i, 2] if f1 >= 1.0 or m == n - 1 else P[j, 2] + f1 * dz
+        out[m, _Z0] = z0
+        out[m, _Z1] = z1
+        out[m, _BZ0] = min(z0, z1)
+        out[m, _BZ1] = max(z0, z1)
+        l3 = out[m, _LH] * stretch if ds > 0.0 else abs(z1 - z0)
+        out[m, _L3] = l3
+        out[m, _S0] = flown
         flown += l3
-        kept += 1
-    if kept == 0:  # every point the same
-        out[0, _KIND] = 0.0
-        out[0, _X0] = P[0, 0]
-        out[0, _Y0] = P[0, 1]
-        out[0, _X1] = P[0, 0]
-        out[0, _Y1] = P[0, 1]
-        out[0, _Z0] = P[0, 2]
-        out[0, _Z1] = P[0, 2]
-        out[0, _LH] = 0.0
-        out[0, _L3] = 0.0
-        out[0, _S0] = 0.0
-        kept = 1
-    return kept, cost, room, slope_v, start_v
-
-
-@numba.njit(cache=True, inline="always")
-def _covers(theta_lo, sweep_abs, alpha):  # pragma: no cover - compiled
-    return (alpha - theta_lo) % _TWO_PI <= sweep_abs
-
-
-@numba.njit(cache=True)
-def _arc_box(pc):  # pragma: no cover - compiled
-    """Exact bounding box of an arc piece: (xlo, xhi, ylo, yhi, zlo, zhi)."""
-    xlo = min(pc[_X0], pc[_X1])
-    xhi = max(pc[_X0], pc[_X1])
-    ylo = min(pc[_Y0], pc[_Y1])
-    yhi = max(pc[_Y0], pc[_Y1])
-    sw = pc[_SW]
-    a0 = pc[_H0] - pc[_TURN] * (math.pi / 2.0)
-    lo = a0 if sw >= 0.0 else a0 + sw
-    w = abs(sw)
-    r = pc[_R]
-    if _covers(lo, w, 0.0):
-        xhi = max(xhi, pc[_CX] + r)
-    if _covers(lo, w, math.pi):
-        xlo = min(xlo, pc[_CX] - r)
-    if _covers(lo, w, math.pi / 2.0):
-        yhi = max(yhi, pc[_CY] + r)
-    if _covers(lo, w, 1.5 * math.pi):
-        ylo = min(ylo, pc[_CY] - r)
-    return xlo, xhi, ylo, yhi, min(pc[_Z0], pc[_Z1]), max(pc[_Z0], pc[_Z1])
-
-
-@numba.njit(cache=True)
-def _chords(pc, cv):  # pragma: no cover - compiled
-    """Chord vertices of an arc piece into ``cv`` (n + 1, 3); returns n."""
-    w = abs(pc[_SW])
-    n = chord_count(pc[_R], w)
-    a0 = pc[_H0] - pc[_TURN] * (math.pi / 2.0)
-    for c in range(n + 1):
-        f = c / n
-        a = a0 + pc[_SW] * f
-        cv[c, 0] = pc[_CX] + pc[_R] * math.cos(a)
-        cv[c, 1] = pc[_CY] + pc[_R] * math.sin(a)
-        cv[c, 2] = pc[_Z0] + f * (pc[_Z1] - pc[_Z0])
-    # the ends exactly at the piece's ends
-    cv[0, 0] = pc[_X0]
-    cv[0, 1] = pc[_Y0]
-    cv[n, 0] = pc[_X1]
-    cv[n, 1] = pc[_Y1]
-    cv[n, 2] = pc[_Z1]
     return n
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, error_model="numpy")
+def _chords(pc, cv, r, d_r, cs_r, sn_r):  # pragma: no cover - compiled
+    """Chord vertices of an arc piece into ``cv`` (n + 1, 4: x, y, z, fraction of the piece),
+    by rotating the start radius; returns n. An arc of radius ``r`` (the common case) gets
+    chords of angle ``d_r`` (cosine ``cs_r``, sine ``sn_r``) and a shorter last one; any
+    other radius ``n`` equal chords."""
+    w = abs(pc[_SW])
+    if pc[_R] == r:
+        n = max(1, int(math.ceil(w / d_r)))
+        step = d_r
+        cs = cs_r
+        sn = sn_r if pc[_SW] >= 0.0 else -sn_r
+    else:
+        n = chord_count(pc[_R], w)
+        step = w / n
+        cs = math.cos(step)
+        sn = math.sin(step) if pc[_SW] >= 0.0 else -math.sin(step)
+    vx = pc[_X0] - pc[_CX]
+    vy = pc[_Y0] - pc[_CY]
+    dz = pc[_Z1] - pc[_Z0]
+    cv[0, 0] = pc[_X0]
+    cv[0, 1] = pc[_Y0]
+    cv[0, 2] = pc[_Z0]
+    cv[0, 3] = 0.0
+    for c in range(1, n):
+        vx, vy = cs * vx - sn * vy, sn * vx + cs * vy
+        f = c * step / w
+        cv[c, 0] = pc[_CX] + vx
+        cv[c, 1] = pc[_CY] + vy
+        cv[c, 2] = pc[_Z0] + f * dz
+        cv[c, 3] = f
+    cv[n, 0] = pc[_X1]
+    cv[n, 1] = pc[_Y1]
+    cv[n, 2] = pc[_Z1]
+    cv[n, 3] = 1.0
+    return n
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _clip(p, d, lo, hi, t0, t1):  # pragma: no cover - compiled
     if d == 0.0:
         if p < lo or p > hi:
@@ -367,7 +513,7 @@ def _clip(p, d, lo, hi, t0, t1):  # pragma: no cover - compiled
     return max(t0, ta), min(t1, tb)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _seg_in_box(x0, y0, z0, x1, y1, z1, bx0, by0, bz0, bx1, by1, bz1):  # pragma: no cover - compiled
     """Slab clip of a segment against a closed box: (t0, t1), empty when t0 > t1."""
     t0, t1 = _clip(x0, x1 - x0, bx0, bx1, 0.0, 1.0)
@@ -378,10 +524,167 @@ def _seg_in_box(x0, y0, z0, x1, y1, z1, bx0, by0, bz0, bx1, by1, bz1):  # pragma
     return t0, t1
 
 
-@numba.njit(cache=True)
-def _static(pcs, n, bT, e, lo, hi, cv):  # pragma: no cover - compiled
-    """Bounds + static obstacle violation of the pieces."""
+@numba.njit(cache=True, error_model="numpy")
+def _line_box(pc, bx0, by0, bz0, bx1, by1, bz1):  # pragma: no cover - compiled
+    """Violation of a line piece against one closed box (the exact slab test)."""
+    p0 = pc[_X0]
+    p1 = pc[_Y0]
+    p2 = pc[_Z0]
+    d0 = pc[_X1] - p0
+    d1 = pc[_Y1] - p1
+    d2 = pc[_Z1] - p2
+    t0 = 0.0
+    t1 = 1.0
+    # an axis whose reciprocal would overflow (|d| subnormal) is left to the bounding-box
+    # overlap already checked, as an axis of no motion (0 * inf would be NaN)
+    if abs(d0) >= _TINY:
+        r0 = 1.0 / d0
+        ta = (bx0 - p0) * r0
+        tb = (bx1 - p0) * r0
+        t0 = max(t0, min(ta, tb))
+        t1 = min(t1, max(ta, tb))
+    if abs(d1) >= _TINY:
+        r1 = 1.0 / d1
+        ta = (by0 - p1) * r1
+        tb = (by1 - p1) * r1
+        t0 = max(t0, min(ta, tb))
+        t1 = min(t1, max(ta, tb))
+    if abs(d2) >= _TINY:
+        r2 = 1.0 / d2
+        ta = (bz0 - p2) * r2
+        tb = (bz1 - p2) * r2
+        t0 = max(t0, min(ta, tb))
+        t1 = min(t1, max(ta, tb))
+    if t0 <= t1 + T_EPS:
+        return max(t1 - t0, 0.0) * pc[_L3] + CONTACT_VIOLATION
+    return 0.0
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _arc_chords_box(cv, nc, l3, bx0, by0, bz0, bx1, by1, bz1):  # pragma: no cover - compiled
+    """Violation of an arc's chords against one closed (already grown) box: chords with
+    both ends inside count whole, chords whose bounding box misses it are skipped, the
+    rest are clipped by the slab test."""
+    inside = 0.0
+    hit = False
+    for c in range(nc):
+        x0 = cv[c, 0]
+        y0 = cv[c, 1]
+        z0 = cv[c, 2]
+        x1 = cv[c + 1, 0]
+        y1 = cv[c + 1, 1]
+        z1 = cv[c + 1, 2]
+        if (min(x0, x1) > bx1) | (max(x0, x1) < bx0) | (min(y0, y1) > by1) | (max(y0, y1) < by0) | (
+                min(z0, z1) > bz1) | (max(z0, z1) < bz0):
+            continue
+        if ((x0 >= bx0) & (x0 <= bx1) & (y0 >= by0) & (y0 <= by1) & (z0 >= bz0) & (z0 <= bz1) & (x1 >= bx0)
+                & (x1 <= bx1) & (y1 >= by0) & (y1 <= by1) & (z1 >= bz0) & (z1 <= bz1)):
+            t0 = 0.0
+            t1 = 1.0
+        else:
+            t0, t1 = _seg_in_box(x0, y0, z0, x1, y1, z1, bx0, by0, bz0, bx1, by1, bz1)
+        if t0 <= t1:
+            hit = True
+            inside += (t1 - t0) * (cv[c + 1, 3] - cv[c, 3])
+    if hit:
+        return inside * l3 + CONTACT_VIOLATION
+    return 0.0
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _misses_circle(pc, bx0, by0, bx1, by1):  # pragma: no cover - compiled
+    """Whether the box's footprint lies wholly outside or wholly inside the arc's circle
+    (with a rounding slack of 1e-7 m): then the arc cannot meet the box."""
+    cx = pc[_CX]
+    cy = pc[_CY]
+    r = pc[_R]
+    nx = min(max(cx, bx0), bx1) - cx
+    ny = min(max(cy, by0), by1) - cy
+    if nx * nx + ny * ny > (r + 1e-7) * (r + 1e-7):
+        return True
+    fx = max(abs(bx0 - cx), abs(bx1 - cx))
+    fy = max(abs(by0 - cy), abs(by1 - cy))
+    rin = r - 1e-7
+    return rin > 0.0 and fx * fx + fy * fy < rin * rin
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _box_pieces(gp, n, bx0, by0, bz0, bx1, by1, bz1, e, cv, ncv, r, d_r, cs_r, sn_r):  # pragma: no cover - compiled
+    """Violation of the pieces ``gp[:n]`` against one closed box (chords of arcs against
+    the box grown by ``e`` in x and y)."""
+    v = 0.0
+    for q in range(n):
+        pc = gp[q]
+        if pc[_KIND] == 0.0:
+            if (bx0 <= pc[_BX1]) & (bx1 >= pc[_BX0]) & (by0 <= pc[_BY1]) & (by1 >= pc[_BY0]) & (
+                    bz0 <= pc[_BZ1]) & (bz1 >= pc[_BZ0]):
+                v += _line_box(pc, bx0, by0, bz0, bx1, by1, bz1)
+        elif (bx0 - e <= pc[_BX1]) & (bx1 + e >= pc[_BX0]) & (by0 - e <= pc[_BY1]) & (by1 + e >= pc[_BY0]) & (
+                bz0 <= pc[_BZ1]) & (bz1 >= pc[_BZ0]):
+            if _misses_circle(pc, bx0, by0, bx1, by1):
+                continue
+            if ncv[q] < 0:
+                ncv[q] = _chords(pc, cv[q], r, d_r, cs_r, sn_r)
+            v += _arc_chords_box(cv[q], ncv[q], pc[_L3], bx0 - e, by0 - e, bz0, bx1 + e, by1 + e, bz1)
+    return v
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _timed_box_pieces(gp, n, row, grown, t_start, speed, cv, ncv, r, d_r, cs_r, sn_r):  # pragma: no cover - compiled
+    """Violation of the pieces ``gp[:n]`` flown from ``t_start`` at ``speed`` against one
+    timed box (lines exactly; arcs' chords, flown in the arc's time, against ``grown``)."""
+    v = 0.0
+    for q in range(n):
+        pc = gp[q]
+        ta = t_start + pc[_S0] / speed
+        tz = ta + pc[_L3] / speed
+        if pc[_KIND] == 0.0:
+            hit, g0, g1, tc = _pair(pc[_X0], pc[_Y0], pc[_Z0], pc[_X1], pc[_Y1], pc[_Z1], ta, tz, row)
+            if hit:
+                v += (g1 - g0) * pc[_L3] + CONTACT_VIOLATION
+            continue
+        t1 = max(ta, grown[10])
+        t2 = min(tz, grown[11])
+        if t1 > t2 or not _sweeps_over(grown, t1, t2, pc[_BX0], pc[_BX1], pc[_BY0], pc[_BY1], pc[_BZ0], pc[_BZ1]):
+            continue
+        if ncv[q] < 0:
+            ncv[q] = _chords(pc, cv[q], r, d_r, cs_r, sn_r)
+        nc = ncv[q]
+        inside = 0.0
+        hit_any = False
+        for c in range(nc):
+            ca = ta + (tz - ta) * cv[q, c, 3]
+            cb = tz if c == nc - 1 else ta + (tz - ta) * cv[q, c + 1, 3]
+            hit, g0, g1, tc = _pair(cv[q, c, 0], cv[q, c, 1], cv[q, c, 2], cv[q, c + 1, 0], cv[q, c + 1, 1],
+                                    cv[q, c + 1, 2], ca, cb, grown)
+            if hit:
+                hit_any = True
+                inside += (g1 - g0) * (cv[q, c + 1, 3] - cv[q, c, 3])
+        if hit_any:
+            v += inside * pc[_L3] + CONTACT_VIOLATION
+    return v
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _sweeps_over(row, t1, t2, xlo, xhi, ylo, yhi, zlo, zhi):  # pragma: no cover - compiled
+    """Whether the timed box, over ``[t1, t2]`` (it moves linearly), meets the bounding box."""
+    e1 = t1 - row[9]
+    e2 = t2 - row[9]
+    if row[0] + min(row[6] * e1, row[6] * e2) > xhi or row[3] + max(row[6] * e1, row[6] * e2) < xlo:
+        return False
+    if row[1] + min(row[7] * e1, row[7] * e2) > yhi or row[4] + max(row[7] * e1, row[7] * e2) < ylo:
+        return False
+    return not (row[2] + min(row[8] * e1, row[8] * e2) > zhi or row[5] + max(row[8] * e1, row[8] * e2) < zlo)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp, cv, ncv, d_r, cs_r, sn_r):  # pragma: no cover - compiled
+    """Bounds, static and timed violation of one prepared path. Per station interval:
+    its coarse box against the bounds and the boxes (one scan of the boxes sorted by
+    ``xmin``); the pieces are built only when something is near."""
+    k = P.shape[0]
     m = bT.shape[1]
+    mt = tb.shape[0]
     X0 = bT[0]
     Y0 = bT[1]
     Z0 = bT[2]
@@ -389,131 +692,71 @@ def _static(pcs, n, bT, e, lo, hi, cv):  # pragma: no cover - compiled
     Y1 = bT[4]
     Z1 = bT[5]
     v = 0.0
-    for q in range(n):
-        pc = pcs[q]
-        if pc[_KIND] == 0.0:
-            xlo = min(pc[_X0], pc[_X1])
-            xhi = max(pc[_X0], pc[_X1])
-            ylo = min(pc[_Y0], pc[_Y1])
-            yhi = max(pc[_Y0], pc[_Y1])
-            zlo = min(pc[_Z0], pc[_Z1])
-            zhi = max(pc[_Z0], pc[_Z1])
-        else:
-            xlo, xhi, ylo, yhi, zlo, zhi = _arc_box(pc)
-        v += max(lo[0] - xlo, 0.0) + max(xhi - hi[0], 0.0) + max(lo[1] - ylo, 0.0) + max(yhi - hi[1], 0.0)
-        v += max(lo[2] - zlo, 0.0) + max(zhi - hi[2], 0.0)
-        if pc[_KIND] == 0.0:
-            p0 = pc[_X0]
-            p1 = pc[_Y0]
-            p2 = pc[_Z0]
-            d0 = pc[_X1] - p0
-            d1 = pc[_Y1] - p1
-            d2 = pc[_Z1] - p2
-            # an axis whose reciprocal overflows (|d| subnormal) is left to the bounding-box
-            # overlap, as an axis of no motion (conservative: 0 * inf would be NaN)
-            par0 = not abs(d0) >= _TINY
-            par1 = not abs(d1) >= _TINY
-            par2 = not abs(d2) >= _TINY
-            r0 = 0.0 if par0 else 1.0 / d0
-            r1 = 0.0 if par1 else 1.0 / d1
-            r2 = 0.0 if par2 else 1.0 / d2
-            for j in range(m):
-                if X0[j] > xhi:
-                    break
-                f = (X1[j] >= xlo) & (Y0[j] <= yhi) & (Y1[j] >= ylo) & (Z0[j] <= zhi) & (Z1[j] >= zlo)
-                if f:
-                    t0 = 0.0
-                    t1 = 1.0
-                    if not par0:
-                        ta = (X0[j] - p0) * r0
-                        tb = (X1[j] - p0) * r0
-                        t0 = max(t0, min(ta, tb))
-                        t1 = min(t1, max(ta, tb))
-                    if not par1:
-                        ta = (Y0[j] - p1) * r1
-                        tb = (Y1[j] - p1) * r1
-                        t0 = max(t0, min(ta, tb))
-                        t1 = min(t1, max(ta, tb))
-                    if not par2:
-                        ta = (Z0[j] - p2) * r2
-                        tb = (Z1[j] - p2) * r2
-                        t0 = max(t0, min(ta, tb))
-                        t1 = min(t1, max(ta, tb))
-                    if t0 <= t1 + T_EPS:
-                        v += max(t1 - t0, 0.0) * pc[_L3] + CONTACT_VIOLATION
-        else:
-            nc = -1
-            for j in range(m):
-                if X0[j] - e > xhi:
-                    break
-                f = (X1[j] + e >= xlo) & (Y0[j] - e <= yhi) & (Y1[j] + e >= ylo) & (Z0[j] <= zhi) & (Z1[j] >= zlo)
-                if not f:
-                    continue
-                if nc < 0:
-                    nc = _chords(pc, cv)
-                inside = 0.0
-                hit = False
-                for c in range(nc):
-                    t0, t1 = _seg_in_box(cv[c, 0], cv[c, 1], cv[c, 2], cv[c + 1, 0], cv[c + 1, 1], cv[c + 1, 2],
-                                         X0[j] - e, Y0[j] - e, Z0[j], X1[j] + e, Y1[j] + e, Z1[j])
-                    if t0 <= t1:
-                        hit = True
-                        inside += (t1 - t0)
-                if hit:
-                    v += inside * pc[_L3] / nc + CONTACT_VIOLATION
-    return v
-
-
-@numba.njit(cache=True)
-def _timed_pieces(pcs, n, tb, tbg, t_start, speed, cv):  # pragma: no cover - compiled
-    """Violation of the pieces flown from ``t_start`` at ``speed`` against timed boxes
-    (``tbg``: the same grown by the arc margin in x and y)."""
-    m = tb.shape[0]
-    v = 0.0
-    for q in range(n):
-        pc = pcs[q]
-        ta = t_start + pc[_S0] / speed
-        tz = ta + pc[_L3] / speed
-        if pc[_KIND] == 0.0:
-            for j in range(m):
-                hit, g0, g1, tc = _pair(pc[_X0], pc[_Y0], pc[_Z0], pc[_X1], pc[_Y1], pc[_Z1], ta, tz, tb[j])
-                if hit:
-                    v += (g1 - g0) * pc[_L3] + CONTACT_VIOLATION
-            continue
-        xlo, xhi, ylo, yhi, zlo, zhi = _arc_box(pc)
-        nc = -1
+    any_piece = False
+    for g in range(k - 1):
+        gx0 = gc[g, 0]
+        gx1 = gc[g, 1]
+        gy0 = gc[g, 2]
+        gy1 = gc[g, 3]
+        gz0 = gc[g, 4]
+        gz1 = gc[g, 5]
+        n = -1
+        # bounds: the altitude range of the interval is exact (z is linear between
+        # stations); x and y from the pieces' exact boxes when the coarse box leaves them
+        v += max(lo[2] - gz0, 0.0) + max(gz1 - hi[2], 0.0)
+        if gx0 < lo[0] or gx1 > hi[0] or gy0 < lo[1] or gy1 > hi[1]:
+            n = _emit(P, g, r, psi0, ws, st, gp)
+            ex0 = math.inf
+            ex1 = -math.inf
+            ey0 = math.inf
+            ey1 = -math.inf
+            for q in range(n):
+                ncv[q] = -1
+                ex0 = min(ex0, gp[q, _BX0])
+                ex1 = max(ex1, gp[q, _BX1])
+                ey0 = min(ey0, gp[q, _BY0])
+                ey1 = max(ey1, gp[q, _BY1])
+            if n > 0:
+                v += max(lo[0] - ex0, 0.0) + max(ex1 - hi[0], 0.0) + max(lo[1] - ey0, 0.0) + max(ey1 - hi[1], 0.0)
         for j in range(m):
-            row = tbg[j]
-            t1 = max(ta, row[10])
-            t2 = min(tz, row[11])
-            if t1 > t2:
+            if X0[j] - e > gx1:
+                break  # sorted by xmin: no later box can overlap in x
+            f = (X1[j] + e >= gx0) & (Y0[j] - e <= gy1) & (Y1[j] + e >= gy0) & (Z0[j] <= gz1) & (Z1[j] >= gz0)
+            if not f:
                 continue
-            # the box's bounding box over [t1, t2] (it moves linearly)
-            e1 = t1 - row[9]
-            e2 = t2 - row[9]
-            sx0 = min(row[6] * e1, row[6] * e2)
-            sx1 = max(row[6] * e1, row[6] * e2)
-            sy0 = min(row[7] * e1, row[7] * e2)
-            sy1 = max(row[7] * e1, row[7] * e2)
-            sz0 = min(row[8] * e1, row[8] * e2)
-            sz1 = max(row[8] * e1, row[8] * e2)
-            if row[0] + sx0 > xhi or row[3] + sx1 < xlo or row[1] + sy0 > yhi or row[4] + sy1 < ylo:
-                continue
-            if row[2] + sz0 > zhi or row[5] + sz1 < zlo:
-                continue
-            if nc < 0:
-                nc = _chords(pc, cv)
-            inside = 0.0
-            hit_any = False
-            for c in range(nc):
-                ca = ta + (tz - ta) * (c / nc)
-                cb = tz if c == nc - 1 else ta + (tz - ta) * ((c + 1) / nc)
-                hit, g0, g1, tc = _pair(cv[c, 0], cv[c, 1], cv[c, 2], cv[c + 1, 0], cv[c + 1, 1], cv[c + 1, 2], ca, cb, row)
-                if hit:
-                    hit_any = True
-                    inside += g1 - g0
-            if hit_any:
-                v += inside * pc[_L3] / nc + CONTACT_VIOLATION
+            if n < 0:
+                n = _emit(P, g, r, psi0, ws, st, gp)
+                for q in range(n):
+                    ncv[q] = -1
+            v += _box_pieces(gp, n, X0[j], Y0[j], Z0[j], X1[j], Y1[j], Z1[j], e, cv, ncv, r, d_r, cs_r, sn_r)
+        if mt > 0:
+            ta = t_start + ws[_S, g] / speed
+            tz = t_start + (ws[_S, g + 1] if g + 1 < k - 1 else ws[_S, g] + ws[_DS, g] * ws[_STR, g] + abs(ws[_DZ, g]) * (ws[_DS, g] == 0.0)) / speed
+            for j in range(mt):
+                row = tbg[j]
+                t1 = max(ta, row[10])
+                t2 = min(tz, row[11])
+                if t1 > t2 or not _sweeps_over(row, t1, t2, gx0, gx1, gy0, gy1, gz0, gz1):
+                    continue
+                if n < 0:
+                    n = _emit(P, g, r, psi0, ws, st, gp)
+                    for q in range(n):
+                        ncv[q] = -1
+                v += _timed_box_pieces(gp, n, tb[j], row, t_start, speed, cv, ncv, r, d_r, cs_r, sn_r)
+        if n != 0:
+            any_piece = True
+    if not any_piece and (m > 0 or mt > 0):  # every point the same: the point itself
+        _put_line(gp, 0, P[0, 0], P[0, 1], P[0, 0], P[0, 1], 0.0)
+        gp[0, _Z0] = P[0, 2]
+        gp[0, _Z1] = P[0, 2]
+        gp[0, _BZ0] = P[0, 2]
+        gp[0, _BZ1] = P[0, 2]
+        gp[0, _L3] = 0.0
+        gp[0, _S0] = 0.0
+        for j in range(m):
+            v += _box_pieces(gp, 1, X0[j], Y0[j], Z0[j], X1[j], Y1[j], Z1[j], e, cv, ncv, r, d_r, cs_r, sn_r)
+        for j in range(mt):
+            v += _timed_box_pieces(gp, 1, tb[j], tbg[j], t_start, speed, cv, ncv, r, d_r, cs_r, sn_r)
     return v
 
 
@@ -522,10 +765,16 @@ def _evaluate(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, 
               costs, viol, raw):  # pragma: no cover - compiled
     n = paths.shape[0]
     k = paths.shape[1]
-    pcs = np.empty((3 * k, NCOL))
-    ws = np.empty((10, k))
-    nmax = chord_count(r, _TWO_PI) + 1
-    cv = np.empty((nmax + 1, 3))
+    ws = np.empty((_WS_ROWS, k))
+    st = np.zeros(6)
+    gc = np.empty((k, 6))
+    gp = np.empty((_GROUP_MAX, NCOL))
+    d_r = max_chord_angle(r)
+    cs_r = math.cos(d_r)
+    sn_r = math.sin(d_r)
+    nmax = chord_count(r, _QUARTER)
+    cv = np.empty((_GROUP_MAX, nmax + 1, 4))
+    ncv = np.empty(_GROUP_MAX, dtype=np.int64)
     for i in range(n):
         P = paths[i]
         bad = False
@@ -537,10 +786,9 @@ def _evaluate(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, 
             viol[i] = math.inf
             costs[i] = math.inf
             continue
-        np_, c, room, slope_v, start_v = _geometry(P, r, psi0, has_psi, slope, k_c, k_d, pcs, ws)
-        v = room + slope_v + start_v + _static(pcs, np_, bT, e, lo, hi, cv)
-        if tb.shape[0] > 0:
-            v += _timed_pieces(pcs, np_, tb, tbg, t_start, speed, cv)
+        c, room, slope_v, start_v = _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc)
+        v = room + slope_v + start_v
+        v += _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp, cv, ncv, d_r, cs_r, sn_r)
         raw[i] = c
         viol[i] = v
         costs[i] = c if v == 0.0 else math.inf
