@@ -314,10 +314,13 @@ def _start_turn(p0: np.ndarray, p1: np.ndarray, psi0: float, r: float):
     """The first turn from ``p0`` at heading ``psi0`` toward ``p1``.
 
     Returns ``(side, center, sweep_abs, q, violation)``: ``side`` +1/-1 (0 when both sides
-    are infeasible), the circle centre, the unsigned sweep, the tangent point ``q``.
+    are infeasible), the circle centre, the unsigned sweep, the tangent point ``q``. When
+    ``p1`` is ``p0`` horizontally there is no first turn (sweep 0).
     """
     best = None
     worst_gap = math.inf
+    if p1[0] == p0[0] and p1[1] == p0[1]:  # nothing to turn toward: no first turn
+        return 1, None, 0.0, p0, 0.0
     for side in (1, -1):
         # centre to the left (side +1) or right (side -1) of the heading
         c = p0 + side * r * np.array([-math.sin(psi0), math.cos(psi0)])

@@ -50,7 +50,7 @@ import numpy as np
 from .collision import CONTACT_VIOLATION, T_EPS
 from .timed import _pair
 
-__all__ = ["evaluate_flyable", "ARC_MARGIN", "SAGITTA", "MAX_CHORD_ANGLE", "chord_count", "max_chord_angle", "grow_xy"]
+__all__ = ["evaluate_flyable", "ARC_MARGIN", "ROUNDING_SLACK", "SAGITTA", "MAX_CHORD_ANGLE", "chord_count", "max_chord_angle", "grow_xy"]
 
 #: Target horizontal sagitta of the chords that stand for an arc (m).
 SAGITTA = 0.025
@@ -58,10 +58,17 @@ SAGITTA = 0.025
 #: (``<= 1.01 SAGITTA``) with slack for rounding; a false contact needs the arc within
 #: ``ARC_MARGIN + 1.01 SAGITTA < 0.1`` m of a box.
 ARC_MARGIN = 0.04
+#: Growth of every box in every axis (m) for rounding: the kernel's tangent points and
+#: altitudes agree with :func:`planners.flyable.flyable_path` to rounding, not bit for bit,
+#: so a face exactly on the flown path is still a contact.
+ROUNDING_SLACK = 1e-6
 #: Largest chord angle (rad), which keeps the tangential term of the chord error small.
 MAX_CHORD_ANGLE = math.pi / 2.0
 _TWO_PI = 2.0 * math.pi
 _TINY = 1e-300
+#: tan(pi / 2) in double precision, the largest tan(a / 2) of planners.flyable: turns
+#: closer to pi than that get the same tangent length there and here
+_TAN_CAP = math.tan(math.pi / 2.0)
 _SWEEP_TOL = 1e-9  # as planners.flyable
 
 # piece columns: kind (0 line, 1 arc), ends, arc centre and radius, signed sweep
@@ -151,6 +158,8 @@ def _start_turn(x0, y0, x1, y1, psi0, r):  # pragma: no cover - compiled
     b_qx = x0
     b_qy = y0
     gap = math.inf
+    if x1 == x0 and y1 == y0:  # nothing to turn toward: no first turn
+        return 1, x0, y0, 0.0, x0, y0, 0.0
     for side in (1, -1):
         cx = x0 + side * r * (-math.sin(psi0))
         cy = y0 + side * r * math.cos(psi0)
@@ -287,7 +296,7 @@ def _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no co
     for j in range(k - 1):
         dx = P[j + 1, 0] - (qx if j == 0 else P[j, 0])
         dy = P[j + 1, 1] - (qy if j == 0 else P[j, 1])
-        L[j] = math.sqrt(dx * dx + dy * dy)
+        L[j] = math.hypot(dx, dy)  # no underflow of tiny segments (as planners.flyable)
         if L[j] > 0.0:
             ux[j] = dx / L[j]
             uy[j] = dy / L[j]
@@ -325,8 +334,8 @@ def _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no co
         elif sa > 0.0:
             h = (1.0 - dt) / sa
         else:
-            h = 1e300  # an exact reversal
-        th[i] = min(h, 1e300)
+            h = _TAN_CAP  # an exact reversal
+        th[i] = min(h, _TAN_CAP)
         t[i] = r * th[i]
     room = 0.0
     for j in range(k - 1):
@@ -594,17 +603,17 @@ def _arc_chords_box(cv, nc, l3, bx0, by0, bz0, bx1, by1, bz1):  # pragma: no cov
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _misses_circle(pc, bx0, by0, bx1, by1):  # pragma: no cover - compiled
     """Whether the box's footprint lies wholly outside or wholly inside the arc's circle
-    (with a rounding slack of 1e-7 m): then the arc cannot meet the box."""
+    (with the rounding slack): then the arc cannot meet the box."""
     cx = pc[_CX]
     cy = pc[_CY]
     r = pc[_R]
     nx = min(max(cx, bx0), bx1) - cx
     ny = min(max(cy, by0), by1) - cy
-    if nx * nx + ny * ny > (r + 1e-7) * (r + 1e-7):
+    if nx * nx + ny * ny > (r + ROUNDING_SLACK) * (r + ROUNDING_SLACK):
         return True
     fx = max(abs(bx0 - cx), abs(bx1 - cx))
     fy = max(abs(by0 - cy), abs(by1 - cy))
-    rin = r - 1e-7
+    rin = r - ROUNDING_SLACK
     return rin > 0.0 and fx * fx + fy * fy < rin * rin
 
 
@@ -840,17 +849,23 @@ def evaluate_flyable(
     p = np.ascontiguousarray(paths, dtype=np.float64)
     if p.ndim != 3 or p.shape[2] != 3 or p.shape[1] < 2:
         raise ValueError(f"evaluate_flyable: expected paths of shape (N, K, 3) with K >= 2, got {p.shape}")
-    bT = np.ascontiguousarray(np.asarray(boxes, dtype=np.float64).reshape(-1, 6).T)
-    tb = np.ascontiguousarray(np.zeros((0, 12)) if timed is None else np.asarray(timed, dtype=np.float64).reshape(-1, 12))
+    # every box grown by the rounding slack in all axes, then (for arcs) by the rest of
+    # the arc margin in x and y
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 6) + np.array([-1, -1, -1, 1, 1, 1]) * ROUNDING_SLACK
+    bT = np.ascontiguousarray(b.T)
+    tb = np.zeros((0, 12)) if timed is None else np.array(timed, dtype=np.float64).reshape(-1, 12)
     if tb.shape[0] and not (speed is not None and speed > 0):
         raise ValueError("evaluate_flyable: speed (m/s) is required with timed boxes")
-    tbg = np.ascontiguousarray(grow_xy(tb, ARC_MARGIN))
+    tb[:, :3] -= ROUNDING_SLACK
+    tb[:, 3:6] += ROUNDING_SLACK
+    tb = np.ascontiguousarray(tb)
+    tbg = np.ascontiguousarray(grow_xy(tb, ARC_MARGIN - ROUNDING_SLACK))
     n = p.shape[0]
     costs = np.empty(n)
     viol = np.empty(n)
     raw = np.empty(n)
     _evaluate(
-        p, bT, ARC_MARGIN,
+        p, bT, ARC_MARGIN - ROUNDING_SLACK,
         np.ascontiguousarray(lower, dtype=np.float64), np.ascontiguousarray(upper, dtype=np.float64),
         float(k_c), float(k_d), float(turn_radius),
         0.0 if start_heading is None else float(start_heading), start_heading is not None,

@@ -20,11 +20,12 @@ def _wrap(a: float) -> float:
 
 def _check_continuity(fp, atol=1e-9):
     """Consecutive pieces share end points, and headings when every fillet has room
-    (the flown curve is then C1 horizontally; a fillet without room degenerates)."""
+    (the flown curve is then C1 horizontally; a fillet without room degenerates) and
+    both pieces are longer than 1 mm (a shorter one's direction is rounding)."""
     for a, b in zip(fp.pieces[:-1], fp.pieces[1:]):
         np.testing.assert_allclose(a.end, b.start, atol=atol)
         np.testing.assert_allclose(a.point_at(1.0), b.point_at(0.0), atol=atol)
-        if a.length_h > 0 and b.length_h > 0 and fp.room_violation == 0:
+        if a.length_h > 1e-3 and b.length_h > 1e-3 and fp.room_violation == 0:
             assert abs(_wrap(a.heading0 + a.sweep - b.heading0)) < 1e-9
 
 
