@@ -3,12 +3,16 @@
 Measures, in one run, the compiled kernel (``Problem.evaluate``), the same arithmetic
 written as plain numpy broadcasting, and the straightforward pure-Python loop over
 segments and boxes (:func:`planners.reference.evaluate_reference`), on batches of
-paths with 6 segments against 20 boxes, and prints paths per second and the ratios.
+paths with 6 segments against 20 boxes, and prints paths per second and the ratios;
+beside them, the same paths evaluated as flown (``Problem(turn_radius=...)``,
+:mod:`planners.flyable_kernel`) and its rate as a fraction of the polyline rate.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import math
 import platform
 import time
 
@@ -16,13 +20,18 @@ import numpy as np
 import pandas as pd
 
 from planners import Box, Problem, World
+from planners.flyable import min_turn_radius
 from planners.collision import CONTACT_VIOLATION
 from planners.reference import evaluate_reference
 
 from ..io import ensure_out_dir, write_csv, write_json
 from .common import pos_float, pos_int
 
-__all__ = ["add_parser", "run", "bench_world", "numpy_evaluate", "measure"]
+__all__ = ["add_parser", "run", "bench_world", "numpy_evaluate", "measure", "FLOWN_SPEED", "FLOWN_HEADROOM"]
+
+#: Speed (m/s) and turn-radius headroom over the minimum of the flown-model measurement.
+FLOWN_SPEED = 12.0
+FLOWN_HEADROOM = 1.2
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -95,6 +104,12 @@ def run(args: argparse.Namespace) -> int:
     world = bench_world(args.boxes, rng)
     start, goal = np.array([20.0, 100.0, 60.0]), np.array([980.0, 900.0, 60.0])
     problem = Problem(world, start, goal, n_waypoints=args.segments - 1)
+    # the flown model on the same paths: 1.2 x the minimum turn radius at 12 m/s, the first
+    # turn from the heading toward the goal
+    flown = dataclasses.replace(
+        problem, turn_radius=FLOWN_HEADROOM * min_turn_radius(FLOWN_SPEED), speed=FLOWN_SPEED,
+        start_heading=math.atan2(goal[1] - start[1], goal[0] - start[0]),
+    )
     k = args.segments + 1
     uniform = rng.uniform(world.lower, world.upper, size=(args.batch, k, 3))
     swarm = problem.straight_line()[None] + rng.normal(0.0, 60.0, size=(args.batch, k, 3))
@@ -108,6 +123,7 @@ def run(args: argparse.Namespace) -> int:
         rc, rv, _ = evaluate_reference(paths[:n_ref].tolist(), *ref_args)
         np.testing.assert_allclose(v, rv, rtol=1e-9, atol=1e-9)
         fast = measure(lambda: problem.evaluate(paths), args.batch, args.seconds)
+        fly = measure(lambda: flown.evaluate(paths), args.batch, args.seconds)
         vec = measure(lambda: numpy_evaluate(paths, problem), args.batch, args.seconds)
         ref = measure(lambda: evaluate_reference(paths[:n_ref].tolist(), *ref_args), n_ref, args.seconds)
         rows.append(
@@ -119,6 +135,9 @@ def run(args: argparse.Namespace) -> int:
                 "ratio_compiled_to_python": fast / ref,
                 "ratio_compiled_to_numpy": fast / vec,
                 "feasible_fraction": float(np.mean(np.isfinite(c))),
+                "flyable_paths_per_s": fly,
+                "ratio_flyable_to_compiled": fly / fast,
+                "flyable_feasible_fraction": float(np.mean(np.isfinite(flown.evaluate(paths)[0]))),
             }
         )
     frame = pd.DataFrame(rows)
@@ -129,6 +148,9 @@ def run(args: argparse.Namespace) -> int:
             f"{r['paths']:32s} {r['compiled_paths_per_s']:12,.0f} {r['numpy_paths_per_s']:10,.0f} "
             f"{r['python_loop_paths_per_s']:10,.0f} {r['ratio_compiled_to_python']:9.0f} {r['ratio_compiled_to_numpy']:8.1f}"
         )
+    print(f"flyable model (turn radius {flown.turn_radius:.1f} m, first turn from the heading to the goal), same paths:")
+    for r in rows:
+        print(f"{r['paths']:32s} {r['flyable_paths_per_s']:12,.0f}/s = {r['ratio_flyable_to_compiled']:.0%} of the polyline rate")
     out = ensure_out_dir(args.out)
     write_csv(out / "bench.csv", frame)
     write_json(
@@ -137,6 +159,7 @@ def run(args: argparse.Namespace) -> int:
             "segments": args.segments,
             "boxes": args.boxes,
             "batch": args.batch,
+            "flyable_turn_radius": flown.turn_radius,
             "machine": platform.platform(),
             "processor": platform.processor(),
             "python": platform.python_version(),

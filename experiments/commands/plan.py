@@ -79,6 +79,8 @@ def run(args: argparse.Namespace) -> int:
             "goal": problem.goal.tolist(),
             "n_waypoints": problem.n_waypoints,
             "clearance": problem.clearance,
+            "turn_radius": problem.turn_radius,
+            "start_heading": problem.start_heading,
             "budget": {"seconds": budget.seconds, "evaluations": budget.evaluations},
         }
     )
