@@ -97,6 +97,8 @@ def _write(out, name: str, sc, problem, known, budget: Budget, result, info: dic
             "clearance": problem.clearance,
             "obstacles": known.to_dict(),
             "scenario_toml": to_toml(sc),  # what `uavplan export` reads back (speed, world, origin)
+            "turn_radius": problem.turn_radius,
+            "start_heading": problem.start_heading,
             "budget": {"seconds": budget.seconds, "evaluations": budget.evaluations},
         }
     )
