@@ -125,3 +125,11 @@ def name_list(text: str) -> list[str]:
 def fmt_point(p: Iterable[float], digits: int = 1) -> str:
     """A point for the console, ``(50.0, 100.0, 60.0)``: ``digits`` decimals (metres: 1 is 0.1 m)."""
     return "(" + ", ".join(f"{float(v):.{digits}f}" for v in p) + ")"
+
+
+def scenario_help() -> str:
+    """Help text of ``--scenario``: the generated world, the shipped names, or a file."""
+    from ..scenarios import packaged_names
+
+    return (f"'paper' (generated from the seed), a shipped scenario ({', '.join(packaged_names())}; "
+            "experiments/scenarios/README.md) or a scenario TOML file (default: paper)")

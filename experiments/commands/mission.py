@@ -13,7 +13,7 @@ import math
 import time
 
 from ..io import ensure_out_dir
-from .common import budget_seconds, nonneg_int, pos_float, pos_int
+from .common import budget_seconds, nonneg_int, pos_float, pos_int, scenario_help
 
 __all__ = ["add_parser", "run"]
 
@@ -28,7 +28,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "computes the time to collide T_c and to maneuver T_m, and replans with the anytime planner for T_m. Writes "
         "scenario.toml, trajectories.csv, events.csv, summary.json, mission.png, replan_K.png and mission.gif.",
     )
-    p.add_argument("--scenario", default="paper", help="'paper' or a scenario TOML file (default: paper)")
+    p.add_argument("--scenario", default="paper", help=scenario_help())
     p.add_argument("--seed", type=nonneg_int, default=0, help="scenario and planner seed (default: 0)")
     p.add_argument("--planner", default="pso-paper-params",
                    help="planner name (default: pso-paper-params, the paper's PSO parameters)")

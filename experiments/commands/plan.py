@@ -12,7 +12,7 @@ from planners import Budget, make
 
 from ..io import ensure_out_dir, save_figure, write_csv, write_json
 from ..scenarios import load, to_toml
-from .common import budget_seconds, evaluation_count, fmt_point, nonneg_float, nonneg_int, waypoint_count
+from .common import budget_seconds, evaluation_count, fmt_point, nonneg_float, nonneg_int, scenario_help, waypoint_count
 
 __all__ = ["add_parser", "run"]
 
@@ -25,7 +25,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "result.json (with the anytime trace), world.png (3D world coloured by height with the path) "
         "and anytime.png (best cost against time).",
     )
-    p.add_argument("--scenario", default="paper", help="'paper' or a scenario TOML file (default: paper)")
+    p.add_argument("--scenario", default="paper", help=scenario_help())
     p.add_argument("--seed", type=nonneg_int, default=0, help="planner seed, and the scenario's unless --scenario-seed is given (default: 0)")
     p.add_argument("--scenario-seed", type=nonneg_int, default=None, metavar="S",
                    help="seed of the generated world, apart from the planner's (default: --seed)")
