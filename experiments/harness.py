@@ -211,7 +211,8 @@ def make_problems(scenarios: Sequence[str], scenario_seeds: Sequence[int] = (0, 
     Parameters
     ----------
     scenarios : sequence of str
-        ``"paper"`` and/or scenario file paths.
+        ``"paper"``, problem families (``"walls"``, ``"walls-i2"``, ``"suite"``:
+        :func:`experiments.suite.family_problems`) and/or scenario file paths.
     scenario_seeds : sequence of int
         Seeds for ``"paper"``.
 
@@ -228,10 +229,14 @@ def make_problems(scenarios: Sequence[str], scenario_seeds: Sequence[int] = (0, 
     if not scenarios:
         raise ValueError("--scenarios: give at least one scenario ('paper' or a TOML file)")
     from .scenarios import BUILTIN_NAMES
+    from .suite import family_problems
 
     out: list[ProblemSpec] = []
     for s in scenarios:
-        if s in BUILTIN_NAMES and not Path(s).exists():
+        family = None if Path(s).exists() else family_problems(s)  # 'suite', 'walls', 'walls-i2', ...
+        if family is not None:
+            out += family
+        elif s in BUILTIN_NAMES and not Path(s).exists():
             out += paper_problems(scenario_seeds)
         else:
             out += file_problems(s)

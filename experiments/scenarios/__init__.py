@@ -10,12 +10,15 @@ format of ``experiments/scenarios/README.md``. Every problem with a file exits t
 Modules: :mod:`.model` (:class:`Scenario`, :class:`UAVSpec`, :class:`Knowledge`, and
 :meth:`Scenario.problem`, the one builder of a UAV's planning problem),
 :mod:`.generate` (:func:`paper`), :mod:`.reader` (:func:`from_dict`: validation),
-:mod:`.writer` (:func:`to_toml`), :mod:`.catalog` (:func:`load`: names and paths).
+:mod:`.writer` (:func:`to_toml`), :mod:`.catalog` (:func:`load`: names and paths),
+:mod:`.families` (the seeded problem families ``walls``, ``city``, ... and ``suite``:
+:data:`FAMILIES`, :func:`instance`).
 """
 
 from __future__ import annotations
 
-from .catalog import BUILTIN_NAMES, load, names, packaged_names, packaged_path
+from .catalog import BUILTIN_NAMES, load, names, packaged, packaged_names, packaged_path
+from .families import FAMILIES, SUITE, Family, family_names, instance, instances
 from .generate import paper
 from .model import Knowledge, Scenario, ScenarioError, UAVSpec, with_uavs
 from .reader import from_dict
@@ -35,4 +38,11 @@ __all__ = [
     "names",
     "packaged_names",
     "packaged_path",
+    "packaged",
+    "Family",
+    "FAMILIES",
+    "SUITE",
+    "family_names",
+    "instance",
+    "instances",
 ]

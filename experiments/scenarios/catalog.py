@@ -2,8 +2,9 @@
 
 A name is ``"paper"`` (generated from a seed, :func:`experiments.scenarios.paper`) or
 the stem of a scenario file shipped in this package (``city`` is
-``experiments/scenarios/city.toml``); anything else is a path to a TOML file. A file
-that exists under the given name wins over a packaged scenario of that name.
+``experiments/scenarios/city.toml``), or an instance of a problem family such as
+``walls-i2`` (:mod:`experiments.scenarios.families`); anything else is a path to a TOML
+file. A file that exists under the given name wins over a packaged scenario of that name.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from .generate import paper
 from .model import Scenario, ScenarioError
 from .reader import from_dict
 
-__all__ = ["BUILTIN_NAMES", "packaged_names", "packaged_path", "names", "load"]
+__all__ = ["BUILTIN_NAMES", "packaged_names", "packaged_path", "packaged", "names", "load"]
 
 #: Generated scenarios (from a seed). The packaged files are :func:`packaged_names`.
 BUILTIN_NAMES = ("paper",)
@@ -43,8 +44,20 @@ def packaged_path(name: str) -> Path:
     return Path(str(resources.files(__package__) / f"{name}.toml"))
 
 
+def packaged(name: str) -> Scenario:
+    """The packaged scenario ``name`` (whatever files exist in the working directory).
+
+    Raises
+    ------
+    ScenarioError
+        If no packaged scenario has that name.
+    """
+    return from_dict(_read(packaged_path(name), name), name)
+
+
 def names() -> tuple[str, ...]:
-    """Every name :func:`load` accepts besides a path: ``paper``, then the packaged files."""
+    """Every name :func:`load` accepts besides a path and a family instance (``walls-i2``):
+    ``paper``, then the packaged files."""
     return BUILTIN_NAMES + packaged_names()
 
 
@@ -61,7 +74,7 @@ def _read(path: Path, source: str) -> dict[str, Any]:
 
 def load(name_or_path: str | os.PathLike[str], *, seed: int = 0) -> Scenario:
     """A scenario by name (``"paper"``, generated from ``seed``; a packaged file such as
-    ``"city"``) or a TOML file path.
+    ``"city"``; a family instance such as ``"walls-i2"``) or a TOML file path.
 
     A packaged scenario's :attr:`Scenario.source` is its name, so ``load(sc.source)``
     reads it again; a file's is the path as given.
@@ -78,6 +91,11 @@ def load(name_or_path: str | os.PathLike[str], *, seed: int = 0) -> Scenario:
         if s in BUILTIN_NAMES:
             return paper(seed)
         if s in packaged_names():
-            return from_dict(_read(packaged_path(s), s), s)
-        raise ScenarioError(f"{s}: no such scenario file (scenario names: {', '.join(names())})")
+            return packaged(s)
+        from .families import instance, parse_instance_name
+
+        inst = parse_instance_name(s)
+        if inst is not None:
+            return instance(*inst)
+        raise ScenarioError(f"{s}: no such scenario file (scenario names: {', '.join(names())}, or a family instance such as walls-i0)")
     return from_dict(_read(path, s), s)
