@@ -15,7 +15,7 @@ generator until it passes:
 * the straight line of every UAV meets an obstacle (exact test, ``Problem.evaluate``):
   otherwise the problem is trivial;
 * a collision-free route exists: on a coarse grid of the bounds, a cell is free when no
-  grown obstacle touches it (closed boxes), and the start's and the goal's cells must be
+  grown obstacle meets it (closed boxes), and the start's and the goal's cells must be
   free and in one 6-connected component of free cells (``scipy.ndimage.label``). The
   polyline start -> cell centres -> goal through such cells is then collision-free, so
   the test never passes an infeasible instance (it may reject a feasible one whose
@@ -82,10 +82,12 @@ def route_exists(problem: Problem, cell: float | tuple[float, float, float]) -> 
     """Whether a collision-free route from start to goal exists through a coarse grid.
 
     The bounds are cut into cells of ``cell`` metres (one size or (x, y, z) sizes; the
-    last cell of an axis may be smaller); a cell is free when no obstacle grown by the
-    clearance touches it (closed boxes). True when the start's and the goal's cells are
-    free and 6-connected through free cells: the polyline from the start through the
-    cells' centres to the goal then stays inside free cells, so it is collision-free.
+    last cell of an axis may be smaller); a cell ``[i c, (i + 1) c)`` (per axis) is free
+    when no obstacle grown by the clearance (a closed box) meets it. True when the
+    start's and the goal's cells are free and 6-connected through free cells: the
+    polyline from the start through the cells' centres to the goal then stays inside
+    the free cells (a face shared by two cells belongs to one of them), so it is
+    collision-free.
 
     Parameters
     ----------
@@ -220,7 +222,26 @@ def _walls(rng: np.random.Generator, index: int) -> Scenario:
         for y0, y1 in zip(edges[0::2], edges[1::2]):
             if y1 > y0:
                 boxes.append(_box(x - t / 2, y0, 0, x + t / 2, y1, top))
-    return _scenario(((0, side), (0, side), (0, top)), boxes, [_west_east(rng, side, (40, 150))], n_waypoints=5, clearance=5.0)
+    uav = _west_east(rng, side, (40, 150))
+    while _gap_distance(boxes, uav) < 60.0:  # the straight line meets every wall 60 m or more from a gap
+        uav = _west_east(rng, side, (40, 150))
+    return _scenario(((0, side), (0, side), (0, top)), boxes, [uav], n_waypoints=5, clearance=5.0)
+
+
+def _gap_distance(boxes: Sequence[Box], uav: tuple, side: float = 1000.0) -> float:
+    """Smallest distance, along y, from where the straight line crosses a wall to a gap in it."""
+    (xs, ys, _), (xg, yg, _) = uav
+    out = np.inf
+    for x in {(b.xmin + b.xmax) / 2 for b in boxes}:
+        y = ys + (yg - ys) * (x - xs) / (xg - xs)
+        segs = [b for b in boxes if abs((b.xmin + b.xmax) / 2 - x) < 1e-9]
+        inside = [b for b in segs if b.ymin <= y <= b.ymax]
+        if not inside:
+            return 0.0
+        b = inside[0]
+        ends = [e for e in (b.ymin, b.ymax) if 0.0 < e < side]
+        out = min([out] + [abs(y - e) for e in ends])
+    return float(out)
 
 
 def _city(rng: np.random.Generator, index: int) -> Scenario:
@@ -249,16 +270,28 @@ def _city(rng: np.random.Generator, index: int) -> Scenario:
 
 
 def _forest(rng: np.random.Generator, index: int) -> Scenario:
-    """A dense forest of thin pillars, most to the ceiling, across the middle of the world."""
+    """A dense forest: 300-400 pillars 15-35 m wide (about a third of the ground), most to the
+    ceiling, across the middle of the world."""
     side, top = 1000.0, 250.0
-    n = int(rng.integers(120, 181))
+    n = int(rng.integers(300, 401))
     boxes = []
     for _ in range(n):
         x, y = rng.uniform(150, 850), rng.uniform(0, side)
-        w = rng.uniform(15, 40)
+        w = rng.uniform(15, 35)
         h = top if rng.random() < 0.8 else rng.uniform(60, 200)
         boxes.append(_box(x - w / 2, y - w / 2, 0, x + w / 2, y + w / 2, h))
-    return _scenario(((0, side), (0, side), (0, top)), boxes, [_west_east(rng, side, (30, 80))], n_waypoints=6, clearance=3.0)
+    uav = _west_east(rng, side, (30, 80))
+    while _hits(boxes, uav) < 4:  # the straight line meets four pillars or more
+        uav = _west_east(rng, side, (30, 80))
+    return _scenario(((0, side), (0, side), (0, top)), boxes, [uav], n_waypoints=6, clearance=3.0)
+
+
+def _hits(boxes: Sequence[Box], uav: tuple) -> int:
+    """How many boxes the straight start-goal line meets."""
+    from planners.collision import segments_hit_boxes
+
+    arr = np.array([b.as_array() for b in boxes])
+    return int(segments_hit_boxes(np.array([uav[0]], float), np.array([uav[1]], float), arr).sum())
 
 
 def _maze_cells(rng: np.random.Generator, n: int, extra: int) -> set[tuple[tuple[int, int], tuple[int, int]]]:
@@ -349,14 +382,14 @@ def _decoy(rng: np.random.Generator, index: int) -> Scenario:
     xs = np.linspace(250, 750, k) + rng.uniform(-40, 40, size=k)
     shifted = int(rng.integers(k))
     for i, x in enumerate(xs):
-        w, l = rng.uniform(60, 120), rng.uniform(120, 260)
-        dy = rng.uniform(2.0, 6.0) * rng.choice([-1.0, 1.0]) if i == shifted else 0.0
-        boxes.append(_box(x - w / 2, mid - l / 2 + dy, 0, x + w / 2, mid + l / 2 + dy, top))
+        w, half = rng.uniform(60, 120), _r(rng.uniform(60, 130))
+        dy = _r(rng.uniform(2.0, 6.0) * rng.choice([-1.0, 1.0])) if i == shifted else 0.0
+        boxes.append(_box(x - w / 2, mid - half + dy, 0, x + w / 2, mid + half + dy, top))
     for _ in range(int(rng.integers(1, 4))):  # mirror pairs beside the line
         x, off = rng.uniform(200, 800), rng.uniform(200, 380)
         w, l, h = rng.uniform(40, 100), rng.uniform(40, 100), rng.uniform(100, top)
-        for y in (mid + off, mid - off):
-            boxes.append(_box(x - w / 2, y - l / 2, 0, x + w / 2, y + l / 2, h))
+        b = _box(x - w / 2, mid + off - l / 2, 0, x + w / 2, mid + off + l / 2, h)
+        boxes += [b, Box(b.xmin, 2 * mid - b.ymax, b.zmin, b.xmax, 2 * mid - b.ymin, b.zmax)]
     uav = ((40, mid, z), (side - 40, mid, z))
     return _scenario(((0, side), (0, side), (0, top)), boxes, [uav], n_waypoints=6, clearance=3.0)
 
@@ -389,9 +422,9 @@ def _large(rng: np.random.Generator, index: int) -> Scenario:
 FAMILIES: dict[str, Family] = {
     f.name: f
     for f in (
-        Family("walls", "one to three walls to the ceiling, each with one to three gaps 50-90 m wide", 4, _walls),
+        Family("walls", "one to three walls to the ceiling, each with one to three gaps 50-90 m wide, none within 60 m of the line", 4, _walls),
         Family("city", "street-canyon grids, low blocks and towers; instance 0 is the shipped city.toml", 4, _city, 5.0),
-        Family("forest", "120-180 pillars 15-40 m wide, 80 % to the ceiling", 4, _forest, 5.0),
+        Family("forest", "300-400 pillars 15-35 m wide over 700 m x 1000 m, 80 % to the ceiling, 4 or more on the line", 4, _forest, 5.0),
         Family("maze", "5x5 to 7x7 mazes of 80-130 m cells under a 120 m ceiling, 1-2 loops, way >= 1.5 x Manhattan", 4, _maze),
         Family("bridges", "bridge decks across the world and overhangs from the ceiling at cruise height", 4, _bridges, 5.0),
         Family("decoy", "mirror-symmetric worlds, one box 2-6 m off the line: left and right within 2 %", 4, _decoy),
