@@ -29,7 +29,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
-__all__ = ["REFERENCE_DIR", "NEAR", "best_known", "reference_entry", "hardness_frame", "route_classes", "run_reference", "main"]
+__all__ = [
+    "REFERENCE_DIR", "NEAR", "best_known", "best_costs", "reference_entry", "hardness_frame", "route_classes",
+    "reference_record", "run_reference", "main",
+]
 
 #: Where the stored reference runs live (package data of :mod:`experiments.scenarios`).
 REFERENCE_DIR = Path(str(resources.files("experiments.scenarios") / "reference"))
@@ -69,6 +72,36 @@ def best_known(problem_id: str, digest: str, directory: str | Path = REFERENCE_D
     if e is None or e["best_known"] is None:
         return None
     return float(e["best_known"])
+
+
+def best_costs(runs, directory: str | Path = REFERENCE_DIR):
+    """The best known cost per problem of a sweep: the stored reference's, unless the sweep did better.
+
+    Parameters
+    ----------
+    runs : pandas.DataFrame
+        Rows of a sweep with at least ``problem``, ``scenario_digest``, ``feasible``, ``cost``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (problem, scenario_digest): ``reference_best`` (NaN if not stored),
+        ``sweep_best`` (NaN if no feasible run), ``best_known`` (the smaller) and
+        ``sweep_beats_reference`` (True where a run of the sweep is cheaper than the
+        stored value, which the table should say).
+    """
+    import pandas as pd
+
+    ok = runs[runs["feasible"].astype(bool)]
+    sweep = ok.groupby(["problem", "scenario_digest"])["cost"].min()
+    keys = runs[["problem", "scenario_digest"]].drop_duplicates()
+    df = keys.assign(
+        reference_best=[best_known(p, d, directory) for p, d in zip(keys["problem"], keys["scenario_digest"])],
+        sweep_best=[sweep.get((p, d), math.nan) for p, d in zip(keys["problem"], keys["scenario_digest"])],
+    ).astype({"reference_best": float, "sweep_best": float})
+    df["best_known"] = df[["reference_best", "sweep_best"]].min(axis=1)
+    df["sweep_beats_reference"] = df["sweep_best"] < df["reference_best"]
+    return pd.DataFrame(df).reset_index(drop=True)
 
 
 def route_classes(problem, paths: Sequence[np.ndarray], costs: Sequence[float]) -> dict[bytes, float]:

@@ -125,9 +125,9 @@ def test_compare_runs_a_family_instance(tmp_path, capsys):
 
 def test_route_classes_tell_the_two_sides_of_a_box_apart():
     p = Problem(World(((0, 1000), (0, 1000), (0, 200)), [Box(400, 400, 0, 600, 600, 200)]), (50, 500, 50), (950, 500, 50))
-    left = np.array([[50, 500, 50], [500, 650, 50], [950, 500, 50]], float)
+    left = np.array([[50, 500, 50], [500, 630, 50], [950, 500, 50]], float)  # 30 m beside the box
     right = left * [1, -1, 1] + [0, 1000, 0]
-    left2 = left + [0, 20, 0]
+    left2 = left + [[0, 0, 0], [0, 10, 0], [0, 0, 0]]
     assert len(rc.route_classes(p, [left, right, left2], [1.0, 1.01, 1.2])) == 2
     assert rc.route_classes(p, [left, left2], [1.0, math.inf]) == {next(iter(rc.route_classes(p, [left], [1.0]))): 1.0}
 
@@ -164,3 +164,18 @@ def test_reference_script_refuses_bad_input_and_writes_nothing(tmp_path, capsys)
     assert rc.main(["--families", "nosuch", "--out", str(tmp_path / "r")]) == 2
     assert "nosuch" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def test_best_costs_take_the_sweep_value_where_it_beats_the_reference(tmp_path):
+    a, b, c = (family_problems(f"walls-i{i}")[0] for i in range(3))
+    doc = {"meta": {}, "problems": {f"{s.problem_id}@{s.digest}": {"best_known": v} for s, v in ((a, 1000.0), (b, 900.0))}}
+    (tmp_path / "walls.json").write_text(json.dumps(doc))
+    runs = pd.DataFrame({
+        "problem": [a.problem_id, a.problem_id, b.problem_id, c.problem_id],
+        "scenario_digest": [a.digest, a.digest, b.digest, c.digest],
+        "feasible": [True, False, True, True], "cost": [1010.0, math.inf, 880.0, 700.0],
+    })
+    df = rc.best_costs(runs, tmp_path).set_index("problem")
+    assert df.loc[a.problem_id, "best_known"] == 1000.0 and not df.loc[a.problem_id, "sweep_beats_reference"]
+    assert df.loc[b.problem_id, "best_known"] == 880.0 and df.loc[b.problem_id, "sweep_beats_reference"]
+    assert df.loc[c.problem_id, "best_known"] == 700.0 and math.isnan(df.loc[c.problem_id, "reference_best"])
