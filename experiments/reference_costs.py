@@ -7,7 +7,9 @@ generous budget and several seeds, and writes one JSON file per family,
 (:attr:`experiments.harness.ProblemSpec.digest`), the best cost found, the planner and
 seed that found it, its path, the straight line's Eq. 1 cost, and the route classes of
 the feasible final paths (:func:`planners.hybrid.route_signatures`, as the hybrid
-planner's route archive tells routes apart).
+planner's route archive tells routes apart). After the planners, ``nlp`` polishes the
+best path of every route class found and the best path's mirror image in the vertical
+plane through start and goal (the other side of a symmetric world).
 
 :func:`best_known` reads the stored cost of one problem (None when the problem or its
 scenario text is not in the store: a changed generator never gives a stale value);
@@ -167,12 +169,44 @@ def _solve(planner: str, seed: int, problem, evaluations: int, seconds: float) -
             "wall_s": round(time.perf_counter() - t, 3), "path": np.asarray(r.path, float).tolist()}
 
 
+def _mirror(problem, path: np.ndarray) -> np.ndarray:
+    """``path`` reflected in the vertical plane through start and goal."""
+    s, g = problem.start[:2], problem.goal[:2]
+    n = np.array([-(g - s)[1], (g - s)[0]]) / (float(np.linalg.norm(g - s)) or 1.0)
+    out = np.array(path, dtype=float)
+    out[:, :2] -= 2.0 * ((out[:, :2] - s) @ n)[:, None] * n
+    return out
+
+
+def _polish(problem, runs: Sequence[dict[str, Any]], evaluations: int, seconds: float) -> list[dict[str, Any]]:
+    """``nlp`` runs from the best path of each route class the runs found, and from the best
+    path's mirror image (the other side of a symmetric world); planner ``"nlp (polish)"``."""
+    from planners import Budget, make
+
+    feasible = sorted((r for r in runs if math.isfinite(r["cost"])), key=lambda r: r["cost"])
+    starts: dict[bytes, np.ndarray] = {}
+    for r in feasible:
+        k = next(iter(route_classes(problem, [r["path"]], [r["cost"]])))
+        starts.setdefault(k, np.asarray(r["path"], float))
+    inits = list(starts.values()) + ([_mirror(problem, feasible[0]["path"])] if feasible else [])
+    out = []
+    for i, init in enumerate(inits):
+        res = make("nlp").solve(problem, Budget(seconds=seconds, evaluations=evaluations), initial=init)
+        out.append({"planner": "nlp (polish)", "seed": i, "cost": float(res.cost) if res.feasible else math.inf,
+                    "evaluations": int(res.evaluations), "wall_s": round(float(res.wall_s), 3),
+                    "path": np.asarray(res.path, float).tolist()})
+    return out
+
+
 def reference_record(spec, planners: Sequence[str], seeds: Sequence[int], evaluations: int, seconds: float) -> dict[str, Any]:
-    """Run every planner and seed on one problem; the stored record of the problem."""
+    """Run every planner and seed on one problem, then :func:`_polish` (``nlp`` from the best
+    path of each route class found and from the best path's mirror image); the stored
+    record of the problem."""
     from planners.cost import path_cost
 
     prob = spec.build()
     runs = [_solve(p, s, prob, evaluations, seconds) for p in planners for s in seeds]
+    runs += _polish(prob, runs, evaluations, seconds)
     classes = route_classes(prob, [r["path"] for r in runs], [r["cost"] for r in runs])
     feasible = [r for r in runs if math.isfinite(r["cost"])]
     best = min(feasible, key=lambda r: r["cost"]) if feasible else None
