@@ -135,7 +135,8 @@ def hardness_frame(problems: Sequence, directory: str | Path = REFERENCE_DIR):
     Returns
     -------
     pandas.DataFrame
-        One row per problem: ``problem``, ``scenario_digest``, ``best_known`` (NaN if
+        One row per problem: ``problem``, ``scenario_digest``, ``family`` (``walls``,
+        ...; the scenario name for other problems), ``best_known`` (NaN if
         not stored), ``straight_line`` (Eq. 1 cost of the straight start-goal line,
         obstacles ignored), ``hardness`` (best known / straight line), ``routes``
         (distinct route classes among the reference run's feasible paths; 0 if not
@@ -145,18 +146,22 @@ def hardness_frame(problems: Sequence, directory: str | Path = REFERENCE_DIR):
 
     from planners.cost import path_cost
 
+    from .scenarios.families import parse_instance_name
+
     rows = []
     for spec in problems:
         e = reference_entry(spec.problem_id, spec.digest, directory)
         prob = spec.build()
         straight = path_cost(prob.straight_line(0), prob.cost)
         best = math.nan if e is None or e["best_known"] is None else float(e["best_known"])
+        inst = parse_instance_name(spec.scenario)
         rows.append({
-            "problem": spec.problem_id, "scenario_digest": spec.digest, "best_known": best,
+            "problem": spec.problem_id, "scenario_digest": spec.digest,
+            "family": spec.scenario if inst is None else inst[0], "best_known": best,
             "straight_line": straight, "hardness": best / straight,
             "routes": 0 if e is None else int(e["routes"]), "near_routes": 0 if e is None else int(e["near_routes"]),
         })
-    return pd.DataFrame(rows, columns=["problem", "scenario_digest", "best_known", "straight_line", "hardness", "routes", "near_routes"])
+    return pd.DataFrame(rows, columns=["problem", "scenario_digest", "family", "best_known", "straight_line", "hardness", "routes", "near_routes"])
 
 
 def _solve(planner: str, seed: int, problem, evaluations: int, seconds: float) -> dict[str, Any]:

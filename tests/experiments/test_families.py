@@ -141,7 +141,7 @@ def test_best_known_reads_the_store_by_id_and_digest(tmp_path):
     assert rc.best_known(spec.problem_id, "0" * 12, tmp_path) is None  # another scenario text: no stale value
     assert rc.best_known("walls-i9-u0", spec.digest, tmp_path) is None
     df = rc.hardness_frame([spec, family_problems("walls-i1")[0]], tmp_path)
-    assert list(df["problem"]) == ["walls-i0-u0", "walls-i1-u0"]
+    assert list(df["problem"]) == ["walls-i0-u0", "walls-i1-u0"] and set(df["family"]) == {"walls"}
     row = df.iloc[0]
     assert row["hardness"] == pytest.approx(1234.5 / row["straight_line"]) and row["routes"] == 3
     assert math.isnan(df.iloc[1]["hardness"]) and df.iloc[1]["routes"] == 0
