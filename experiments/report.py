@@ -495,7 +495,7 @@ def write_compare_outputs(
     """
     out = Path(out)
     everything = store.frame()
-    best = best_known(everything) if len(everything) else pd.Series(dtype=float)
+    best, beaten = _best_known_with_reference(everything)
     frame = everything if keys is None else everything[everything["key"].isin(set(keys))].reset_index(drop=True)
     frame = order_runs(frame, planners)
     files = []
@@ -504,6 +504,9 @@ def write_compare_outputs(
     table = anytime_table(frame, best)
     write_csv(out / "table.csv", table)
     md = table_markdown(table)
+    if beaten:
+        md += (f"\nRuns of this sweep beat the stored reference (`experiments/scenarios/reference/`) on "
+               f"{', '.join(beaten)}: their best-known cost is the sweep's.\n")
     write_text(out / "table.md", md)
     files += ["table.csv", "table.md"]
     if figures and len(frame):
@@ -518,6 +521,22 @@ def write_compare_outputs(
             save_figure(out / "gallery.png", gallery_figure(frame, store.problems(), n_problems=n_gallery))
             files.append("gallery.png")
     return {"table": table, "markdown": md, "files": files, "frame": frame, "best": best}
+
+
+def _best_known_with_reference(runs: pd.DataFrame) -> tuple[pd.Series, list[str]]:
+    """Best-known cost per problem: the stored long reference run of the problem family
+    (:func:`experiments.reference_costs.best_costs`), unless a run in ``runs`` did better, so
+    ratios do not depend on what else is in a sweep. Also the problems where a run beat
+    the reference."""
+    if not len(runs):
+        return pd.Series(dtype=float), []
+    from .reference_costs import best_costs
+
+    df = best_costs(runs)
+    best = df.groupby("problem")["best_known"].min()
+    best = best.where(np.isfinite(best), math.nan)
+    beaten = sorted(df.loc[df["sweep_beats_reference"], "problem"].unique())
+    return best, beaten
 
 
 def assemble_report(path: str | os.PathLike[str], title: str, sections: Sequence[tuple[str, str]]) -> Path:

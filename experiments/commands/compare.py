@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Iterator
 
 from ..ompl_db import export_store, ompl_db_path
+from ..scenarios.families import FAMILIES
 from .common import evaluations_list, name_list, pos_int, seconds_list
 
 __all__ = ["add_parser", "run", "seconds_list", "evaluations_list", "seed_list", "parse_params", "terminate_as_interrupt", "config_from_args", "execute", "command_line", "fairness_warnings"]
@@ -75,7 +76,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "cluster, store each finished run in OUT/store.sqlite (a rerun does only what is missing), and write "
         "runs.csv, table.csv, table.md and figures (anytime curves, performance profiles, box plots, gallery).",
     )
-    p.add_argument("--scenarios", type=name_list, default=["paper"], help="'paper' and/or scenario TOML files, comma-separated (default: paper)")
+    p.add_argument("--scenarios", type=name_list, default=["paper"], help=f"comma-separated: 'paper', problem families ({', '.join(FAMILIES)}; one instance as "
+                   "walls-i2), 'suite' (every family), shipped scenarios or TOML files (default: paper)")
     p.add_argument("--scenario-seeds", type=seed_list, default=[0, 1, 2, 3], help="seeds of the paper scenario, e.g. 0-3 (default: 0-3, 20 problems)")
     p.add_argument("--planners", type=name_list, default=None, help="comma-separated planner names (default: every registered one of pso-paper, pso, de, nlp, pso+nlp, ompl:InformedRRTstar, ompl:BITstar, ompl:RRTstar, ompl:PRMstar)")
     g = p.add_mutually_exclusive_group()
