@@ -271,8 +271,8 @@ class FlyablePath:
 
         Lines stay single segments; every arc is split into equal chords of angle at
         most ``min(2 acos(1 - tol / radius), pi / 2)`` (horizontal sagitta <= ``tol``).
-        A chord flown in the time of its arc is within ``1.01 tol`` (horizontally) of the
-        UAV at every instant (:mod:`planners.flyable_kernel`).
+        A chord flown in the time of its arc is within ``tol`` (horizontally, the sagitta)
+        of the UAV at every instant (:mod:`planners.flyable_kernel`).
 
         Returns
         -------

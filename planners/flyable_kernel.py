@@ -10,26 +10,31 @@ Lines are tested exactly, with the slab test of :mod:`planners.collision`.
 
 Arcs: conservative chords
 -------------------------
-Each arc (a half-fillet or the first turn) is split into ``n`` equal chords of angle
-``D <= 2 acos(1 - SAGITTA / r)``, parametrised linearly in angle. A chord has the arc's
-exact altitude at every parameter (both are linear in it) and lies horizontally within
-``delta <= 1.01 SAGITTA`` of the arc point at the same parameter (the sagitta ``r (1 -
-cos(D / 2))`` radially plus a tangential term below 1 % of it for ``D <= pi / 2``), so an
-arc point inside a closed box puts the chord inside the box grown by ``delta`` in x and
-y. The chords are therefore tested against the boxes grown by :data:`ARC_MARGIN` >
-``delta`` (plus float slack) in x and y only: a colliding flight is never called
-feasible, and a reported contact means that the arc comes within ``ARC_MARGIN + delta``
-(under 0.1 m) of the box. Broad phase: the arc's exact bounding box, grown by the
-margin, against the boxes (sorted by ``xmin``); chords only for the boxes it overlaps.
-The world bounds are checked against the arc's exact bounding box (L1 distance outside).
+Each arc (a half-fillet, or a quarter at most of the first turn) is split into chords
+of angle at most ``D = 2 acos(1 - SAGITTA / r)`` (and ``pi / 2``), parametrised linearly
+in angle. A chord has the arc's exact altitude at every parameter (both are linear in it)
+and lies horizontally within its sagitta ``r (1 - cos(D / 2)) <= SAGITTA`` of the arc
+point at the same parameter (the largest distance, reached at the chord's middle), so an
+arc point inside a closed box puts the chord inside the box grown by ``SAGITTA`` in x
+and y. The chords are therefore tested against the boxes grown by :data:`ARC_MARGIN` >
+``SAGITTA`` in x and y (and by :data:`ROUNDING_SLACK` in every axis): a colliding flight is
+never called feasible, and a reported contact means that the arc comes within
+``ARC_MARGIN + SAGITTA`` (0.065 m, under the promised 0.1 m) of the box. Broad phase per
+station interval: a coarse box that contains its pieces (the two waypoints and the two
+fillet middles: a half-fillet lies in the triangle of its middle, its vertex and its
+tangent point) against the boxes sorted by ``xmin``; the pieces are built only when a
+box is near, then each piece's exact bounding box (lines) or grown exact bounding box
+and circle (arcs) before the slab test of every chord. The world bounds are checked
+against the pieces' exact bounding boxes (L1 distance outside); altitude exactly from
+the stations.
 
 Time
 ----
 A path is flown at constant ``speed`` from ``t_start``: the time at a point is the 3D arc
 length flown to it divided by the speed. On a piece of constant slope the angle (arc)
 or the fraction (line) is linear in time, so a chord flown with linear time is within
-``delta`` of the UAV at the same time: the same chords against the timed boxes grown by
-:data:`ARC_MARGIN` in x and y (the exact box-frame test of :mod:`planners.timed`) are
+the sagitta of the UAV at the same time: the same chords against the timed boxes grown
+by :data:`ARC_MARGIN` in x and y (the exact box-frame test of :mod:`planners.timed`) are
 conservative too. Lines use that test exactly.
 
 Violation
@@ -55,14 +60,14 @@ __all__ = ["evaluate_flyable", "ARC_MARGIN", "ROUNDING_SLACK", "SAGITTA", "MAX_C
 #: Target horizontal sagitta of the chords that stand for an arc (m).
 SAGITTA = 0.025
 #: Growth of the boxes in x and y for the chords (m): above the chord-to-arc distance
-#: (``<= 1.01 SAGITTA``) with slack for rounding; a false contact needs the arc within
-#: ``ARC_MARGIN + 1.01 SAGITTA < 0.1`` m of a box.
+#: (at most the sagitta) with room for rounding; a false contact needs the arc within
+#: ``ARC_MARGIN + SAGITTA < 0.1`` m of a box.
 ARC_MARGIN = 0.04
 #: Growth of every box in every axis (m) for rounding: the kernel's tangent points and
 #: altitudes agree with :func:`planners.flyable.flyable_path` to rounding, not bit for bit,
 #: so a face exactly on the flown path is still a contact.
 ROUNDING_SLACK = 1e-6
-#: Largest chord angle (rad), which keeps the tangential term of the chord error small.
+#: Largest chord angle (rad).
 MAX_CHORD_ANGLE = math.pi / 2.0
 _TWO_PI = 2.0 * math.pi
 _TINY = 1e-300

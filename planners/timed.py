@@ -286,9 +286,9 @@ def flyable_tube(
     The flown curve is replaced by chords within ``tol`` of it
     (:meth:`planners.flyable.FlyablePath.chords`), each flown in the time of its piece of
     curve (3D arc length / ``speed``), so the chord point at any instant is within
-    ``1.01 tol`` of the UAV horizontally; the boxes are grown by ``2 tol`` in x and y on
-    top of ``half_size``, so they still contain the ball of radius ``half_size`` around
-    the UAV at every instant.
+    ``tol`` (the sagitta) of the UAV horizontally; the boxes are grown by ``2 tol`` in x
+    and y on top of ``half_size``, so they contain the ball of radius ``half_size`` around
+    the UAV at every instant with room for rounding.
 
     Parameters
     ----------

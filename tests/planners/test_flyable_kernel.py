@@ -319,7 +319,13 @@ def test_problem_validation():
 
 
 def test_margin_constants_keep_false_contacts_under_a_tenth():
-    from planners.flyable_kernel import SAGITTA
+    from planners.flyable_kernel import ROUNDING_SLACK, SAGITTA
 
-    assert SAGITTA * 1.01 < ARC_MARGIN
-    assert ARC_MARGIN + 1.01 * SAGITTA < GROW
+    assert SAGITTA < ARC_MARGIN - ROUNDING_SLACK
+    assert ARC_MARGIN + SAGITTA < GROW
+    # a chord is within its sagitta of the arc point at the same parameter
+    for d in (0.05, 0.45, math.pi / 2):
+        f = np.linspace(0, 1, 20001)
+        arc = np.stack([np.cos(f * d), np.sin(f * d)], 1)
+        chord = (1 - f)[:, None] * arc[0] + f[:, None] * arc[-1]
+        assert np.linalg.norm(arc - chord, axis=1).max() <= (1 - math.cos(d / 2)) * (1 + 1e-9)
