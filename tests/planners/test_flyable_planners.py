@@ -49,3 +49,12 @@ def test_plan_records_turn_radius_and_start_heading(tmp_path):
     info = json.loads((tmp_path / "result.json").read_text())
     assert "turn_radius" in info and "start_heading" in info
     assert info["turn_radius"] is None and info["start_heading"] is None
+
+
+def test_ompl_reports_the_flown_model():
+    pytest.importorskip("ompl")
+    problem = _problem()
+    result = make("ompl:RRTstar", seed=0).solve(problem, Budget(seconds=1.0))
+    cost, viol = problem.evaluate(result.path)
+    assert result.feasible == bool(viol[0] == 0.0)
+    assert result.cost == (cost[0] if result.feasible else math.inf)
