@@ -48,6 +48,7 @@ outside the world bounds. 0 exactly when the flown path is feasible in this mode
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numba
 import numpy as np
@@ -55,7 +56,7 @@ import numpy as np
 from .collision import CONTACT_VIOLATION, T_EPS
 from .timed import _pair
 
-__all__ = ["evaluate_flyable", "ARC_MARGIN", "ROUNDING_SLACK", "SAGITTA", "MAX_CHORD_ANGLE", "chord_count", "max_chord_angle", "grow_xy"]
+__all__ = ["evaluate_flyable", "flown_model", "FlownModel", "ARC_MARGIN", "ROUNDING_SLACK", "SAGITTA", "MAX_CHORD_ANGLE", "chord_count", "max_chord_angle", "grow_xy"]
 
 #: Target horizontal sagitta of the chords that stand for an arc (m).
 SAGITTA = 0.025
@@ -808,6 +809,84 @@ def _evaluate(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, 
         costs[i] = c if v == 0.0 else math.inf
 
 
+@dataclass(frozen=True, eq=False)
+class FlownModel:
+    """The flown model of one problem, prepared once (boxes grown, constants converted):
+    :meth:`evaluate` is then the compiled kernel only. Built by :func:`flown_model`;
+    :class:`planners.problem.Problem` keeps one when it has a turn radius."""
+
+    boxes_t: np.ndarray
+    timed: np.ndarray
+    timed_grown: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    k_c: float
+    k_d: float
+    turn_radius: float
+    start_heading: float | None
+    max_slope: float
+    t_start: float
+    speed: float
+
+    def evaluate(self, paths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Costs, violations and raw costs of a batch (N, K, 3), as :func:`evaluate_flyable`."""
+        p = np.ascontiguousarray(paths, dtype=np.float64)
+        if p.ndim != 3 or p.shape[2] != 3 or p.shape[1] < 2:
+            raise ValueError(f"evaluate_flyable: expected paths of shape (N, K, 3) with K >= 2, got {p.shape}")
+        n = p.shape[0]
+        costs = np.empty(n)
+        viol = np.empty(n)
+        raw = np.empty(n)
+        psi = self.start_heading
+        _evaluate(
+            p, self.boxes_t, ARC_MARGIN - ROUNDING_SLACK, self.lower, self.upper, self.k_c, self.k_d,
+            self.turn_radius, 0.0 if psi is None else psi, psi is not None, self.max_slope,
+            self.timed, self.timed_grown, self.t_start, self.speed, costs, viol, raw,
+        )
+        return costs, viol, raw
+
+
+def flown_model(
+    boxes: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    k_c: float,
+    k_d: float,
+    turn_radius: float,
+    start_heading: float | None = None,
+    max_slope: float | None = None,
+    *,
+    timed: np.ndarray | None = None,
+    t_start: float = 0.0,
+    speed: float | None = None,
+) -> FlownModel:
+    """Prepare the flown model (parameters as :func:`evaluate_flyable`)."""
+    from .flyable import DEFAULT_MAX_SLOPE
+
+    # every box grown by the rounding slack in all axes, then (for arcs) by the rest of
+    # the arc margin in x and y
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 6) + np.array([-1, -1, -1, 1, 1, 1]) * ROUNDING_SLACK
+    tb = np.zeros((0, 12)) if timed is None else np.array(timed, dtype=np.float64).reshape(-1, 12)
+    if tb.shape[0] and not (speed is not None and speed > 0):
+        raise ValueError("evaluate_flyable: speed (m/s) is required with timed boxes")
+    tb[:, :3] -= ROUNDING_SLACK
+    tb[:, 3:6] += ROUNDING_SLACK
+    return FlownModel(
+        boxes_t=np.ascontiguousarray(b.T),
+        timed=np.ascontiguousarray(tb),
+        timed_grown=np.ascontiguousarray(grow_xy(tb, ARC_MARGIN - ROUNDING_SLACK)),
+        lower=np.ascontiguousarray(lower, dtype=np.float64),
+        upper=np.ascontiguousarray(upper, dtype=np.float64),
+        k_c=float(k_c),
+        k_d=float(k_d),
+        turn_radius=float(turn_radius),
+        start_heading=None if start_heading is None else float(start_heading),
+        max_slope=DEFAULT_MAX_SLOPE if max_slope is None else float(max_slope),
+        t_start=float(t_start),
+        speed=1.0 if speed is None else float(speed),
+    )
+
+
 def evaluate_flyable(
     paths: np.ndarray,
     boxes: np.ndarray,
@@ -849,33 +928,6 @@ def evaluate_flyable(
     -------
     costs, violations, raw_costs : ndarray, shape (N,)
     """
-    from .flyable import DEFAULT_MAX_SLOPE
-
-    p = np.ascontiguousarray(paths, dtype=np.float64)
-    if p.ndim != 3 or p.shape[2] != 3 or p.shape[1] < 2:
-        raise ValueError(f"evaluate_flyable: expected paths of shape (N, K, 3) with K >= 2, got {p.shape}")
-    # every box grown by the rounding slack in all axes, then (for arcs) by the rest of
-    # the arc margin in x and y
-    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 6) + np.array([-1, -1, -1, 1, 1, 1]) * ROUNDING_SLACK
-    bT = np.ascontiguousarray(b.T)
-    tb = np.zeros((0, 12)) if timed is None else np.array(timed, dtype=np.float64).reshape(-1, 12)
-    if tb.shape[0] and not (speed is not None and speed > 0):
-        raise ValueError("evaluate_flyable: speed (m/s) is required with timed boxes")
-    tb[:, :3] -= ROUNDING_SLACK
-    tb[:, 3:6] += ROUNDING_SLACK
-    tb = np.ascontiguousarray(tb)
-    tbg = np.ascontiguousarray(grow_xy(tb, ARC_MARGIN - ROUNDING_SLACK))
-    n = p.shape[0]
-    costs = np.empty(n)
-    viol = np.empty(n)
-    raw = np.empty(n)
-    _evaluate(
-        p, bT, ARC_MARGIN - ROUNDING_SLACK,
-        np.ascontiguousarray(lower, dtype=np.float64), np.ascontiguousarray(upper, dtype=np.float64),
-        float(k_c), float(k_d), float(turn_radius),
-        0.0 if start_heading is None else float(start_heading), start_heading is not None,
-        DEFAULT_MAX_SLOPE if max_slope is None else float(max_slope),
-        tb, tbg, float(t_start), 1.0 if speed is None else float(speed),
-        costs, viol, raw,
-    )
-    return costs, viol, raw
+    model = flown_model(boxes, lower, upper, k_c, k_d, turn_radius, start_heading, max_slope,
+                        timed=timed, t_start=t_start, speed=speed)
+    return model.evaluate(paths)

@@ -450,6 +450,15 @@ class Problem:
                 raise ValueError("Problem.start_heading: requires turn_radius (a heading means nothing to a polyline)")
             _finite("Problem.start_heading", self.start_heading)
             object.__setattr__(self, "start_heading", float(self.start_heading))
+        if self.turn_radius is not None:
+            from .flyable_kernel import flown_model
+
+            fm = flown_model(
+                self._sorted, self.world.lower, self.world.upper, self.cost.k_c, self.cost.k_d,
+                self.turn_radius, self.start_heading, self.max_slope,
+                timed=self.timed_boxes if self.moving else None, t_start=self.t_start, speed=self.speed,
+            )
+            object.__setattr__(self, "_flown_model", fm)
 
     # -- geometry ------------------------------------------------------------------
     @property
@@ -567,15 +576,9 @@ class Problem:
 
     def _evaluate_flown(self, arr: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`evaluate_full` of the flown paths (``turn_radius`` set)."""
-        from .flyable_kernel import evaluate_flyable
-
         if arr.ndim != 3 or arr.shape[2] != 3 or arr.shape[1] < 2:
             raise ValueError(f"Problem.evaluate: expected paths of shape (N, K, 3) with K >= 2, got {arr.shape}")
-        costs, viol, raw = evaluate_flyable(
-            arr, self._sorted, self.world.lower, self.world.upper, self.cost.k_c, self.cost.k_d,
-            self.turn_radius, self.start_heading, self.max_slope,
-            timed=self.timed_boxes if self.moving else None, t_start=self.t_start, speed=self.speed,
-        )
+        costs, viol, raw = self._flown_model.evaluate(arr)  # type: ignore[attr-defined]
         if self.max_turn is not None:
             from .limits import limit_violations
 
