@@ -623,7 +623,7 @@ def _misses_circle(pc, bx0, by0, bx1, by1):  # pragma: no cover - compiled
     return rin > 0.0 and fx * fx + fy * fy < rin * rin
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _box_pieces(gp, n, bx0, by0, bz0, bx1, by1, bz1, e, cv, ncv, r, d_r, cs_r, sn_r):  # pragma: no cover - compiled
     """Violation of the pieces ``gp[:n]`` against one closed box (chords of arcs against
     the box grown by ``e`` in x and y)."""
