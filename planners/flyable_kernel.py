@@ -10,26 +10,31 @@ Lines are tested exactly, with the slab test of :mod:`planners.collision`.
 
 Arcs: conservative chords
 -------------------------
-Each arc (a half-fillet or the first turn) is split into ``n`` equal chords of angle
-``D <= 2 acos(1 - SAGITTA / r)``, parametrised linearly in angle. A chord has the arc's
-exact altitude at every parameter (both are linear in it) and lies horizontally within
-``delta <= 1.01 SAGITTA`` of the arc point at the same parameter (the sagitta ``r (1 -
-cos(D / 2))`` radially plus a tangential term below 1 % of it for ``D <= pi / 2``), so an
-arc point inside a closed box puts the chord inside the box grown by ``delta`` in x and
-y. The chords are therefore tested against the boxes grown by :data:`ARC_MARGIN` >
-``delta`` (plus float slack) in x and y only: a colliding flight is never called
-feasible, and a reported contact means that the arc comes within ``ARC_MARGIN + delta``
-(under 0.1 m) of the box. Broad phase: the arc's exact bounding box, grown by the
-margin, against the boxes (sorted by ``xmin``); chords only for the boxes it overlaps.
-The world bounds are checked against the arc's exact bounding box (L1 distance outside).
+Each arc (a half-fillet, or a quarter at most of the first turn) is split into chords
+of angle at most ``D = 2 acos(1 - SAGITTA / r)`` (and ``pi / 2``), parametrised linearly
+in angle. A chord has the arc's exact altitude at every parameter (both are linear in it)
+and lies horizontally within its sagitta ``r (1 - cos(D / 2)) <= SAGITTA`` of the arc
+point at the same parameter (the largest distance, reached at the chord's middle), so an
+arc point inside a closed box puts the chord inside the box grown by ``SAGITTA`` in x
+and y. The chords are therefore tested against the boxes grown by :data:`ARC_MARGIN` >
+``SAGITTA`` in x and y (and by :data:`ROUNDING_SLACK` in every axis): a colliding flight is
+never called feasible, and a reported contact means that the arc comes within
+``ARC_MARGIN + SAGITTA`` (0.065 m, under the promised 0.1 m) of the box. Broad phase per
+station interval: a coarse box that contains its pieces (the two waypoints and the two
+fillet middles: a half-fillet lies in the triangle of its middle, its vertex and its
+tangent point) against the boxes sorted by ``xmin``; the pieces are built only when a
+box is near, then each piece's exact bounding box (lines) or grown exact bounding box
+and circle (arcs) before the slab test of every chord. The world bounds are checked
+against the pieces' exact bounding boxes (L1 distance outside); altitude exactly from
+the stations.
 
 Time
 ----
 A path is flown at constant ``speed`` from ``t_start``: the time at a point is the 3D arc
 length flown to it divided by the speed. On a piece of constant slope the angle (arc)
 or the fraction (line) is linear in time, so a chord flown with linear time is within
-``delta`` of the UAV at the same time: the same chords against the timed boxes grown by
-:data:`ARC_MARGIN` in x and y (the exact box-frame test of :mod:`planners.timed`) are
+the sagitta of the UAV at the same time: the same chords against the timed boxes grown
+by :data:`ARC_MARGIN` in x and y (the exact box-frame test of :mod:`planners.timed`) are
 conservative too. Lines use that test exactly.
 
 Violation
@@ -43,6 +48,7 @@ outside the world bounds. 0 exactly when the flown path is feasible in this mode
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numba
 import numpy as np
@@ -50,19 +56,19 @@ import numpy as np
 from .collision import CONTACT_VIOLATION, T_EPS
 from .timed import _pair
 
-__all__ = ["evaluate_flyable", "ARC_MARGIN", "ROUNDING_SLACK", "SAGITTA", "MAX_CHORD_ANGLE", "chord_count", "max_chord_angle", "grow_xy"]
+__all__ = ["evaluate_flyable", "flown_model", "FlownModel", "ARC_MARGIN", "ROUNDING_SLACK", "SAGITTA", "MAX_CHORD_ANGLE", "chord_count", "max_chord_angle", "grow_xy"]
 
 #: Target horizontal sagitta of the chords that stand for an arc (m).
 SAGITTA = 0.025
 #: Growth of the boxes in x and y for the chords (m): above the chord-to-arc distance
-#: (``<= 1.01 SAGITTA``) with slack for rounding; a false contact needs the arc within
-#: ``ARC_MARGIN + 1.01 SAGITTA < 0.1`` m of a box.
+#: (at most the sagitta) with room for rounding; a false contact needs the arc within
+#: ``ARC_MARGIN + SAGITTA < 0.1`` m of a box.
 ARC_MARGIN = 0.04
 #: Growth of every box in every axis (m) for rounding: the kernel's tangent points and
 #: altitudes agree with :func:`planners.flyable.flyable_path` to rounding, not bit for bit,
 #: so a face exactly on the flown path is still a contact.
 ROUNDING_SLACK = 1e-6
-#: Largest chord angle (rad), which keeps the tangential term of the chord error small.
+#: Largest chord angle (rad).
 MAX_CHORD_ANGLE = math.pi / 2.0
 _TWO_PI = 2.0 * math.pi
 _TINY = 1e-300
@@ -617,7 +623,7 @@ def _misses_circle(pc, bx0, by0, bx1, by1):  # pragma: no cover - compiled
     return rin > 0.0 and fx * fx + fy * fy < rin * rin
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _box_pieces(gp, n, bx0, by0, bz0, bx1, by1, bz1, e, cv, ncv, r, d_r, cs_r, sn_r):  # pragma: no cover - compiled
     """Violation of the pieces ``gp[:n]`` against one closed box (chords of arcs against
     the box grown by ``e`` in x and y)."""
@@ -803,6 +809,84 @@ def _evaluate(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, 
         costs[i] = c if v == 0.0 else math.inf
 
 
+@dataclass(frozen=True, eq=False)
+class FlownModel:
+    """The flown model of one problem, prepared once (boxes grown, constants converted):
+    :meth:`evaluate` is then the compiled kernel only. Built by :func:`flown_model`;
+    :class:`planners.problem.Problem` keeps one when it has a turn radius."""
+
+    boxes_t: np.ndarray
+    timed: np.ndarray
+    timed_grown: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    k_c: float
+    k_d: float
+    turn_radius: float
+    start_heading: float | None
+    max_slope: float
+    t_start: float
+    speed: float
+
+    def evaluate(self, paths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Costs, violations and raw costs of a batch (N, K, 3), as :func:`evaluate_flyable`."""
+        p = np.ascontiguousarray(paths, dtype=np.float64)
+        if p.ndim != 3 or p.shape[2] != 3 or p.shape[1] < 2:
+            raise ValueError(f"evaluate_flyable: expected paths of shape (N, K, 3) with K >= 2, got {p.shape}")
+        n = p.shape[0]
+        costs = np.empty(n)
+        viol = np.empty(n)
+        raw = np.empty(n)
+        psi = self.start_heading
+        _evaluate(
+            p, self.boxes_t, ARC_MARGIN - ROUNDING_SLACK, self.lower, self.upper, self.k_c, self.k_d,
+            self.turn_radius, 0.0 if psi is None else psi, psi is not None, self.max_slope,
+            self.timed, self.timed_grown, self.t_start, self.speed, costs, viol, raw,
+        )
+        return costs, viol, raw
+
+
+def flown_model(
+    boxes: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    k_c: float,
+    k_d: float,
+    turn_radius: float,
+    start_heading: float | None = None,
+    max_slope: float | None = None,
+    *,
+    timed: np.ndarray | None = None,
+    t_start: float = 0.0,
+    speed: float | None = None,
+) -> FlownModel:
+    """Prepare the flown model (parameters as :func:`evaluate_flyable`)."""
+    from .flyable import DEFAULT_MAX_SLOPE
+
+    # every box grown by the rounding slack in all axes, then (for arcs) by the rest of
+    # the arc margin in x and y
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 6) + np.array([-1, -1, -1, 1, 1, 1]) * ROUNDING_SLACK
+    tb = np.zeros((0, 12)) if timed is None else np.array(timed, dtype=np.float64).reshape(-1, 12)
+    if tb.shape[0] and not (speed is not None and speed > 0):
+        raise ValueError("evaluate_flyable: speed (m/s) is required with timed boxes")
+    tb[:, :3] -= ROUNDING_SLACK
+    tb[:, 3:6] += ROUNDING_SLACK
+    return FlownModel(
+        boxes_t=np.ascontiguousarray(b.T),
+        timed=np.ascontiguousarray(tb),
+        timed_grown=np.ascontiguousarray(grow_xy(tb, ARC_MARGIN - ROUNDING_SLACK)),
+        lower=np.ascontiguousarray(lower, dtype=np.float64),
+        upper=np.ascontiguousarray(upper, dtype=np.float64),
+        k_c=float(k_c),
+        k_d=float(k_d),
+        turn_radius=float(turn_radius),
+        start_heading=None if start_heading is None else float(start_heading),
+        max_slope=DEFAULT_MAX_SLOPE if max_slope is None else float(max_slope),
+        t_start=float(t_start),
+        speed=1.0 if speed is None else float(speed),
+    )
+
+
 def evaluate_flyable(
     paths: np.ndarray,
     boxes: np.ndarray,
@@ -844,33 +928,6 @@ def evaluate_flyable(
     -------
     costs, violations, raw_costs : ndarray, shape (N,)
     """
-    from .flyable import DEFAULT_MAX_SLOPE
-
-    p = np.ascontiguousarray(paths, dtype=np.float64)
-    if p.ndim != 3 or p.shape[2] != 3 or p.shape[1] < 2:
-        raise ValueError(f"evaluate_flyable: expected paths of shape (N, K, 3) with K >= 2, got {p.shape}")
-    # every box grown by the rounding slack in all axes, then (for arcs) by the rest of
-    # the arc margin in x and y
-    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 6) + np.array([-1, -1, -1, 1, 1, 1]) * ROUNDING_SLACK
-    bT = np.ascontiguousarray(b.T)
-    tb = np.zeros((0, 12)) if timed is None else np.array(timed, dtype=np.float64).reshape(-1, 12)
-    if tb.shape[0] and not (speed is not None and speed > 0):
-        raise ValueError("evaluate_flyable: speed (m/s) is required with timed boxes")
-    tb[:, :3] -= ROUNDING_SLACK
-    tb[:, 3:6] += ROUNDING_SLACK
-    tb = np.ascontiguousarray(tb)
-    tbg = np.ascontiguousarray(grow_xy(tb, ARC_MARGIN - ROUNDING_SLACK))
-    n = p.shape[0]
-    costs = np.empty(n)
-    viol = np.empty(n)
-    raw = np.empty(n)
-    _evaluate(
-        p, bT, ARC_MARGIN - ROUNDING_SLACK,
-        np.ascontiguousarray(lower, dtype=np.float64), np.ascontiguousarray(upper, dtype=np.float64),
-        float(k_c), float(k_d), float(turn_radius),
-        0.0 if start_heading is None else float(start_heading), start_heading is not None,
-        DEFAULT_MAX_SLOPE if max_slope is None else float(max_slope),
-        tb, tbg, float(t_start), 1.0 if speed is None else float(speed),
-        costs, viol, raw,
-    )
-    return costs, viol, raw
+    model = flown_model(boxes, lower, upper, k_c, k_d, turn_radius, start_heading, max_slope,
+                        timed=timed, t_start=t_start, speed=speed)
+    return model.evaluate(paths)
