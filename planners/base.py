@@ -127,7 +127,8 @@ def _warm_up_model() -> None:
     numba compiles one specialisation per argument type, and read-only arrays are a
     type of their own: the kernel receives the (read-only) sorted boxes of a problem
     as a view when there are 0 or 1 boxes and as a copy from 2 on, so both are warmed
-    up, on a static problem and on one with moving boxes and flight limits.
+    up, on a static problem and on one with moving boxes and flight limits, each also
+    with the flyable model (``turn_radius``, ``start_heading``).
     """
     from .problem import Box, MovingBox, World
 
@@ -140,6 +141,8 @@ def _warm_up_model() -> None:
         for problem in (
             Problem(world, *ends, n_waypoints=2),
             Problem(world, *ends, n_waypoints=2, moving=moving, speed=10.0, max_turn=1.0, max_slope=1.0),
+            Problem(world, *ends, n_waypoints=2, turn_radius=20.0),
+            Problem(world, *ends, n_waypoints=2, turn_radius=20.0, start_heading=1.0, moving=moving, speed=10.0),
         ):
             paths = np.stack([problem.straight_line(), problem.straight_line()])
             paths[1, 1:-1, 2] += 60.0
