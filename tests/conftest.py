@@ -3,11 +3,19 @@
 from __future__ import annotations
 
 import importlib.util
+import os
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from planners import Box, Problem, World
+
+# CI (CI=true) draws the same property-test examples every run, so a submission's result does
+# not depend on the draw; locally every run explores new examples.
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI", "").lower() == "true":
+    settings.load_profile("ci")
 
 
 def pytest_collection_modifyitems(config, items):

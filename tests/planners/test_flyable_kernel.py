@@ -61,7 +61,9 @@ def test_cost_and_model_violations_equal_the_geometry(pts, r, psi0, slope):
     path = np.array(pts)
     fp = flyable_path(path, r, psi0, max_slope=slope)
     c, v, raw = _kernel(path, r, psi0, max_slope=slope)
-    assert raw == pytest.approx(fp.cost(CostModel(2.0, 0.5)), rel=1e-12, abs=1e-9)
+    # near-reversals (a waypoint 1e-12 m off the line back) amplify the rounding of the
+    # turn angle: compiled and numpy math then differ by ~1e-9 m in length
+    assert raw == pytest.approx(fp.cost(CostModel(2.0, 0.5)), rel=1e-9, abs=1e-8)
     # a next waypoint on the first-turn circle (e.g. at the start) makes the tangent
     # length sqrt(d^2 - r^2) amplify rounding: compiled and numpy math differ by ~1e-6 m
     assert v == pytest.approx(fp.violation, rel=1e-9, abs=1e-5)
