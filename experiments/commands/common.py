@@ -133,3 +133,19 @@ def scenario_help() -> str:
 
     return (f"'paper' (generated from the seed), a shipped scenario ({', '.join(packaged_names())}; "
             "experiments/scenarios/README.md) or a scenario TOML file (default: paper)")
+
+
+def finite_float(text: str) -> float:
+    """argparse type: any finite number."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return v
+
+
+def turn_radius_arg(text: str) -> float | str:
+    """argparse type: ``auto`` or a turn radius in metres > 0 (the minimum is checked by the problem)."""
+    return "auto" if text.strip().lower() == "auto" else pos_float(text)

@@ -9,12 +9,20 @@ import numpy as np
 import pandas as pd
 
 from planners import Budget, make
+from planners.flyable import min_turn_radius
 
 from ..io import ensure_out_dir, save_figure, write_csv, write_json
 from ..scenarios import load, to_toml
-from .common import budget_seconds, evaluation_count, fmt_point, nonneg_float, nonneg_int, scenario_help, waypoint_count
+from .common import (
+    budget_seconds, evaluation_count, finite_float, fmt_point, nonneg_float, nonneg_int, scenario_help, turn_radius_arg,
+    waypoint_count,
+)
 
-__all__ = ["add_parser", "run"]
+__all__ = ["add_parser", "run", "AUTO_HEADROOM"]
+
+#: ``--turn-radius auto``: this many times the minimum turn radius at the scenario's speed
+#: (headroom for the tracker's feedback on top of the arc's feed-forward bank angle).
+AUTO_HEADROOM = 1.2
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -36,6 +44,12 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--n-waypoints", type=waypoint_count, default=None,
                    help="free waypoints, 0 (the straight line) to planners.MAX_WAYPOINTS (default: the scenario's, 5)")
     p.add_argument("--clearance", type=nonneg_float, default=None, help="obstacle inflation in metres (default: the scenario's)")
+    p.add_argument("--turn-radius", type=turn_radius_arg, default=None, metavar="R|auto",
+                   help="plan the path as flown: corners rounded with radius R metres ('auto': 1.2 x the minimum turn "
+                   "radius at the scenario's speed; refused below the minimum); default: the polyline")
+    p.add_argument("--start-heading", type=finite_float, default=None, metavar="DEG",
+                   help="with --turn-radius: the UAV's heading at the start in degrees from +x toward +y; the path "
+                   "begins with a turn from it (default: none)")
     p.add_argument("--list", action="store_true", help="list the available planners and exit")
     p.add_argument("--out", default="out/plan", help="output directory (default: out/plan)")
     p.set_defaults(func=run)
@@ -56,6 +70,14 @@ def run(args: argparse.Namespace) -> int:
         overrides["n_waypoints"] = args.n_waypoints
     if args.clearance is not None:
         overrides["clearance"] = args.clearance
+    if args.start_heading is not None and args.turn_radius is None:
+        raise ValueError("--start-heading needs --turn-radius (a heading matters only for the path as flown)")
+    if args.turn_radius is not None:
+        overrides["turn_radius"] = (
+            AUTO_HEADROOM * min_turn_radius(sc.speed) if args.turn_radius == "auto" else args.turn_radius
+        )
+        if args.start_heading is not None:
+            overrides["start_heading"] = math.radians(args.start_heading)
     problem = sc.problem(args.uav, at_time=0.0, **overrides)
     known = sc.knowledge(0.0)  # what the problem plans against: static, appeared pop-ups, moving boxes in time
     planner = make(args.planner, seed=args.seed)
@@ -104,8 +126,10 @@ def _write(out, name: str, sc, problem, known, budget: Budget, result, info: dic
     )
     write_json(out / "result.json", record)
     title = f"{name}: cost {result.cost:.1f} ({result.status.value}, {budget.describe()})"
-    save_figure(out / "world.png", world_figure(sc.world, [(name, result.path)], start=problem.start, goal=problem.goal, title=title))
+    flown = problem.flown(result.path)  # None for the polyline model
+    drawn = [(name, result.path)] if flown is None else [(f"{name} as flown (R {problem.turn_radius:.1f} m)", flown.densify(0.5)), (f"{name} waypoints", result.path)]
+    save_figure(out / "world.png", world_figure(sc.world, drawn, start=problem.start, goal=problem.goal, title=title))
     where = f"{info['scenario']}, UAV {info['uav']}"
     save_figure(out / "anytime.png", anytime_figure([(name, result.trace)], title=f"anytime curve, {where}"))
-    page = world_html(sc.world, {name: result.path}, out / "world.html", title=title, start=problem.start, goal=problem.goal)
+    page = world_html(sc.world, dict(drawn), out / "world.html", title=title, start=problem.start, goal=problem.goal)
     return ["path.csv", "result.json", "world.png", "anytime.png"] + (["world.html", "plotly.min.js"] if page else [])

@@ -174,3 +174,21 @@ def test_plan_seeds_the_world_apart_from_the_planner(tmp_path, capsys):
     # coordinates on the console with one decimal, not 15 digits
     x, y, z = problem.start
     assert f"UAV 2: ({x:.1f}, {y:.1f}, {z:.1f}) -> " in printed
+
+
+def test_plan_with_turn_radius_plans_the_path_as_flown(tmp_path):
+    import json
+    import math
+
+    from planners.flyable import min_turn_radius
+
+    out = tmp_path / "p"
+    rc = main(["plan", "--turn-radius", "auto", "--start-heading", "180", "--evaluations", "2000", "--out", str(out)])
+    assert rc == 0
+    info = json.loads((out / "result.json").read_text())
+    assert info["turn_radius"] == pytest.approx(1.2 * min_turn_radius(12.0))
+    assert info["start_heading"] == pytest.approx(math.pi)
+    assert info["feasible"]
+    for bad in (["--turn-radius", "5"], ["--start-heading", "10"], ["--turn-radius", "x"]):
+        assert main(["plan", *bad, "--evaluations", "10", "--out", str(tmp_path / "bad")]) == 2
+        assert not (tmp_path / "bad").exists()
