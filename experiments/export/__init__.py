@@ -18,7 +18,8 @@ import numpy as np
 from ..geodetic import Origin, enu_to_geodetic
 from ..io import ensure_out_dir, write_text
 from .geojson import box_features, feature_collection, footprint
-from .geometry import round_corners
+from planners.flyable import flyable_path
+
 from .items import FIRMWARES, Firmware, GeoRoute
 from .qgc import plan_dict
 from .source import Source, read_folder
@@ -26,8 +27,8 @@ from .waypoints import waypoints_text
 
 __all__ = ["Export", "prepare", "write", "geo_route", "FIRMWARES", "read_folder"]
 
-#: arc points of rounded corners at most this far apart (metres)
-ARC_STEP_M = 10.0
+#: rounded corners (``turn_radius``) are exported as chords within this distance of the arc (metres)
+ARC_TOLERANCE_M = 0.5
 
 
 @dataclass(frozen=True)
@@ -67,7 +68,8 @@ def prepare(src: Source, *, origin: Origin | None = None, firmware: Firmware = F
     files: dict[str, str] = {}
     for name, pts in src.routes.items():
         if src.turn_radius and name in src.planned:
-            pts = round_corners(pts, src.turn_radius, ARC_STEP_M)
+            # the planner's own flown geometry (planners.flyable): fillets and the first turn
+            pts = flyable_path(pts, src.turn_radius, src.start_heading).densify(ARC_TOLERANCE_M)
         route = geo_route(name, pts, org, src.scenario.speed)
         files[f"{name}.plan"] = _dumps(plan_dict(route, firmware, polygons))
         files[f"{name}.waypoints"] = waypoints_text(route, firmware)

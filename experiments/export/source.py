@@ -49,6 +49,8 @@ class Source:
         Corner radius of the flyable model of the planned routes (``None``: sharp corners).
     planned : frozenset of str
         The routes that are waypoint plans (their corners get rounded); the others are flown tracks.
+    start_heading : float or None
+        Heading at the start (rad) of a plan made with ``start_heading`` (its first turn).
     notes : tuple of str
         What could not be exported and why (printed by the command).
     """
@@ -60,6 +62,7 @@ class Source:
     turn_radius: float | None = None
     planned: frozenset[str] = frozenset()
     notes: tuple[str, ...] = field(default=())
+    start_heading: float | None = None
 
 
 def _scenario(text: str, source: str) -> tuple[Scenario, Origin | None]:
@@ -125,7 +128,11 @@ def _read_plan(folder: Path) -> Source:
         sc, origin = _scenario(path.read_text(encoding="utf-8"), str(path))
     path_csv = folder / "path.csv"
     routes = {"path": _points(_csv(path_csv, ("x", "y", "z")), str(path_csv))}
-    return Source(folder, sc, origin, routes, _turn_radius(info, str(folder / "result.json")), frozenset(routes))
+    heading = info.get("start_heading")
+    if heading is not None and (isinstance(heading, bool) or not isinstance(heading, (int, float)) or not math.isfinite(heading)):
+        raise ValueError(f"{folder / 'result.json'}: start_heading: expected a finite number (rad) or null, got {heading!r}")
+    return Source(folder, sc, origin, routes, _turn_radius(info, str(folder / "result.json")), frozenset(routes),
+                  start_heading=None if heading is None else float(heading))
 
 
 def plans_frame(plans: Iterable[Mapping[str, Any]]) -> pd.DataFrame:

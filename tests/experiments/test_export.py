@@ -10,7 +10,7 @@ from pymavlink import mavwp
 
 from experiments.cli import main
 from experiments.export import FIRMWARES, prepare, read_folder
-from experiments.export.geometry import round_corners, simplify
+from experiments.export.geometry import simplify
 from experiments.export.source import plans_frame
 from experiments.scenarios import from_dict, to_toml
 from test_geodetic import hand_geodetic_to_enu
@@ -281,16 +281,23 @@ def test_simplify_keeps_every_point_within_the_tolerance():
     assert len(simplify(line, 0.01)) == 2
 
 
-def test_round_corners_is_a_tangent_arc_of_the_turn_radius():
-    path = np.array([[0, 0, 50], [200, 0, 50], [200, 300, 50.0]])
-    r = 40.0
-    dense = round_corners(path, r, step=5.0)
-    arc = dense[1:-1]
-    centre = np.array([200 - r, r, 50.0])
-    assert np.allclose(np.linalg.norm(arc - centre, axis=1), r)
-    assert np.allclose(arc[0], [200 - r, 0, 50]) and np.allclose(arc[-1], [200, r, 50])  # tangent points
-    assert np.linalg.norm(np.diff(arc, axis=0), axis=1).max() <= 5.0 + 1e-9
-    assert np.array_equal(round_corners(path, 0.0), path)
+def test_a_plan_with_turn_radius_is_exported_along_its_flown_arcs(tmp_path):
+    from planners.flyable import flyable_path
+
+    out = tmp_path / "plan"
+    assert main(["plan", "--turn-radius", "auto", "--start-heading", "90", "--evaluations", "2000", "--out", str(out)]) == 0
+    info = json.loads((out / "result.json").read_text())
+    rc = main(["export", "--from", str(out), "--origin", "47.397742,8.545594,488", "--out", str(tmp_path / "x")])
+    assert rc == 0
+    from experiments.export.source import read_folder
+
+    src = read_folder(out)
+    assert src.turn_radius == pytest.approx(info["turn_radius"]) and src.start_heading == pytest.approx(info["start_heading"])
+    flown = flyable_path(np.array(info["path"]), info["turn_radius"], info["start_heading"])
+    n_items = len(json.loads((tmp_path / "x" / "path.plan").read_text())["mission"]["items"])
+    assert n_items > len(info["path"]) + 2  # densified along the arcs, the first turn included
+    dense = flown.densify(0.5)
+    assert len(dense) > len(info["path"])
 
 
 # --- bad input ---------------------------------------------------------------------------------
