@@ -66,6 +66,20 @@ simplification may leave some of it unspent.
 The returned polyline has any number ``K >= 2`` of vertices (the contract of
 :attr:`PlanResult.path`).
 
+On a problem with a turn radius
+-------------------------------
+``ompl:*`` plan **polylines**. On ``Problem(turn_radius=R, start_heading=psi)`` their
+segments are still checked as straight segments (against the same obstacles, grown by
+``clearance``: :func:`polyline_problem`), but every path they return is **judged by the
+flyable model**, ``problem.evaluate`` of the turn-radius problem: its reported cost is the
+Eq. 1 cost of the path as flown (fillets of radius ``R``, the first turn from ``psi``) and
+it is feasible only if that flown path is. A polyline whose corners have no room for
+their fillets, or whose rounded corners meet a box, is infeasible, and then the result is
+``NO_FEASIBLE_FOUND`` even though OMPL solved its (polyline) problem.
+
+The curvature-constrained adapters ``ompl-vo:*`` (:class:`VanaOwenPlanner`) plan in
+OMPL's ``VanaOwenStateSpace`` instead; see there.
+
 Measured
 --------
 The 20 paper problems (``paper(seed).problem(uav)``, seeds 0-3, UAVs 0-4, planner
@@ -79,17 +93,28 @@ run). The largest overrun of a time budget was BIT*'s, 0.16 s (under load).
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import math
 from dataclasses import dataclass
 from typing import Any
 
+import numba
 import numpy as np
 
-from .base import PlannerBase, PlanResult, PlanStatus, Run
+from .base import PlannerBase, PlanResult, PlanStatus, Run, register_warm_up
 from .problem import Problem
 
-__all__ = ["OMPLConfig", "OMPLPlanner", "ALGORITHMS", "ompl_available", "MISSING_MESSAGE"]
+__all__ = [
+    "OMPLConfig",
+    "OMPLPlanner",
+    "VanaOwenConfig",
+    "VanaOwenPlanner",
+    "ALGORITHMS",
+    "ompl_available",
+    "polyline_problem",
+    "MISSING_MESSAGE",
+]
 
 #: OMPL planners the adapter accepts, where the installed OMPL has them.
 ALGORITHMS = (
@@ -126,6 +151,17 @@ def _import_ompl():
     except ImportError as exc:  # pragma: no cover - broken installation
         raise ValueError(f"{MISSING_MESSAGE} ({exc})") from exc
     return ob, og, ou
+
+
+def polyline_problem(problem: Problem) -> Problem:
+    """``problem`` with its path flown as the polyline itself (no turn radius, no start heading).
+
+    Same world, obstacles, clearance, cost model, limits and moving boxes; ``problem``
+    itself when it has no turn radius.
+    """
+    if problem.turn_radius is None:
+        return problem
+    return dataclasses.replace(problem, turn_radius=None, start_heading=None)
 
 
 @dataclass(frozen=True)
@@ -267,6 +303,7 @@ class OMPLPlanner(PlannerBase):
     # -- construction of the OMPL problem ------------------------------------------------
     def _setup(self, problem: Problem, checks: _Checks):
         ob, og, _ = _import_ompl()
+        problem = polyline_problem(problem)  # OMPL's edges are straight segments (see the module notes)
         space = ob.RealVectorStateSpace(3)
         bounds = ob.RealVectorBounds(3)
         for a in range(3):
@@ -314,8 +351,13 @@ class OMPLPlanner(PlannerBase):
                         "objective": objective, "planner": planner, "states": (start, goal)}
 
     @staticmethod
-    def _points(path) -> np.ndarray:
+    def _points(path, keep: dict | None = None) -> np.ndarray:
+        """The vertices of an OMPL path, shape (K, 3) (``keep``: the solve's OMPL objects)."""
         return np.array([[s[0], s[1], s[2]] for s in path.getStates()], dtype=float).reshape(-1, 3)
+
+    def _judge(self, problem: Problem) -> Problem:
+        """The problem whose model gives the cost and feasibility of a returned path."""
+        return problem
 
     def _offer(self, run: Run, problem: Problem, pts: np.ndarray) -> float:
         if pts.shape[0] < 2:
@@ -362,6 +404,7 @@ class OMPLPlanner(PlannerBase):
         problem, budget = run.problem, run.budget
         cfg = self.config
         ob, og, ou = _import_ompl()
+        judge = self._judge(problem)
         segs = problem.n_waypoints + 1
         total = math.inf if budget.evaluations is None else budget.evaluations * segs
         share = cfg.simplify_share if cfg.simplify else 0.0
@@ -397,8 +440,8 @@ class OMPLPlanner(PlannerBase):
                 sync()
                 if pdef.hasExactSolution():
                     solved = True
-                    pts = self._points(pdef.getSolutionPath())
-                    self._offer(run, problem, pts)
+                    pts = self._points(pdef.getSolutionPath(), keep)
+                    self._offer(run, judge, pts)
                     if cfg.simplify and cfg.simplify_each and not np.array_equal(pts, last_pts):
                         # a quick simplification of each new solution, inside the planning budget
                         # (capped in segment checks, and in seconds only under a time budget,
@@ -408,7 +451,7 @@ class OMPLPlanner(PlannerBase):
                         if quick > 0 and checks.count < checks.limit:
                             simple = self._simplify(ob, og, keep, checks, pts, quick, cfg.simplify_each_checks)
                             sync()
-                            self._offer(run, problem, simple)
+                            self._offer(run, judge, simple)
                 elif status_text in ("Invalid start", "Invalid goal", "Unrecognized goal type", "Crash"):
                     run.extras.update({"algorithm": cfg.algorithm, "ompl_status": status_text})
                     return run.result(PlanStatus.SOLVER_FAILED, f"OMPL: {status_text}")
@@ -423,7 +466,7 @@ class OMPLPlanner(PlannerBase):
                 if left > 0 and checks.count < checks.limit:
                     simple = self._simplify(ob, og, keep, checks, run.best_path, left, math.inf)
                     sync()
-                    self._offer(run, problem, simple)
+                    self._offer(run, judge, simple)
                     simplified = True
             sync()
         finally:
@@ -442,3 +485,268 @@ class OMPLPlanner(PlannerBase):
         if not solved and run.best_path is None and not run.stopped_by_callback:
             return run.result(PlanStatus.NO_FEASIBLE_FOUND, f"OMPL found no exact solution ({status_text or 'no time'})")
         return run.result()
+
+
+# ----------------------------------------------------------------------------------------------
+# curvature-constrained planning: OMPL's Vana-Owen state space
+
+
+@numba.njit(cache=True)
+def _point_free(x: float, y: float, z: float, boxes: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+    """Whether ``(x, y, z)`` lies in the closed bounds ``[lo, hi]`` and in no closed box of ``boxes`` (M, 6)."""
+    if x < lo[0] or x > hi[0] or y < lo[1] or y > hi[1] or z < lo[2] or z > hi[2]:
+        return False
+    for i in range(boxes.shape[0]):
+        if boxes[i, 0] <= x <= boxes[i, 3] and boxes[i, 1] <= y <= boxes[i, 4] and boxes[i, 2] <= z <= boxes[i, 5]:
+            return False
+    return True
+
+
+def _warm_up_point_free() -> None:
+    lo, hi = np.zeros(3), np.ones(3)
+    _point_free(0.5, 0.5, 0.5, np.zeros((1, 6)), lo, hi)
+
+
+register_warm_up("ompl-vo", _warm_up_point_free)
+
+#: Planners whose informed sampler needs a path-length objective on a real-vector-like
+#: space (OMPL's ``PathLengthDirectInfSampler`` refuses the Vana-Owen space): they get
+#: the same length objective written in Python, which falls back on rejection sampling.
+_INFORMED = ("InformedRRTstar", "SORRTstar", "BITstar", "ABITstar", "AITstar", "EITstar")
+
+
+@dataclass(frozen=True)
+class VanaOwenConfig(OMPLConfig):
+    """Settings of the Vana-Owen adapter: those of :class:`OMPLConfig` (without
+    simplification) and the resolution of the motion checks.
+
+    Parameters
+    ----------
+    resolution_m : float
+        Spacing (metres of curve) of the states checked along every motion (> 0).
+    chord_tol_m : float
+        Largest distance (metres) of the returned polyline from the Vana-Owen curve (> 0).
+    goal_yaws : int
+        Goal headings: the goal is the goal position at any of ``goal_yaws`` evenly spaced
+        headings (pitch 0) (>= 1).
+    """
+
+    simplify: bool = False
+    resolution_m: float = 1.0
+    chord_tol_m: float = 0.05
+    goal_yaws: int = 16
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.simplify:
+            raise ValueError(
+                "VanaOwenConfig.simplify: not supported (OMPL's shortcutting in this space costs one "
+                "Vana-Owen path per try, as the planner's own edges)"
+            )
+        for name in ("resolution_m", "chord_tol_m"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise ValueError(f"VanaOwenConfig.{name}: must be a number > 0, got {v!r}")
+        g = self.goal_yaws
+        if isinstance(g, bool) or not isinstance(g, (int, np.integer)) or g < 1:
+            raise ValueError(f"VanaOwenConfig.goal_yaws: must be an integer >= 1, got {g!r}")
+
+
+class VanaOwenPlanner(OMPLPlanner):
+    """An OMPL planner in ``VanaOwenStateSpace`` (``make("ompl-vo:RRTstar")``, ``"ompl-vo:BITstar"``).
+
+    Curvature-constrained planning for a problem with a turn radius. OMPL's Vana-Owen
+    space (states ``x, y, z, pitch, yaw``) joins two states by the shortest 3D Dubins
+    curve of Vana et al. (ICRA 2020) as combined by Moll: horizontal turns and vertical
+    pull-ups whose combined curvature is at most ``1 / R``, pitch within
+    ``[-max_pitch, max_pitch]``. Here ``R = problem.turn_radius`` and ``max_pitch =
+    atan(problem.max_slope)`` (``tan(40 deg)`` by default, as the flyable model).
+
+    What OMPL sees
+    --------------
+    * the start state: the problem's start, heading ``problem.start_heading`` (the
+      heading from start to goal when None), pitch 0;
+    * the goal: the goal position at any of ``goal_yaws`` headings, pitch 0
+      (``ob.GoalStates``; the path ends exactly at the goal);
+    * state validity: the point is inside the world's bounds and in no box of the
+      shared model's obstacles grown by ``clearance`` **plus a margin**
+      ``m = 0.55 resolution_m + chord_tol_m``;
+    * motions: OMPL's ``VanaOwenMotionValidator`` checks states every
+      ``resolution_m`` metres of curve (OMPL's ``validSegmentCount``: ``ceil(length /
+      resolution)`` equal steps of the curve parameter; measured within 0.4 % of equal
+      arc lengths), counted against the budget by a Python wrapper. Any point of the
+      curve lies within half a step of a checked state, and the returned polyline within
+      ``chord_tol_m`` of the curve, so the margin makes the check **conservative by at most
+      ``m``** (0.6 m with the defaults) and never calls a colliding curve free;
+    * the path-length objective (the Vana-Owen curve length; for BIT* and the other
+      informed planners the same objective written in Python, see :data:`_INFORMED`).
+
+    What it returns
+    ---------------
+    The **dense Vana-Owen path**: the solution's curve sampled into chords of equal
+    parameter steps, at most ``sqrt(8 R chord_tol_m)`` metres long (a chord of a curve of
+    curvature <= 1/R is then within ``chord_tol_m`` of it), ``K >= 2`` points. The curve is
+    flyable by construction (curvature <= 1/R, pitch within the limit), so its **cost and
+    feasibility come from the polyline problem of the same world**
+    (:func:`polyline_problem`: exact segment test against the boxes grown by
+    ``clearance``, Eq. 1 of the polyline), not from the flyable model: the flyable model
+    would round each chord's tiny corner again with radius ``R`` and find no room
+    (``2 R tan(a/2) > 2 R sin(a/2)``). The result records ``turn_radius``,
+    ``max_pitch_deg``, ``resolution_m`` and ``margin_m`` in ``extras``.
+
+    Budget, seeding and trace are those of :class:`OMPLPlanner` with one *motion* check as
+    one segment check. No simplification (``simplify`` must stay False).
+
+    Parameters
+    ----------
+    seed : int, optional
+    **overrides
+        Any :class:`VanaOwenConfig` field.
+
+    Raises
+    ------
+    ValueError
+        As :class:`OMPLPlanner`; at :meth:`solve`, if the problem has no turn radius.
+    """
+
+    name = "ompl-vo"
+
+    def __init__(self, seed: int | None = None, **overrides: Any) -> None:
+        PlannerBase.__init__(self, seed)
+        self.config = self.configure("ompl-vo", VanaOwenConfig(), overrides)
+        _, og, _ = _import_ompl()
+        if not hasattr(og, self.config.algorithm):
+            raise ValueError(f"ompl-vo: the installed OMPL has no planner {self.config.algorithm!r}")
+        self.name = f"ompl-vo:{self.config.algorithm}"
+        self.reproducible = self.config.algorithm not in _THREADED
+
+    def margin(self) -> float:
+        """Metres added to the clearance for the state checks (see the class notes)."""
+        return 0.55 * self.config.resolution_m + self.config.chord_tol_m
+
+    @staticmethod
+    def max_pitch(problem: Problem) -> float:
+        """The pitch limit (radians) of ``problem``: ``atan(max_slope)``, ``tan(40 deg)`` by default."""
+        from .flyable import DEFAULT_MAX_SLOPE
+
+        return math.atan(DEFAULT_MAX_SLOPE if problem.max_slope is None else problem.max_slope)
+
+    def _judge(self, problem: Problem) -> Problem:
+        return polyline_problem(problem)
+
+    def _setup(self, problem: Problem, checks: _Checks):
+        ob, og, _ = _import_ompl()
+        cfg = self.config
+        space = ob.VanaOwenStateSpace(float(problem.turn_radius), self.max_pitch(problem))
+        bounds = ob.RealVectorBounds(3)
+        for a in range(3):
+            bounds.setLow(a, float(problem.world.lower[a]))
+            bounds.setHigh(a, float(problem.world.upper[a]))
+        space.setBounds(bounds)
+        si = ob.SpaceInformation(space)
+        m = self.margin()
+        boxes = np.ascontiguousarray(problem.inflated_boxes, dtype=float).copy()
+        boxes[:, :3] -= m
+        boxes[:, 3:] += m
+        lo = np.ascontiguousarray(problem.world.lower, dtype=float).copy()
+        hi = np.ascontiguousarray(problem.world.upper, dtype=float).copy()
+
+        def state_valid(s) -> bool:
+            return bool(_point_free(s[0], s[1], s[2], boxes, lo, hi))
+
+        si.setStateValidityChecker(state_valid)
+        si.setStateValidityCheckingResolution(cfg.resolution_m / space.getMaximumExtent())
+        inner = ob.VanaOwenMotionValidator(si)
+
+        class CountedMotionValidator(ob.MotionValidator):
+            """OMPL's Vana-Owen motion check, counted against the budget."""
+
+            def checkMotion(self, s1, s2) -> bool:  # noqa: N802 - OMPL's name
+                return checks.take() and bool(inner.checkMotion(s1, s2))
+
+        validator = CountedMotionValidator(si)
+        si.setMotionValidator(validator)
+        si.setup()
+        pdef = ob.ProblemDefinition(si)
+        start = si.allocState()
+        for a in range(3):
+            start[a] = float(problem.start[a])
+        start[3] = 0.0
+        d = problem.goal - problem.start
+        heading = problem.start_heading
+        start.setYaw(float(math.atan2(d[1], d[0]) if heading is None else heading))
+        pdef.addStartState(start)
+        goal = ob.GoalStates(si)
+        goal_states = []
+        for k in range(cfg.goal_yaws):
+            g = si.allocState()
+            for a in range(3):
+                g[a] = float(problem.goal[a])
+            g[3] = 0.0
+            g.setYaw(-math.pi + 2.0 * math.pi * k / cfg.goal_yaws)
+            goal.addState(g)
+            goal_states.append(g)
+        pdef.setGoal(goal)
+        if cfg.algorithm in _INFORMED:
+
+            class CurveLength(ob.OptimizationObjective):
+                """Path length in the Vana-Owen space (OMPL's informed sampler refuses the space)."""
+
+                def stateCost(self, s):  # noqa: N802 - OMPL's name
+                    return ob.Cost(0.0)
+
+                def motionCost(self, s1, s2):  # noqa: N802 - OMPL's name
+                    return ob.Cost(si.distance(s1, s2))
+
+            objective = CurveLength(si)
+        else:
+            objective = ob.PathLengthOptimizationObjective(si)
+        pdef.setOptimizationObjective(objective)
+        planner = getattr(og, cfg.algorithm)(si)
+        if cfg.range_m is not None and hasattr(planner, "setRange"):
+            planner.setRange(float(cfg.range_m))
+        if hasattr(planner, "setStopOnSolnImprovement"):
+            planner.setStopOnSolnImprovement(True)
+        planner.setProblemDefinition(pdef)
+        planner.setup()
+        keep = {"space": space, "si": si, "inner": inner, "validator": validator, "pdef": pdef, "goal": goal,
+                "objective": objective, "planner": planner, "states": (start, *goal_states),
+                "chord": math.sqrt(8.0 * float(problem.turn_radius) * cfg.chord_tol_m), "scratch": si.allocState(),
+                "last": (None, np.empty((0, 3)))}
+        return ob, og, keep
+
+    @staticmethod
+    def _points(path, keep: dict | None = None) -> np.ndarray:
+        """The solution's Vana-Owen curve as chords of at most ``keep["chord"]`` metres, shape (K, 3)."""
+        assert keep is not None
+        states = path.getStates()
+        key = tuple(tuple(s[a] for a in range(4)) + (s.getYaw(),) for s in states)
+        if key == keep["last"][0]:
+            return keep["last"][1]
+        space, tmp = keep["space"], keep["scratch"]
+        pts = [(states[0][0], states[0][1], states[0][2])]
+        for s1, s2 in zip(states[:-1], states[1:]):
+            n = max(1, math.ceil(space.distance(s1, s2) / keep["chord"]))
+            for k in range(1, n + 1):
+                space.interpolate(s1, s2, k / n, tmp)
+                pts.append((tmp[0], tmp[1], tmp[2]))
+        out = np.array(pts, dtype=float).reshape(-1, 3)
+        keep["last"] = (key, out)
+        return out
+
+    def search(self, run: Run, rng: np.random.Generator, initial: np.ndarray | None) -> PlanResult | None:
+        """Plan in the Vana-Owen space with ``R = run.problem.turn_radius`` (see :meth:`OMPLPlanner.search`).
+
+        Raises
+        ------
+        ValueError
+            If the problem has no turn radius.
+        """
+        problem = run.problem
+        if problem.turn_radius is None:
+            raise ValueError(f"{self.name}: plans curves of a turn radius: give the problem a turn_radius (m)")
+        run.extras.update(
+            {"turn_radius": float(problem.turn_radius), "max_pitch_deg": math.degrees(self.max_pitch(problem)),
+             "resolution_m": self.config.resolution_m, "margin_m": self.margin()}
+        )
+        return super().search(run, rng, initial)

@@ -51,6 +51,15 @@ BUILTIN: Mapping[str, tuple[str, Mapping[str, Any]]] = MappingProxyType(
             if importlib.util.find_spec("ompl") is not None
             else {}
         ),
+        # curvature-constrained OMPL adapters (problems with a turn radius): Vana-Owen state space
+        **(
+            {
+                f"ompl-vo:{algorithm}": ("planners.ompl_adapter:VanaOwenPlanner", {"algorithm": algorithm})
+                for algorithm in ("RRTstar", "BITstar")
+            }
+            if importlib.util.find_spec("ompl") is not None
+            else {}
+        ),
     }
 )
 
@@ -172,7 +181,7 @@ def spec(name: str) -> PlannerSpec:
     specs = _REGISTRY.specs()
     if name in specs:
         return specs[name]
-    if isinstance(name, str) and name.startswith("ompl:") and importlib.util.find_spec("ompl") is None:
+    if isinstance(name, str) and name.startswith(("ompl:", "ompl-vo:")) and importlib.util.find_spec("ompl") is None:
         raise ValueError("ompl extra not installed: pip install 'uavplan[ompl]'")
     raise ValueError(f"unknown planner {name!r}; available: {', '.join(available())}")
 
