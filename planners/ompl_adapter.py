@@ -674,7 +674,8 @@ class VanaOwenPlanner(OMPLPlanner):
         start[3] = 0.0
         d = problem.goal - problem.start
         heading = problem.start_heading
-        start.setYaw(float(math.atan2(d[1], d[0]) if heading is None else heading))
+        yaw = math.atan2(d[1], d[0]) if heading is None else float(heading)
+        start.setYaw((yaw + math.pi) % (2.0 * math.pi) - math.pi)  # OMPL's SO(2) bounds: [-pi, pi)
         pdef.addStartState(start)
         goal = ob.GoalStates(si)
         goal_states = []
