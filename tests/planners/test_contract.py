@@ -31,7 +31,9 @@ import pytest
 from experiments.scenarios import paper
 from planners import Box, Budget, Planner, PlanResult, PlanStatus, Problem, World, available, make
 
-NAMES = available()
+#: ``ompl-vo:*`` plan only problems with a turn radius and are judged by the polyline problem of
+#: the same world (their curve is flyable by construction): their contract is in test_ompl_vo.py.
+NAMES = [n for n in available() if not n.startswith("ompl-vo:")]
 
 #: Evaluation budget of the feasibility and determinism checks; the seconds cap only
 #: keeps a slow planner from stalling the suite (it is not what is tested).

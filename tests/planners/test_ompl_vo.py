@@ -136,3 +136,23 @@ def test_polyline_adapters_are_judged_by_the_flyable_model(name):
         assert result.cost != pytest.approx(float(polyline_problem(problem).evaluate(result.path[None])[0][0]))
     else:
         assert result.status is PlanStatus.NO_FEASIBLE_FOUND and math.isinf(result.cost)
+
+
+@pytest.mark.ompl
+@pytest.mark.parametrize("name", VO_NAMES)
+def test_vana_owen_contract(name):
+    """The planner contract of tests/planners/test_contract.py, on a turn-radius problem judged by its polyline problem."""
+    problem = easy_problem()
+    flat = polyline_problem(problem)
+    seen = []
+    result = make(name, seed=0).solve(problem, Budget(evaluations=400, seconds=30.0), callback=seen.append)
+    t, e, c = result.trace[:, 0], result.trace[:, 1], result.trace[:, 2]
+    assert np.all(np.diff(t) >= 0) and np.all(np.diff(e) >= 0) and np.all(np.diff(c) <= 0)
+    assert e[-1] == result.evaluations and len(seen) == result.iterations >= 1
+    assert result.feasible == flat.is_feasible(result.path)
+    if result.feasible:
+        assert c[-1] == result.cost
+    zero = make(name, seed=0).solve(problem, Budget(evaluations=0))
+    assert not zero.feasible and math.isinf(zero.cost) and zero.evaluations == 0
+    stopped = make(name, seed=0).solve(problem, Budget(evaluations=400, seconds=30.0), callback=lambda r: True)
+    assert stopped.status is PlanStatus.STOPPED_BY_CALLBACK and stopped.iterations == 1
