@@ -719,7 +719,8 @@ class VanaOwenPlanner(OMPLPlanner):
     @staticmethod
     def _points(path, keep: dict | None = None) -> np.ndarray:
         """The solution's Vana-Owen curve as chords of at most ``keep["chord"]`` metres, shape (K, 3)."""
-        assert keep is not None
+        if keep is None:
+            raise ValueError("VanaOwenPlanner._points: needs the solve's OMPL objects (keep)")
         states = path.getStates()
         key = tuple(tuple(s[a] for a in range(4)) + (s.getYaw(),) for s in states)
         if key == keep["last"][0]:
