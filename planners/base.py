@@ -35,11 +35,14 @@ import threading
 import time
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, Callable, ClassVar, Mapping, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Callable, ClassVar, Mapping, Protocol, runtime_checkable
 
 import numpy as np
 
 from .problem import Problem
+
+if TYPE_CHECKING:
+    from .waypoints import WaypointChoice
 
 __all__ = [
     "Budget",
@@ -421,6 +424,10 @@ class PlannerBase:
         resamples ``initial`` to that count and answers a problem without free
         waypoints with the straight line, without calling :meth:`search`. False for
         adapters that return any number of points (OMPL).
+    seeds_from_route : bool
+        With ``n_waypoints=None`` and no ``initial``, :meth:`search` receives the
+        planar route of :meth:`choose_waypoints` as ``initial``. False for a planner
+        that starts from that route itself (the NLP, among its default starts).
     """
 
     name: ClassVar[str] = "planner"
@@ -430,6 +437,7 @@ class PlannerBase:
     counts_evaluations_exactly: ClassVar[bool] = True
     reproducible: ClassVar[bool] = True
     waypoint_planner: ClassVar[bool] = True
+    seeds_from_route: ClassVar[bool] = True
 
     def __init__(self, seed: int | np.random.SeedSequence | None = None) -> None:
         if seed is not None and not isinstance(seed, (int, np.integer, np.random.SeedSequence)):
@@ -452,7 +460,12 @@ class PlannerBase:
         """Plan a path for ``problem`` within ``budget`` (see :meth:`Planner.solve`).
 
         The common part of every planner, in this order: the generator
-        (:meth:`make_rng`), the check of ``initial`` (:meth:`initial_path`), the
+        (:meth:`make_rng`), for ``n_waypoints=None`` the count
+        (:meth:`choose_waypoints`: the search then runs on the problem with that
+        count, a :attr:`waypoint_planner` seeded with its route unless ``initial`` is
+        given or :attr:`seeds_from_route` is False; for the others the count is the
+        unit of their evaluation count; ``extras`` records ``n_waypoints`` and
+        ``route_corners``; its time counts in the run's), the check of ``initial`` (:meth:`initial_path`), the
         :class:`Run` (whose clock starts here), the straight line when there are no
         free waypoints (for a :attr:`waypoint_planner`: one evaluation, one
         iteration, ``CONVERGED`` if it is feasible); then :meth:`search`, and
@@ -464,14 +477,36 @@ class PlannerBase:
             On a bad ``rng``, ``initial``, problem or budget.
         """
         rng = self.make_rng(rng)
+        choice, t_choose = None, time.perf_counter()
+        if isinstance(problem, Problem) and problem.n_waypoints is None:
+            choice = self.choose_waypoints(problem)
+            problem = choice.problem(problem)
+        t_choose = time.perf_counter() - t_choose
         start = self.initial_path(problem, initial)
+        if choice is not None and start is None and self.waypoint_planner and self.seeds_from_route:
+            start = None if choice.route is None else choice.route.copy()
         run = Run(problem, budget, planner=self.name, callback=callback)
+        if choice is not None:
+            run.t_start -= t_choose  # the choice is part of the solve's time
+            run.extras["n_waypoints"] = choice.n_waypoints
+            run.extras["route_corners"] = choice.corners
         if self.waypoint_planner and problem.n_waypoints == 0:
             run.evaluate(problem.straight_line()[None])
             run.iterations = 1
             return run.result(PlanStatus.CONVERGED, "no free waypoints: the straight line")
         result = self.search(run, rng, start)
         return run.result() if result is None else result
+
+    def choose_waypoints(self, problem: Problem) -> "WaypointChoice":
+        """The free-waypoint count for a problem with ``n_waypoints=None`` (its time counts in the solve's).
+
+        :func:`planners.waypoints.choose_waypoints` (one waypoint per corner of the
+        planar route around the obstacles, merged for the turn radius, bounded);
+        override to choose otherwise. Deterministic, no evaluations.
+        """
+        from .waypoints import choose_waypoints
+
+        return choose_waypoints(problem)
 
     def search(self, run: "Run", rng: np.random.Generator, initial: np.ndarray | None) -> PlanResult | None:
         """The planner's own work, inside ``run`` (the one method a planner implements).

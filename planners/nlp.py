@@ -96,13 +96,12 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
 
-from .base import PlannerBase, PlanResult, PlanStatus, Run, register_warm_up, resample_path
+from .base import PlannerBase, PlanResult, PlanStatus, Run, register_warm_up
 from .collision import segments_hit_boxes
 from .cost import CostModel, path_cost_casadi
 from .problem import Problem
+from .waypoints import planar_polyline, route_path
 
 __all__ = [
     "NLPConfig",
@@ -419,41 +418,16 @@ def lifted_line(problem: Problem, clearance: float = 1.0) -> np.ndarray:
     return out
 
 
-def _segments_clear_2d(a: np.ndarray, b: np.ndarray, rects: np.ndarray) -> np.ndarray:
-    """Whether each 2D segment ``a[i] -> b[i]`` misses every open rectangle (closed
-    rectangles shrunk by nothing: touching an edge counts as clear). Shape (N,)."""
-    d = b - a  # (N, 2)
-    t0 = np.zeros((a.shape[0], rects.shape[0]))
-    t1 = np.ones((a.shape[0], rects.shape[0]))
-    inside_all = np.ones_like(t0, dtype=bool)
-    for ax in range(2):
-        lo = rects[None, :, ax] - a[:, ax, None]
-        hi = rects[None, :, ax + 2] - a[:, ax, None]
-        dd = d[:, ax, None]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ta = np.where(dd != 0, lo / dd, np.where(lo < 0, -np.inf, np.inf))
-            tb = np.where(dd != 0, hi / dd, np.where(hi > 0, np.inf, -np.inf))
-        tmin = np.minimum(ta, tb)
-        tmax = np.maximum(ta, tb)
-        inside_all &= ~((dd == 0) & ((lo >= 0) | (hi <= 0)))
-        t0 = np.maximum(t0, tmin)
-        t1 = np.minimum(t1, tmax)
-    hit = inside_all & (t0 < t1)  # a proper overlap with the open rectangle
-    return ~hit.any(axis=1)
-
-
 def planar_route(problem: Problem, clearance: float = 1.0, max_boxes: int = 40) -> np.ndarray | None:
     """A second default start: the shortest way *around* the obstacles in the plane.
 
-    The (inflated) boxes reaching above the lower of the start and goal altitudes
-    are taken as 2D rectangles grown by ``clearance``; the shortest ground path from
-    start to goal through their corners (a visibility graph, Dijkstra) is lifted to
-    an altitude going linearly from start to goal along it and turned into
-    ``n_waypoints`` free waypoints (its corners, the longest legs split when there
-    are fewer corners than waypoints, or an arc-length resampling when there are
-    more, which may cut a corner: the NLP then repairs it). With more than
-    ``max_boxes`` such boxes only the ``max_boxes`` nearest the start-goal line are
-    used (the graph grows with the square of the corners).
+    :func:`planners.waypoints.planar_polyline` (a visibility graph over the corners of
+    the footprints reaching the flight altitude, grown by ``clearance``; the
+    ``max_boxes`` nearest the start-goal line in large worlds) turned into
+    ``n_waypoints`` free waypoints by :func:`planners.waypoints.route_path` (its
+    corners, the longest legs split when there are fewer corners than waypoints, or
+    an arc-length resampling when there are more, which may cut a corner: the NLP
+    then repairs it), the altitude linear from start to goal along it.
 
     Returns
     -------
@@ -463,59 +437,8 @@ def planar_route(problem: Problem, clearance: float = 1.0, max_boxes: int = 40) 
     n = problem.n_waypoints
     if n == 0:
         return None
-    s, g = problem.start, problem.goal
-    boxes = problem.inflated_boxes
-    low = min(s[2], g[2])
-    rects = boxes[boxes[:, 5] >= low][:, [0, 1, 3, 4]].astype(float)
-    rects = rects + np.array([-clearance, -clearance, clearance, clearance])
-    if rects.shape[0] > max_boxes:
-        # large worlds: only the boxes nearest the start-goal ground line (the graph is
-        # quadratic in the corners); the NLP repairs what the others cut
-        centre = 0.5 * (rects[:, :2] + rects[:, 2:])
-        d = g[:2] - s[:2]
-        t = np.clip(((centre - s[:2]) @ d) / max(float(d @ d), 1e-12), 0.0, 1.0)
-        gap = np.linalg.norm(centre - (s[:2] + t[:, None] * d), axis=1)
-        rects = rects[np.argsort(gap, kind="stable")[:max_boxes]]
-    lo_w, hi_w = problem.world.lower[:2], problem.world.upper[:2]
-    corners = np.concatenate(
-        [rects[:, [0, 1]], rects[:, [2, 1]], rects[:, [2, 3]], rects[:, [0, 3]]], axis=0
-    ).reshape(-1, 2)
-    ok = np.all((corners >= lo_w) & (corners <= hi_w), axis=1)
-    if rects.shape[0]:
-        inside = np.any(
-            (corners[:, None, 0] > rects[None, :, 0]) & (corners[:, None, 0] < rects[None, :, 2])
-            & (corners[:, None, 1] > rects[None, :, 1]) & (corners[:, None, 1] < rects[None, :, 3]),
-            axis=1,
-        )
-        ok &= ~inside
-    nodes = np.concatenate([s[None, :2], g[None, :2], corners[ok]], axis=0)
-    m = nodes.shape[0]
-    ii, jj = np.triu_indices(m, 1)
-    clear = _segments_clear_2d(nodes[ii], nodes[jj], rects) if rects.shape[0] else np.ones(ii.size, bool)
-    w = np.linalg.norm(nodes[jj] - nodes[ii], axis=1)
-    ii, jj, w = ii[clear], jj[clear], w[clear]
-    graph = csr_matrix((np.concatenate([w, w]), (np.concatenate([ii, jj]), np.concatenate([jj, ii]))), shape=(m, m))
-    dist, pred = dijkstra(graph, directed=False, indices=0, return_predecessors=True)
-    if not np.isfinite(dist[1]):
-        return None
-    order = [1]
-    while order[-1] != 0:
-        order.append(int(pred[order[-1]]))
-    poly = nodes[order[::-1]]  # start ... goal, (V, 2)
-    leg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
-    arc = np.concatenate([[0.0], np.cumsum(leg)]) / max(float(leg.sum()), 1e-12)
-    pts = list(zip(poly.tolist(), arc.tolist()))
-    while len(pts) - 2 < n:  # split the longest leg
-        k = int(np.argmax([np.hypot(pts[i + 1][0][0] - pts[i][0][0], pts[i + 1][0][1] - pts[i][0][1]) for i in range(len(pts) - 1)]))
-        (a, ta), (b, tb) = pts[k], pts[k + 1]
-        pts.insert(k + 1, ([(a[0] + b[0]) / 2, (a[1] + b[1]) / 2], (ta + tb) / 2))
-    if len(pts) - 2 > n:
-        flat = np.array([[x, y, t] for (x, y), t in pts])
-        flat = resample_path(flat, n)
-        pts = [([x, y], t) for x, y, t in flat]
-    out = np.array([[x, y, s[2] + t * (g[2] - s[2])] for (x, y), t in pts])
-    out[0], out[-1] = s, g
-    return np.clip(out, problem.world.lower, problem.world.upper)
+    poly = planar_polyline(problem, clearance, max_boxes)
+    return None if poly is None else route_path(problem, poly, n)
 
 
 def _near_boxes(path: np.ndarray, boxes: np.ndarray, radius: float) -> np.ndarray:
@@ -635,6 +558,8 @@ class NLPPlanner(PlannerBase):
     anytime = True
     stochastic = False
     accepts_initial = True
+    #: with ``n_waypoints=None`` the planar route is among its default starts already
+    seeds_from_route = False
 
     def __init__(self, seed: int | None = None, **overrides: Any) -> None:
         super().__init__(seed)

@@ -313,9 +313,10 @@ class Problem:
     ----------
     world : World
     start, goal : array_like, shape (3,), metres
-    n_waypoints : int
+    n_waypoints : int or None
         Number of free intermediate waypoints (>= 1 for waypoint planners; 0 allowed
-        for a straight line), at most :data:`MAX_WAYPOINTS`.
+        for a straight line), at most :data:`MAX_WAYPOINTS`. ``None``: the planner
+        chooses the count (:mod:`planners.waypoints`; ``PlanResult.extras["n_waypoints"]``).
     cost : CostModel
         Eq. 1 gains ``k_c`` (climb) and ``k_d`` (descent).
     clearance : float, metres
@@ -364,7 +365,7 @@ class Problem:
     world: World
     start: np.ndarray
     goal: np.ndarray
-    n_waypoints: int = 5
+    n_waypoints: int | None = 5
     cost: CostModel = field(default_factory=CostModel)
     clearance: float = 0.0
     moving: tuple = ()
@@ -380,11 +381,12 @@ class Problem:
             raise ValueError(f"Problem.world: expected a World, got {type(self.world).__name__}")
         object.__setattr__(self, "start", _point("start", self.start))
         object.__setattr__(self, "goal", _point("goal", self.goal))
-        if isinstance(self.n_waypoints, bool) or not isinstance(self.n_waypoints, (int, np.integer)):
-            raise ValueError(f"Problem.n_waypoints: expected an integer, got {self.n_waypoints!r}")
-        if not 0 <= self.n_waypoints <= MAX_WAYPOINTS:
-            raise ValueError(f"Problem.n_waypoints: must be in [0, {MAX_WAYPOINTS}] (MAX_WAYPOINTS), got {self.n_waypoints}")
-        object.__setattr__(self, "n_waypoints", int(self.n_waypoints))
+        if self.n_waypoints is not None:
+            if isinstance(self.n_waypoints, bool) or not isinstance(self.n_waypoints, (int, np.integer)):
+                raise ValueError(f"Problem.n_waypoints: expected an integer or None, got {self.n_waypoints!r}")
+            if not 0 <= self.n_waypoints <= MAX_WAYPOINTS:
+                raise ValueError(f"Problem.n_waypoints: must be in [0, {MAX_WAYPOINTS}] (MAX_WAYPOINTS), got {self.n_waypoints}")
+            object.__setattr__(self, "n_waypoints", int(self.n_waypoints))
         if not isinstance(self.cost, CostModel):
             raise ValueError(f"Problem.cost: expected a CostModel, got {type(self.cost).__name__}")
         _finite("Problem.clearance", self.clearance)
@@ -465,12 +467,22 @@ class Problem:
 
     @property
     def dim(self) -> int:
-        """Number of decision variables, ``3 * n_waypoints``."""
+        """Number of decision variables, ``3 * n_waypoints``.
+
+        Raises
+        ------
+        ValueError
+            When the count is left to the planner (``n_waypoints=None``).
+        """
+        if self.n_waypoints is None:
+            raise ValueError("Problem.dim: n_waypoints is None (the planner chooses the count)")
         return 3 * self.n_waypoints
 
     def straight_line(self, n_waypoints: int | None = None) -> np.ndarray:
-        """The straight path start -> goal with evenly spaced waypoints, shape (K, 3)."""
+        """The straight path start -> goal with evenly spaced waypoints, shape (K, 3)
+        (``K = 2`` when neither ``n_waypoints`` nor the problem gives a count)."""
         n = self.n_waypoints if n_waypoints is None else int(n_waypoints)
+        n = 0 if n is None else n
         s = np.linspace(0.0, 1.0, n + 2)[:, None]
         return self.start[None, :] * (1.0 - s) + self.goal[None, :] * s
 
@@ -480,6 +492,7 @@ class Problem:
         Parameters
         ----------
         x : ndarray, shape (N, 3 * n_waypoints) or (3 * n_waypoints,)
+            With ``n_waypoints=None`` the count is the vectors' length over 3.
 
         Returns
         -------
@@ -487,9 +500,10 @@ class Problem:
         """
         x = np.asarray(x, dtype=float)
         single = x.ndim == 1
-        xb = x.reshape(-1, self.n_waypoints, 3)
+        q = x.shape[-1] // 3 if self.n_waypoints is None else self.n_waypoints
+        xb = x.reshape(-1, q, 3)
         n = xb.shape[0]
-        out = np.empty((n, self.n_waypoints + 2, 3))
+        out = np.empty((n, q + 2, 3))
         out[:, 0] = self.start
         out[:, -1] = self.goal
         out[:, 1:-1] = xb
