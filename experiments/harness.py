@@ -154,12 +154,13 @@ class ProblemSpec:
         """First 12 hex digits of the SHA-256 of the scenario text (part of the task key)."""
         return hashlib.sha256(self.scenario_toml.encode("utf-8")).hexdigest()[:12]
 
-    def build(self):
-        """The :class:`planners.Problem` (static obstacles, the scenario's waypoints, cost, clearance)."""
+    def build(self, **overrides: Any):
+        """The :class:`planners.Problem` (static obstacles, the scenario's waypoints, cost,
+        clearance); ``overrides`` are :meth:`experiments.scenarios.Scenario.problem` keywords."""
         from .scenarios import from_dict
 
         sc = from_dict(tomllib.loads(self.scenario_toml), source=self.scenario)
-        return sc.problem(self.uav)
+        return sc.problem(self.uav, **overrides)
 
     def record(self) -> dict[str, Any]:
         """The row of the store's ``problems`` table."""
@@ -437,13 +438,41 @@ class ExperimentConfig:
         }
 
 
+#: The sweep parameter (``--param PLANNER:n_waypoints=auto``) read by the harness, not passed
+#: to the planner: ``"auto"`` plans that planner's tasks with ``Problem(n_waypoints=None)`` (the
+#: planner chooses the count), an integer with that count instead of the scenario's. It is
+#: part of the task's parameters, so its runs have their own keys in the store.
+WAYPOINTS_PARAM = "n_waypoints"
+
+
+def split_params(overrides: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """A planner's sweep parameters as (problem keywords, planner keywords).
+
+    Raises
+    ------
+    ValueError
+        If ``n_waypoints`` is neither ``"auto"`` nor an integer in ``[0, MAX_WAYPOINTS]``.
+    """
+    from planners import MAX_WAYPOINTS
+
+    planner_kw = dict(overrides)
+    if WAYPOINTS_PARAM not in planner_kw:
+        return {}, planner_kw
+    v = planner_kw.pop(WAYPOINTS_PARAM)
+    if v == "auto":
+        return {WAYPOINTS_PARAM: None}, planner_kw
+    if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= MAX_WAYPOINTS:
+        raise ValueError(f"--param ...:{WAYPOINTS_PARAM}: expected 'auto' or an integer in [0, {MAX_WAYPOINTS}], got {v!r}")
+    return {WAYPOINTS_PARAM: v}, planner_kw
+
+
 def _resolved_params(planner: str, overrides: Mapping[str, Any]) -> tuple[str, bool]:
     """(parameters as JSON: registered defaults plus overrides, stochastic flag)."""
     from planners import make, spec
 
     s = spec(planner)
     params = {**dict(s.defaults), **dict(overrides)}
-    obj = make(planner, seed=0, **dict(overrides))
+    obj = make(planner, seed=0, **split_params(overrides)[1])
     return _params_json(params), bool(getattr(obj, "stochastic", True))
 
 
@@ -510,8 +539,9 @@ def run_task(task: Task) -> dict[str, Any]:
     try:
         from planners import make
 
-        problem = task.problem.build()
-        planner = make(task.planner, seed=task.seed, **json.loads(task.overrides))
+        problem_kw, planner_kw = split_params(json.loads(task.overrides))
+        problem = task.problem.build(**problem_kw)
+        planner = make(task.planner, seed=task.seed, **planner_kw)
         result = planner.solve(problem, task.make_budget())
     except Exception as exc:  # recorded as a failed run, the sweep goes on
         tb = traceback.format_exception_only(type(exc), exc)[-1].strip()

@@ -21,6 +21,8 @@ __all__ = [
     "budget_seconds",
     "evaluation_count",
     "waypoint_count",
+    "waypoint_count_or_auto",
+    "AUTO_WAYPOINTS",
     "seconds_list",
     "evaluations_list",
     "name_list",
@@ -98,6 +100,20 @@ def waypoint_count(text: str) -> int:
     if v > MAX_WAYPOINTS:
         raise argparse.ArgumentTypeError(f"must be at most {MAX_WAYPOINTS} (planners.MAX_WAYPOINTS), got {text!r}")
     return v
+
+
+#: The ``--n-waypoints`` value that lets the planner choose the count (``Problem(n_waypoints=None)``).
+AUTO_WAYPOINTS = "auto"
+
+
+def waypoint_count_or_auto(text: str) -> int | None:
+    """argparse type: :func:`waypoint_count` or ``auto`` (None: the planner chooses the count)."""
+    if text.strip().lower() == AUTO_WAYPOINTS:
+        return None
+    try:
+        return waypoint_count(text)
+    except argparse.ArgumentTypeError as exc:
+        raise argparse.ArgumentTypeError(f"{exc} (or {AUTO_WAYPOINTS!r}: the planner chooses)") from None
 
 
 def _list_of(item: Callable[[str], T], text: str, example: str) -> list[T]:

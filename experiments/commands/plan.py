@@ -12,9 +12,12 @@ from planners import Budget, make
 
 from ..io import ensure_out_dir, save_figure, write_csv, write_json
 from ..scenarios import load, to_toml
-from .common import budget_seconds, evaluation_count, fmt_point, nonneg_float, nonneg_int, waypoint_count
+from .common import budget_seconds, evaluation_count, fmt_point, nonneg_float, nonneg_int, waypoint_count_or_auto
 
 __all__ = ["add_parser", "run"]
+
+#: ``--n-waypoints`` not given: the scenario's count (None would mean "the planner chooses").
+_SCENARIO_COUNT = object()
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -33,8 +36,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--planner", default="pso", help="planner name (see `uavplan plan --list`; default: pso)")
     p.add_argument("--budget", type=budget_seconds, default=1.0, help="wall-clock budget in seconds, > 0 (default: 1)")
     p.add_argument("--evaluations", type=evaluation_count, default=None, help="evaluation budget, >= 1 (ends the run first if reached first)")
-    p.add_argument("--n-waypoints", type=waypoint_count, default=None,
-                   help="free waypoints, 0 (the straight line) to planners.MAX_WAYPOINTS (default: the scenario's, 5)")
+    p.add_argument("--n-waypoints", type=waypoint_count_or_auto, default=_SCENARIO_COUNT,
+                   help="free waypoints, 0 (the straight line) to planners.MAX_WAYPOINTS, or 'auto' (the planner "
+                   "chooses, from the route around the obstacles) (default: the scenario's, 5)")
     p.add_argument("--clearance", type=nonneg_float, default=None, help="obstacle inflation in metres (default: the scenario's)")
     p.add_argument("--list", action="store_true", help="list the available planners and exit")
     p.add_argument("--out", default="out/plan", help="output directory (default: out/plan)")
@@ -52,8 +56,8 @@ def run(args: argparse.Namespace) -> int:
     scenario_seed = args.seed if args.scenario_seed is None else args.scenario_seed
     sc = load(args.scenario, seed=scenario_seed)
     overrides = {}
-    if args.n_waypoints is not None:
-        overrides["n_waypoints"] = args.n_waypoints
+    if args.n_waypoints is not _SCENARIO_COUNT:
+        overrides["n_waypoints"] = args.n_waypoints  # None: the planner chooses
     if args.clearance is not None:
         overrides["clearance"] = args.clearance
     problem = sc.problem(args.uav, at_time=0.0, **overrides)
@@ -73,6 +77,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"feasible     {result.feasible}")
     print(f"cost         {result.cost:.3f}" if math.isfinite(result.cost) else "cost         inf")
     print(f"evaluations  {result.evaluations}")
+    if problem.n_waypoints is None:
+        print(f"waypoints    {result.path.shape[0] - 2} free (the count left to the planner)")
     print(f"wall         {result.wall_s:.3f} s")
     print(f"wrote        {out}/{', '.join(written)}")
     return 0
@@ -93,7 +99,8 @@ def _write(out, name: str, sc, problem, known, budget: Budget, result, info: dic
         {
             "start": problem.start.tolist(),
             "goal": problem.goal.tolist(),
-            "n_waypoints": problem.n_waypoints,
+            "n_waypoints": problem.n_waypoints if problem.n_waypoints is not None else result.path.shape[0] - 2,
+            "n_waypoints_chosen_by_planner": problem.n_waypoints is None,
             "clearance": problem.clearance,
             "obstacles": known.to_dict(),
             "scenario_toml": to_toml(sc),  # what `uavplan export` reads back (speed, world, origin)
