@@ -255,7 +255,8 @@ class PlanResult:
     Attributes
     ----------
     path : ndarray, shape (K, 3), metres
-        From start to goal. ``K = n_waypoints + 2`` for waypoint planners.
+        From start to goal. ``K = n_waypoints + 2`` for waypoint planners (with
+        ``n_waypoints=None``, the count they chose: ``extras["n_waypoints"]``).
     cost : float
         Eq. 1 cost of ``path``; ``inf`` when infeasible.
     feasible : bool
