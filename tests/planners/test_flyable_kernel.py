@@ -61,7 +61,9 @@ def test_cost_and_model_violations_equal_the_geometry(pts, r, psi0, slope):
     path = np.array(pts)
     fp = flyable_path(path, r, psi0, max_slope=slope)
     c, v, raw = _kernel(path, r, psi0, max_slope=slope)
-    assert raw == pytest.approx(fp.cost(CostModel(2.0, 0.5)), rel=1e-12, abs=1e-9)
+    # near-reversals (a waypoint 1e-12 m off the line back) amplify the rounding of the
+    # turn angle: compiled and numpy math then differ by ~1e-9 m in length
+    assert raw == pytest.approx(fp.cost(CostModel(2.0, 0.5)), rel=1e-9, abs=1e-8)
     # a next waypoint on the first-turn circle (e.g. at the start) makes the tangent
     # length sqrt(d^2 - r^2) amplify rounding: compiled and numpy math differ by ~1e-6 m
     assert v == pytest.approx(fp.violation, rel=1e-9, abs=1e-5)
@@ -319,7 +321,13 @@ def test_problem_validation():
 
 
 def test_margin_constants_keep_false_contacts_under_a_tenth():
-    from planners.flyable_kernel import SAGITTA
+    from planners.flyable_kernel import ROUNDING_SLACK, SAGITTA
 
-    assert SAGITTA * 1.01 < ARC_MARGIN
-    assert ARC_MARGIN + 1.01 * SAGITTA < GROW
+    assert SAGITTA < ARC_MARGIN - ROUNDING_SLACK
+    assert ARC_MARGIN + SAGITTA < GROW
+    # a chord is within its sagitta of the arc point at the same parameter
+    for d in (0.05, 0.45, math.pi / 2):
+        f = np.linspace(0, 1, 20001)
+        arc = np.stack([np.cos(f * d), np.sin(f * d)], 1)
+        chord = (1 - f)[:, None] * arc[0] + f[:, None] * arc[-1]
+        assert np.linalg.norm(arc - chord, axis=1).max() <= (1 - math.cos(d / 2)) * (1 + 1e-9)
