@@ -466,8 +466,9 @@ class PlannerBase:
         The common part of every planner, in this order: the generator
         (:meth:`make_rng`), for ``n_waypoints=None`` the count
         (:meth:`choose_waypoints`: the search then runs on the problem with that
-        count, a :attr:`waypoint_planner` seeded with its route unless ``initial`` is
-        given or :attr:`seeds_from_route` is False; for the others the count is the
+        count, a :attr:`waypoint_planner` seeded with its route (one counted
+        evaluation; only a feasible route seeds) unless ``initial`` is given or
+        :attr:`seeds_from_route` is False; for the others the count is the
         unit of their evaluation count; ``extras`` records ``n_waypoints`` and
         ``route_corners``; its time counts in the run's), the check of ``initial`` (:meth:`initial_path`), the
         :class:`Run` (whose clock starts here), the straight line when there are no
@@ -487,13 +488,17 @@ class PlannerBase:
             problem = choice.problem(problem)
         t_choose = time.perf_counter() - t_choose
         start = self.initial_path(problem, initial)
-        if choice is not None and start is None and self.waypoint_planner and self.seeds_from_route:
-            start = None if choice.route is None else choice.route.copy()
         run = Run(problem, budget, planner=self.name, callback=callback)
         if choice is not None:
             run.t_start -= t_choose  # the choice is part of the solve's time
             run.extras["n_waypoints"] = choice.n_waypoints
             run.extras["route_corners"] = choice.corners
+            if start is None and choice.route is not None and self.waypoint_planner and self.seeds_from_route:
+                # one counted evaluation: an infeasible route (a large world's route ignores far
+                # boxes) would pull the swarm onto it, a feasible one is the first incumbent
+                _, viol, _ = run.evaluate(choice.route[None])
+                start = choice.route.copy() if viol[0] == 0.0 else None
+                run.extras["route_feasible"] = bool(viol[0] == 0.0)
         if self.waypoint_planner and problem.n_waypoints == 0:
             run.evaluate(problem.straight_line()[None])
             run.iterations = 1

@@ -217,3 +217,17 @@ def test_harness_runs_a_planner_with_auto_counts():
     row = run_task(task)
     assert row["status"] != "error", row["message"]
     assert len(json.loads(row["path"])) == choose_waypoints(_city(0)).n_waypoints + 2
+
+
+def test_an_infeasible_route_does_not_seed_the_search():
+    """A forest of 313 pillars: the route graph keeps the 40 boxes nearest the line, so its
+    route cuts others; seeding with it would hold the swarm there (pso+nlp then found no
+    feasible path at 20k evaluations); it is checked (one counted evaluation) and dropped."""
+    sc = load("forest-i0")
+    p = sc.problem(0, n_waypoints=None)
+    assert not p.is_feasible(choose_waypoints(p).route)
+    r = make("pso+nlp", seed=0).solve(p, Budget(evaluations=20000))
+    assert r.extras["route_feasible"] is False
+    assert r.feasible and r.evaluations == 20000
+    city = make("pso", seed=0).solve(_city(0), Budget(evaluations=500))
+    assert city.extras["route_feasible"] is True
