@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
+from functools import lru_cache
 from typing import TYPE_CHECKING, Any, Mapping, Protocol, runtime_checkable
 
 import numpy as np
 
 from guidance import Gains, UAVParams, deviation_margin
 from planners import Planner, available, make
+from planners.flyable import min_turn_radius
 
 if TYPE_CHECKING:
     from ..scenarios import Scenario
@@ -22,7 +24,20 @@ __all__ = [
     "PlannerFactory",
     "RegistryPlanner",
     "default_clearance",
+    "flyable_clearance",
+    "tracking_bound",
+    "TURN_RADIUS_FACTOR",
+    "FLYABLE_MAX_SLOPE_DEG",
 ]
+
+#: The mission's planning turn radius, as a multiple of the UAV's minimum turn radius
+#: ``V^2 / (g tan 45 deg)`` (14.68 m at 12 m/s, so R = 17.6 m): the headroom keeps the
+#: tracker's bank below its 45 deg limit while it corrects a cross-track error on an arc.
+TURN_RADIUS_FACTOR = 1.2
+#: Slope limit of flyable plans (degrees): the tracker keeps its 1.53 m bound for slope
+#: changes up to 20 deg (40 deg slope changes give 7.5 m), so plans climb and descend at
+#: most ``tan(20 deg)``.
+FLYABLE_MAX_SLOPE_DEG = 20.0
 
 #: The mission's default planner: the paper's PSO parameters (Omega = 20, c1 = c2 =
 #: 0.5, lambda = 0.5, omega = 0.95) on the default PSO's machinery with Deb's
@@ -78,6 +93,42 @@ def default_clearance(gains: Gains, params: UAVParams, scenario_clearance: float
     margin = float(params.min_turn_radius)
     margin = max(margin, float(deviation_margin(gains, params)))
     return min(max(scenario_clearance, margin), cap)
+
+
+@lru_cache(maxsize=32)
+def tracking_bound(gains: Gains, params: UAVParams, turn_radius: float) -> float:
+    """The tracker's measured worst cross-track deviation (m) from the flown geometry of
+    radius ``turn_radius`` on the flyable corner set (:func:`guidance.deviation_margin`;
+    this kinematic model: no wind, no roll lag). Computed once per (gains, params, R)."""
+    return float(deviation_margin(gains, params, turn_radius=turn_radius))
+
+
+def flyable_clearance(
+    gains: Gains, params: UAVParams, turn_radius: float, *, dt: float, sensing_margin: float, standoff: float,
+    scenario_clearance: float = 0.0,
+) -> float:
+    """The planning clearance of flyable missions (``MissionConfig.flyable``), in metres.
+
+    ``clearance = standoff + e_track + e_time + e_sense``, at least the scenario's clearance:
+
+    * ``standoff``: the distance the flown trajectory is to keep from every obstacle
+      (default 5 m);
+    * ``e_track`` (:func:`tracking_bound`): the tracker flies the planned geometry (the
+      one :class:`planners.Problem` with ``turn_radius`` costs and checks) within this
+      bound, 1.53 m at R = 17.6 m (turns 30-150 deg, a 180 deg first turn, slope
+      changes up to 20 deg);
+    * ``e_time = V dt``: a new path is handed to the guidance at a step boundary and
+      the flown trajectory is checked at steps of ``dt``, so the UAV can be one step
+      (1.2 m) from where the constant-speed timed model has it;
+    * ``e_sense``: the error of a sensed obstacle's box (``sensing_margin``; the
+      simulation senses boxes exactly, so it covers an outside sensor's error).
+
+    At 12 m/s, dt = 0.1 s and the defaults: 5 + 1.53 + 1.2 + 0.5 = 8.2 m (the polyline
+    mission uses a whole minimum turn radius, 14.68 m, which closes narrow passages).
+    """
+    e_track = tracking_bound(gains, params, float(turn_radius))
+    e_time = float(params.V) * float(dt)
+    return max(float(scenario_clearance), float(standoff) + e_track + e_time + float(sensing_margin))
 
 
 def _positive(name: str, v: Any) -> None:
@@ -138,6 +189,22 @@ class MissionConfig:
         At the base a UAV plans around the plans of the UAVs with a lower index in
         communication range and around the departures of the others (their first
         ``departure_s`` seconds straight toward their goals, not planned yet).
+    flyable : bool
+        Plan and fly the path as flown: every plan is a :class:`planners.Problem` with
+        ``turn_radius = R`` and ``start_heading`` (the initial one at the base from the
+        UAV's initial heading, toward its goal; every replan from the predicted state
+        with its heading), slopes within ``tan(flyable_slope_deg)``, inside the world's
+        bounds shrunk by the tracking bound, and flown by
+        ``guidance.PathFollower(turn_radius=R)``; conflicts are checked on the flown
+        geometry. The default clearance is then :func:`flyable_clearance` instead of
+        a whole minimum turn radius. ``False`` keeps the polyline mission bit for bit.
+    turn_radius_factor : float
+        ``R`` = this times the minimum turn radius (default 1.2: R = 17.6 m at 12 m/s).
+    standoff_m, sensing_margin_m : float, metres
+        Terms of :func:`flyable_clearance`: the distance to keep from obstacles in
+        flight and the error of a sensed box.
+    flyable_slope_deg : float, degrees
+        Slope limit of flyable plans (the tracking bound holds for slope changes up to 20 deg).
 
     Raises
     ------
@@ -164,6 +231,11 @@ class MissionConfig:
     max_turn_deg: float | None = None
     slope_fraction: float | None = None
     departure_s: float = 5.0
+    flyable: bool = False
+    turn_radius_factor: float = TURN_RADIUS_FACTOR
+    standoff_m: float = 5.0
+    sensing_margin_m: float = 0.5
+    flyable_slope_deg: float = FLYABLE_MAX_SLOPE_DEG
 
     def __post_init__(self) -> None:
         for name in ("dt", "initial_budget_s", "check_period"):
@@ -177,6 +249,17 @@ class MissionConfig:
             raise ValueError(f"max_turn_deg: must be in (0, 180], got {self.max_turn_deg!r}")
         if self.slope_fraction is not None and not (0 < self.slope_fraction <= 1):
             raise ValueError(f"slope_fraction: must be in (0, 1], got {self.slope_fraction!r}")
+        if not isinstance(self.flyable, bool):
+            raise ValueError(f"flyable: must be True or False, got {self.flyable!r}")
+        if not (isinstance(self.turn_radius_factor, (int, float)) and self.turn_radius_factor >= 1.0):
+            raise ValueError(f"turn_radius_factor: must be >= 1 (R below the minimum turn radius is not flyable), "
+                             f"got {self.turn_radius_factor!r}")
+        for name in ("standoff_m", "sensing_margin_m"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name}: must be a finite number >= 0, got {v!r}")
+        if not (0 < self.flyable_slope_deg <= 40):
+            raise ValueError(f"flyable_slope_deg: must be in (0, 40], got {self.flyable_slope_deg!r}")
 
     @classmethod
     def keywords(cls) -> tuple[str, ...]:
@@ -200,6 +283,11 @@ class MissionSettings:
     max_turn : float or None, rad
     max_slope : float or None
         Largest slope (rise over run) given to the planner.
+    turn_radius : float or None, metres
+        The planning and tracking radius ``R`` of a flyable mission (None: polylines).
+    tracking_bound : float, metres
+        The tracker's measured bound at ``R`` (0 for polylines): the world's bounds are
+        shrunk by it for planning.
     """
 
     config: MissionConfig
@@ -210,6 +298,32 @@ class MissionSettings:
     time_limit: float
     max_turn: float | None
     max_slope: float | None
+    turn_radius: float | None = None
+    tracking_bound: float = 0.0
+
+    @property
+    def check_clearance(self) -> float:
+        """The margin conflicts are detected with (``check_fraction`` x the clearance)."""
+        return self.config.check_fraction * self.clearance
+
+    @property
+    def maneuver_radius(self) -> float:
+        """The turn radius of the time to maneuver and of the remaining-plan model."""
+        return self.params.min_turn_radius if self.turn_radius is None else self.turn_radius
+
+    @property
+    def maneuver_max_turn(self) -> float:
+        """Largest heading change a new path may ask for at the maneuver point (time to
+        maneuver): 60 deg for polylines (a sharper polyline corner is flown wider than the
+        clearance); a flyable path turns on an arc of radius R, so the arc alone counts."""
+        return math.radians(60.0) if self.turn_radius is None else math.pi / 2
+
+    @property
+    def maneuver_climb(self) -> float:
+        """Climb angle (rad) of the time to maneuver: the UAV's limit, or the plans' slope limit when flyable."""
+        if self.turn_radius is None or self.max_slope is None:
+            return self.params.max_climb
+        return min(self.params.max_climb, math.atan(self.max_slope))
 
     @classmethod
     def resolve(cls, config: MissionConfig, scenario: "Scenario") -> "MissionSettings":
@@ -218,16 +332,27 @@ class MissionSettings:
         params = config.params if config.params is not None else UAVParams(V=scenario.speed)
         if abs(float(params.V) - scenario.speed) > 1e-12:
             params = params.replace(V=scenario.speed)
-        clearance = config.clearance
-        if clearance is None:
-            clearance = default_clearance(gains, params, scenario.clearance, config.max_clearance)
         V = scenario.speed
+        turn_radius, bound = None, 0.0
+        if config.flyable:
+            turn_radius = float(config.turn_radius_factor) * min_turn_radius(V)
+            bound = tracking_bound(gains, params, turn_radius)
+        clearance = config.clearance
+        if clearance is None and turn_radius is not None:
+            clearance = flyable_clearance(gains, params, turn_radius, dt=config.dt, scenario_clearance=scenario.clearance,
+                                          sensing_margin=config.sensing_margin_m, standoff=config.standoff_m)
+        elif clearance is None:
+            clearance = default_clearance(gains, params, scenario.clearance, config.max_clearance)
         max_turn = None if config.max_turn_deg is None else math.radians(float(config.max_turn_deg))
         max_slope = (
             None if config.slope_fraction is None
             else math.tan(min(params.max_climb, params.max_descent)) * float(config.slope_fraction)
         )
+        if turn_radius is not None:
+            flyable_slope = math.tan(math.radians(float(config.flyable_slope_deg)))
+            max_slope = flyable_slope if max_slope is None else min(max_slope, flyable_slope)
         max_replan_s = float(config.max_replan_s) if config.max_replan_s is not None else scenario.sensor_range / V
         longest = max(float(np.linalg.norm(np.subtract(u.goal, u.start))) for u in scenario.uavs)
         time_limit = float(config.time_limit) if config.time_limit is not None else 3.0 * longest / V + 60.0
-        return cls(config, gains, params, float(clearance), max_replan_s, time_limit, max_turn, max_slope)
+        return cls(config, gains, params, float(clearance), max_replan_s, time_limit, max_turn, max_slope,
+                   turn_radius, bound)

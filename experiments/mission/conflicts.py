@@ -25,7 +25,7 @@ from planners.timed import (
     timed_contacts,
 )
 
-from .geometry import dedupe
+from .geometry import dedupe, flown_remaining
 from .obstacles import Hazard, Threat, ThreatKind, drop_containing, hazards
 from .state import Conflict, Contact, UAVState
 
@@ -43,7 +43,11 @@ def remaining(u: UAVState, turn_radius: float) -> np.ndarray:
     radius ahead of its projection on it, then follows the waypoints; this models how
     the guidance converges to the segment after a waypoint switch (a straight line
     from the position to the next waypoint would cut the corner the UAV does not cut).
+    A flyable follower (``turn_radius`` set) flies its tracked geometry instead:
+    :func:`~experiments.mission.geometry.flown_remaining`.
     """
+    if u.follower.track is not None:
+        return flown_remaining(u.follower)
     idx = int(u.follower.index)
     idx = min(max(idx, 1), len(u.path) - 1)
     pos = u.pos
@@ -68,7 +72,8 @@ def shared_plan(u: UAVState, t: float, turn_radius: float) -> np.ndarray:
     # the predicted flight until the last new path takes effect, then that path
     last = u.pending[-1]
     ahead = last.points[last.times > t + 1e-9]
-    return dedupe(np.vstack([u.pos[None], ahead[::5], ahead[-1:], last.path[1:]]))
+    rest = last.path[1:] if last.flown is None else last.flown[1:]
+    return dedupe(np.vstack([u.pos[None], ahead[::5], ahead[-1:], rest]))
 
 
 def known_moving(u: UAVState, scenario: "Scenario") -> list[Hazard]:
@@ -115,7 +120,7 @@ def other_uavs(
         dist = float(np.linalg.norm(o.pos - u.pos))
         if dist <= sc.comm_range:
             if o.idx < u.idx:
-                tube = path_tube(shared_plan(o, t, settings.params.min_turn_radius), sc.speed, t, sc.separation)
+                tube = path_tube(shared_plan(o, t, settings.maneuver_radius), sc.speed, t, sc.separation)
                 out += hazards(Threat(ThreatKind.UAV_SHARED, o.idx), tube)
         elif dist <= sc.sensor_range:
             box = TimedBox(_cube(o.pos, sc.separation), tuple(o.velocity), t, t, t + cfg.horizon_s)
@@ -146,7 +151,7 @@ def find_conflict(u: UAVState, uavs: Sequence[UAVState], t: float, sc: "Scenario
         full.append(timed_box_array([it.timed], settings.clearance))
         row_threat += [it.threat] * r.shape[0]
     tb, tb_full = np.vstack(rows), np.vstack(full)
-    plan = shared_plan(u, t, settings.params.min_turn_radius)
+    plan = shared_plan(u, t, settings.maneuver_radius)
     ts = path_times(plan, sc.speed, t)
     hits = timed_contacts(plan[:-1], plan[1:], ts[:-1], ts[1:], tb)
     if not hits.any():

@@ -20,7 +20,7 @@ from planners.timed import TimedBox, boxes_at, timed_box_array, timed_violations
 from .events import uav_name
 from .geometry import point_box_distance
 
-__all__ = ["ThreatKind", "Threat", "Hazard", "WorldObstacles", "drop_containing", "known_world"]
+__all__ = ["ThreatKind", "Threat", "Hazard", "WorldObstacles", "drop_containing", "known_world", "shrunk"]
 
 
 class ThreatKind(Enum):
@@ -150,3 +150,16 @@ def drop_containing(items: Sequence[Hazard], point: np.ndarray, t: float, margin
 def known_world(world: World, known_popups: Iterable[int]) -> World:
     """The static world a UAV knows: the static boxes and the pop-ups it has sensed."""
     return World(world.bounds, world.obstacles + tuple(world.popups[k][1] for k in sorted(known_popups)))
+
+
+def shrunk(world: World, margin: float, *inside: np.ndarray) -> World:
+    """``world`` with its bounds shrunk by ``margin`` metres on every face, but never past
+    the points ``inside`` (a start or goal nearer a face keeps that face where the point
+    is), so that a path planned in it is flown inside the true bounds by a tracker within
+    ``margin`` of its geometry."""
+    if margin <= 0:
+        return world
+    pts = np.array([np.asarray(p, dtype=float) for p in inside]).reshape(-1, 3)
+    lo = np.minimum(world.lower + margin, pts.min(axis=0)) if len(pts) else world.lower + margin
+    hi = np.maximum(world.upper - margin, pts.max(axis=0)) if len(pts) else world.upper - margin
+    return World(tuple(zip(lo.tolist(), hi.tolist())), world.obstacles)

@@ -23,15 +23,25 @@ from planners import Budget, PlanResult, Problem
 from .conflicts import known_moving, other_uavs
 from .events import Event, EventKind
 from .flight import Flight, better_candidate, better_flight, fly, flight_contact
-from .geometry import dedupe
-from .obstacles import Threat, drop_containing, known_world
+from .geometry import ARC_TOL, dedupe
+from .obstacles import Threat, drop_containing, known_world, shrunk
 from .state import Pending, UAVState
 
 if TYPE_CHECKING:
     from ..scenarios import Scenario
     from .config import MissionSettings, PlannerFactory
 
-__all__ = ["Planning", "Prediction"]
+__all__ = ["Planning", "Prediction", "initial_heading"]
+
+
+def initial_heading(u: UAVState) -> float:
+    """A UAV's heading at the base (rad, the guidance's ``psi``): toward its goal.
+
+    The scenarios give no heading; a UAV launched toward its goal is the natural
+    assumption, and the first turn of its flyable plan starts from it.
+    """
+    d = np.asarray(u.goal, dtype=float) - np.asarray(u.start, dtype=float)
+    return math.atan2(float(d[1]), float(d[0]))
 
 #: ``make_problem(clearance factor, free waypoints) -> Problem``
 ProblemMaker = Callable[[float, int], Problem]
@@ -48,6 +58,11 @@ class Prediction:
     times: np.ndarray
     points: np.ndarray
     follower: PathFollower
+
+    @property
+    def heading(self) -> float | None:
+        """The predicted heading (rad) for a flyable follower, else None (polylines ignore it)."""
+        return None if self.follower.turn_radius is None else float(self.follower.state[3])
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,12 +115,26 @@ class Planning:
         boxes = known_world(self.scenario.world, u.known_popups).box_array
         return fly(f, boxes, speed=self.scenario.speed, dt=self.settings.config.dt)
 
-    def _problem(self, u: UAVState, start: np.ndarray, n: int, clearance: float, moving: Sequence, t_start: float) -> Problem:
+    def _problem(self, u: UAVState, start: np.ndarray, n: int, clearance: float, moving: Sequence, t_start: float,
+                 heading: float | None = None) -> Problem:
+        """A plan of ``u`` from ``start``; flyable (``turn_radius``, ``heading``) when the mission is."""
         sc, st = self.scenario, self.settings
+        world = known_world(sc.world, u.known_popups)
+        if st.turn_radius is None:
+            return Problem(
+                world, start, u.goal, n_waypoints=n, cost=sc.cost, clearance=clearance,
+                moving=tuple(moving), t_start=t_start, speed=sc.speed, max_turn=st.max_turn, max_slope=st.max_slope,
+            )
         return Problem(
-            known_world(sc.world, u.known_popups), start, u.goal, n_waypoints=n, cost=sc.cost, clearance=clearance,
-            moving=tuple(moving), t_start=t_start, speed=sc.speed, max_turn=st.max_turn, max_slope=st.max_slope,
+            shrunk(world, st.tracking_bound, start, u.goal), start, u.goal, n_waypoints=n, cost=sc.cost,
+            clearance=clearance, moving=tuple(moving), t_start=t_start, speed=sc.speed, max_turn=st.max_turn,
+            max_slope=st.max_slope, turn_radius=st.turn_radius, start_heading=heading,
         )
+
+    def new_follower(self, path: np.ndarray, state: np.ndarray) -> PathFollower:
+        """A follower of ``path`` from ``state`` (the flyable tracker with the mission's ``R``, or the polyline law)."""
+        st = self.settings
+        return PathFollower(path, gains=st.gains, params=st.params, state=state, turn_radius=st.turn_radius)
 
     # -- the flight-checked solve ---------------------------------------------------------------
     def solve_checked(
@@ -156,10 +185,14 @@ class Planning:
         sc, st = self.scenario, self.settings
         others = [h.timed for h in other_uavs(u, uavs, 0.0, sc, st, initial=True)]
 
+        heading = initial_heading(u) if st.turn_radius is not None else None
+
         def make_problem(factor: float, n: int) -> Problem:
-            return self._problem(u, u.start, n, factor * st.clearance, others, 0.0)
+            return self._problem(u, u.start, n, factor * st.clearance, others, 0.0, heading)
 
         def follower_for(path: np.ndarray) -> PathFollower:
+            if heading is not None:  # flyable: the UAV starts level on its initial heading
+                return self.new_follower(path, np.array([*path[0], heading, 0.0]))
             # at the base the UAV is lined up with the first segment of its path
             d = path[1] - path[0]
             theta = math.atan2(d[2], math.hypot(d[0], d[1]))
@@ -243,7 +276,7 @@ class Planning:
         moving = [h.timed for h in kept]
         for clr in (st.clearance, cfg.check_fraction * st.clearance, 0.0):
             try:
-                self._problem(u, start, n, clr, moving, pred.t_apply)
+                self._problem(u, start, n, clr, moving, pred.t_apply, pred.heading)
             except ValueError:
                 continue
             return clr, moving, dropped, n
@@ -269,7 +302,7 @@ class Planning:
                           f"{cause}: the maneuver point {np.round(start, 1).tolist()} is inside an obstacle", **timing)]
 
         def make_problem(c: float, n_free: int) -> Problem:
-            return self._problem(u, start, n_free, clr0 * c, moving, pred.t_apply)
+            return self._problem(u, start, n_free, clr0 * c, moving, pred.t_apply, pred.heading)
 
         def follower_for(path: np.ndarray) -> PathFollower:
             f = copy.deepcopy(pred.follower)
@@ -296,7 +329,9 @@ class Planning:
             new = np.array(res.path, dtype=float)
             # a later pending path was planned from a state this one changes: superseded
             u.pending = [p for p in u.pending if p.t_apply < pred.t_apply - 1e-9]
-            u.pending.append(Pending(pred.t_apply, new, pred.times, pred.points))
+            flown = s.problem.flown(new)
+            u.pending.append(Pending(pred.t_apply, new, pred.times, pred.points,
+                                     None if flown is None else flown.densify(ARC_TOL)))
             self.plans.append({"uav": u.idx, "t": t, "kind": kind.value, "path": new.copy(), "start": start.copy()})
         return [Event(t, u.idx, kind, detail + note, planner_s=s.wall_s, cost=res.cost, **timing)]
 

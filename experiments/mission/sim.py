@@ -263,7 +263,8 @@ class MissionSim:
         st = self.settings
         t_m, how = time_to_maneuver(
             t_c, c.contact.point, c.contact.direction, c.contact.box, speed=self.scenario.speed,
-            turn_radius=st.params.min_turn_radius, max_climb=st.params.max_climb, settle_s=self.config.settle_s,
+            turn_radius=st.maneuver_radius, max_climb=st.maneuver_climb, settle_s=self.config.settle_s,
+            max_turn=st.maneuver_max_turn, turn_room=None if st.turn_radius is None else 2.0 * st.turn_radius,
         )
         if t_m <= 0.0 and c.threat.kind is ThreatKind.POPUP and not u.pending and self._margin_only(u, c.threat, t_c, t_m, ev):
             return

@@ -45,12 +45,16 @@ class Pending:
         From the maneuver point to the goal.
     times, points : ndarray
         The predicted flight until then (times (n,), positions (n, 3)).
+    flown : ndarray, shape (n, 3), optional
+        A flyable path's flown geometry from the maneuver point (arcs as chords), or
+        None for a polyline (the path itself is flown).
     """
 
     t_apply: float
     path: np.ndarray
     times: np.ndarray
     points: np.ndarray
+    flown: np.ndarray | None = None
 
 
 @dataclass(eq=False)
