@@ -129,10 +129,11 @@ def _consistency_rows(args: tuple) -> list[dict]:
     """One mission of the consistency study (a picklable task): its per-UAV rows."""
     from .mission import run_mission
 
-    seed, planner, rate, initial_budget_s, clr = args
+    seed, planner, rate, initial_budget_s, clr, flyable = args
     log = run_mission(paper(int(seed)), planner, seed=int(seed), evaluation_rate=rate,
-                      initial_budget_s=initial_budget_s, clearance=clr)
+                      initial_budget_s=initial_budget_s, clearance=clr, flyable=flyable)
     s = log.summary
+    fallbacks = log.events.loc[log.events["kind"] == "fallback", "uav"].value_counts().to_dict()
     ok = bool(s["all_reached_goal"] and s["collisions"] == 0 and s["separation_losses"] == 0)
     return [{
         "seed": int(seed), "uav": u["uav"], "status": u["status"], "reached_goal": u["reached_goal"],
@@ -140,14 +141,15 @@ def _consistency_rows(args: tuple) -> list[dict]:
         "unavoidable": u["unavoidable"], "min_clearance_m": u["min_clearance_m"],
         "min_separation_m": u["min_separation_m"], "mission_status": s["status"], "mission_ok": ok,
         "collisions": s["collisions"], "separation_losses": s["separation_losses"],
-        "mission_replans": s["replans"], "wall_s": s["wall_s"],
+        "mission_replans": s["replans"], "wall_s": s["wall_s"], "fallbacks": int(fallbacks.get(u["uav"], 0)),
+        "clearance_m": s["clearance_m"],
     } for u in s["uavs"]]
 
 
 def consistency_study(
     seeds: Sequence[int], *, planner: str = MISSION_PLANNER, rate: float = DEFAULT_RATE,
     initial_budget_s: float = DEFAULT_INITIAL_S, clearance: float | None = None, workers: int = 1,
-    progress: bool = False,
+    progress: bool = False, flyable: bool = False,
 ) -> pd.DataFrame:
     """The default mission over several seeds (evaluation clock).
 
@@ -165,6 +167,9 @@ def consistency_study(
         the result does not depend on the number of workers.
     progress : bool
         Show a progress bar (tqdm, on standard error).
+    flyable : bool
+        Fly the flyable mission (``MissionConfig.flyable``); its clearance is then
+        derived by the mission unless ``clearance`` is given.
 
     Returns
     -------
@@ -181,8 +186,8 @@ def consistency_study(
 
     if not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers: must be an integer >= 1, got {workers!r}")
-    clr = _clearance() if clearance is None else clearance
-    tasks = [(int(seed), planner, rate, initial_budget_s, clr) for seed in seeds]
+    clr = (None if flyable else _clearance()) if clearance is None else clearance
+    tasks = [(int(seed), planner, rate, initial_budget_s, clr, bool(flyable)) for seed in seeds]
     bar = tqdm(total=len(tasks), desc=f"missions ({planner})", unit="mission", disable=not progress, leave=False)
     rows: list[dict] = []
     try:

@@ -205,6 +205,11 @@ class MissionConfig:
         flight and the error of a sensed box.
     flyable_slope_deg : float, degrees
         Slope limit of flyable plans (the tracking bound holds for slope changes up to 20 deg).
+    fallback_laps : int
+        Laps of a flyable mission's fallback loiter circle (:mod:`experiments.mission.fallback`;
+        flown again while no replan succeeds).
+    resume_budget_s : float, s
+        Budget of each attempt to plan to the goal from the fallback (one at a time).
 
     Raises
     ------
@@ -236,6 +241,8 @@ class MissionConfig:
     standoff_m: float = 5.0
     sensing_margin_m: float = 0.5
     flyable_slope_deg: float = FLYABLE_MAX_SLOPE_DEG
+    fallback_laps: int = 4
+    resume_budget_s: float = 2.0
 
     def __post_init__(self) -> None:
         for name in ("dt", "initial_budget_s", "check_period"):
@@ -258,6 +265,9 @@ class MissionConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name}: must be a finite number >= 0, got {v!r}")
+        if isinstance(self.fallback_laps, bool) or not isinstance(self.fallback_laps, int) or self.fallback_laps < 1:
+            raise ValueError(f"fallback_laps: must be an integer >= 1, got {self.fallback_laps!r}")
+        _positive("resume_budget_s", self.resume_budget_s)
         if not (0 < self.flyable_slope_deg <= 40):
             raise ValueError(f"flyable_slope_deg: must be in (0, 40], got {self.flyable_slope_deg!r}")
 

@@ -40,6 +40,7 @@ class EventKind(Enum):
     REPLAN_FAILED = "replan_failed"
     UNAVOIDABLE = "unavoidable"
     MARGIN = "margin"
+    FALLBACK = "fallback"
     PATH_UPDATE = "path_update"
     ARRIVAL = "arrival"
     COLLISION = "collision"

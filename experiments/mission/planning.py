@@ -23,6 +23,7 @@ from planners import Budget, PlanResult, Problem
 from .conflicts import known_moving, other_uavs
 from .events import Event, EventKind
 from .flight import Flight, better_candidate, better_flight, fly, flight_contact
+from .fallback import LOITER_SIDES, loiter_path
 from .geometry import ARC_TOL, dedupe
 from .obstacles import Threat, drop_containing, known_world, shrunk
 from .state import Pending, UAVState
@@ -254,6 +255,8 @@ class Planning:
                                 f"{cause}: T_m = {t_maneuver:.2f} s <= 0, too close to turn or climb away; best-effort replan",
                                 t_collide=t_collide, t_maneuver=t_maneuver))
         budget_s = cfg.min_budget_s if unavoidable else min(t_maneuver, self.settings.max_replan_s)
+        if self.settings.turn_radius is not None and not unavoidable:
+            budget_s = self._fallback_budget(u, uavs, t, budget_s)
         timing = {"t_collide": t_collide, "t_maneuver": t_maneuver, "budget_s": budget_s}
         pred = self.predict(u, t, budget_s)
         if pred is None:
@@ -292,10 +295,83 @@ class Planning:
         N = self.scenario.n_waypoints
         return ((1.0, n),) + (((1.0, N),) if n < N else ()) + ((self.settings.config.check_fraction, n), (1.5, n))
 
+    # -- contingency (flyable missions) ------------------------------------------------------
+    def _fallback_budget(self, u: UAVState, uavs: Sequence[UAVState], t: float, budget_s: float) -> float:
+        """The longest budget, at most ``budget_s``, at whose end ``u`` still has a feasible
+        fallback (tried back in steps of ``check_period``): if the replan fails, the UAV
+        can still fly it. ``budget_s`` itself when no point has one (the replan is then
+        the only way out, and its result is taken as before)."""
+        cfg = self.settings.config
+        b = budget_s
+        while b >= cfg.min_budget_s - 1e-12:
+            pred = self.predict(u, t, b)
+            if pred is None:
+                return budget_s
+            if self.fallback(u, pred, self._pose(u, uavs, t, pred)[1]) is not None:
+                return b
+            b -= cfg.check_period
+        return budget_s
+
+    def fallback(self, u: UAVState, pred: Prediction, moving: Sequence) -> np.ndarray | None:
+        """A loiter circle from the predicted state that is feasible in what ``u`` knows
+        (:mod:`experiments.mission.fallback`), left side first; None if neither side is
+        (or the mission flies polylines)."""
+        sc, st = self.scenario, self.settings
+        if st.turn_radius is None:
+            return None
+        start, heading = pred.tail[0], float(pred.follower.state[3])
+        for side in LOITER_SIDES:
+            path = loiter_path(start, heading, st.turn_radius, side, st.config.fallback_laps)
+            try:
+                world = shrunk(known_world(sc.world, u.known_popups), st.tracking_bound, start)
+                pr = Problem(world, start, path[-1], n_waypoints=len(path) - 2, cost=sc.cost, clearance=st.check_clearance,
+                             moving=tuple(moving), t_start=pred.t_apply, speed=sc.speed, max_slope=st.max_slope,
+                             turn_radius=st.turn_radius, start_heading=heading)
+            except ValueError:
+                return None  # the maneuver point itself is within the check clearance of an obstacle
+            if float(pr.evaluate(path[None])[1][0]) == 0.0:
+                return path
+        return None
+
+    def _take_fallback(self, u: UAVState, t: float, pred: Prediction, moving: Sequence, why: str,
+                       timing: dict) -> list[Event]:
+        """Hand ``u`` its fallback at the end of this planning, if it has a feasible one."""
+        path = self.fallback(u, pred, moving)
+        if path is None:
+            return []
+        u.fallbacks += 1
+        u.pending = [p for p in u.pending if p.t_apply < pred.t_apply - 1e-9]
+        heading = float(pred.follower.state[3])
+        from planners.flyable import flyable_path
+
+        flown = flyable_path(path, self.settings.turn_radius, heading).densify(ARC_TOL)
+        u.pending.append(Pending(pred.t_apply, path, pred.times, pred.points, flown, fallback=True))
+        u.flight_contact = None
+        self.plans.append({"uav": u.idx, "t": t, "kind": EventKind.FALLBACK.value, "path": path.copy(),
+                           "start": pred.tail[0].copy()})
+        side = "left" if np.cross(path[1] - path[0], path[2] - path[1])[2] > 0 else "right"
+        return [Event(t, u.idx, EventKind.FALLBACK,
+                      f"{why}: flies its fallback from {np.round(pred.tail[0], 1).tolist()} (loiter circle of "
+                      f"R = {self.settings.turn_radius:.1f} m on the {side}, feasible in what it knows) and keeps replanning",
+                      **timing)]
+
+    def resume(self, u: UAVState, uavs: Sequence[UAVState], t: float) -> list[Event]:
+        """From the fallback, try again to plan to the goal (budget ``resume_budget_s``);
+        the UAV keeps loitering unless the new path is feasible and flown clear."""
+        budget_s = self.settings.config.resume_budget_s
+        u.busy_until = t + budget_s
+        pred = self.predict(u, t, budget_s)
+        if pred is None:
+            return []
+        timing = {"t_collide": math.nan, "t_maneuver": math.nan, "budget_s": budget_s}
+        return self._replan_from(u, uavs, t, pred, "resume from the fallback", False, timing, resuming=True)
+
     def _replan_from(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction, cause: str,
-                     unavoidable: bool, timing: dict) -> list[Event]:
+                     unavoidable: bool, timing: dict, *, resuming: bool = False) -> list[Event]:
         start = pred.tail[0]
         clr0, moving, dropped, n = self._pose(u, uavs, t, pred)
+        if clr0 is None and resuming:
+            return []
         if clr0 is None:
             u.replans.append({"t": t, "budget_s": timing["budget_s"], "feasible": False, "cause": cause})
             return [Event(t, u.idx, EventKind.REPLAN_FAILED,
@@ -313,8 +389,19 @@ class Planning:
                                initial=pred.tail if len(pred.tail) >= 2 else None,
                                attempts=self._attempts(n, clr0, unavoidable))
         self.planner_wall += s.wall_s
-        adopt, note = self._adopt(u, s, pred, unavoidable)
         res = s.result
+        clean = bool(res.feasible) and s.flight.margin > 0.0
+        if resuming and not clean:
+            return [Event(t, u.idx, EventKind.REPLAN_FAILED, f"{cause}: no clear path yet ({res.status.value}); keeps its fallback",
+                          planner_s=s.wall_s, cost=res.cost, **timing)]
+        if not clean and not resuming:
+            why = f"{cause}: no replan " + ("flown clear" if res.feasible else "feasible")
+            fb = self._take_fallback(u, t, pred, moving, why, timing)
+            if fb:
+                u.replans.append({"t": t, "budget_s": timing["budget_s"], "feasible": False, "cause": cause})
+                return [Event(t, u.idx, EventKind.REPLAN_FAILED, f"{why} ({res.status.value}, {res.evaluations} evaluations)",
+                              planner_s=s.wall_s, cost=res.cost, **timing)] + fb
+        adopt, note = self._adopt(u, s, pred, unavoidable)
         u.replans.append({"t": t, "budget_s": timing["budget_s"], "feasible": bool(res.feasible), "cause": cause,
                           "t_collide": timing["t_collide"], "t_maneuver": timing["t_maneuver"], "planner_s": s.wall_s,
                           "cost": res.cost})

@@ -192,7 +192,9 @@ class MissionSim:
                 ev.append(Event(t1, u.idx, EventKind.COLLISION,
                                 f"hit {_obstacle_name(self.obstacles.ids[j])} between t = {t0:.2f} s and {t1:.2f} s"))
                 continue
-            if u.follower.done:
+            if u.follower.done and u.on_fallback:
+                u.follower.set_path(u.path)  # the loiter ends where it starts: fly it again
+            elif u.follower.done:
                 u.status = UAVStatus.ARRIVED
                 u.arrival_t = t1
                 ev.append(Event(t1, u.idx, EventKind.ARRIVAL, f"reached the goal, flown {u.length:.1f} m, {len(u.replans)} replans"))
@@ -220,10 +222,12 @@ class MissionSim:
         """Pending replans take effect when their planning ends."""
         for u in flying:
             while u.pending and u.pending[0].t_apply <= self.t + 1e-9:
-                new = u.pending.pop(0).path
-                u.path = new
-                u.follower.set_path(new)
-                ev.append(Event(self.t, u.idx, EventKind.PATH_UPDATE, "the new path is handed to the guidance"))
+                p = u.pending.pop(0)
+                u.path = p.path
+                u.on_fallback = p.fallback
+                u.follower.set_path(p.path)
+                ev.append(Event(self.t, u.idx, EventKind.PATH_UPDATE,
+                                "the fallback is handed to the guidance" if p.fallback else "the new path is handed to the guidance"))
 
     def _sense(self, u: UAVState, ev: list[Event]) -> bool:
         """Pop-ups and moving obstacles ``u`` senses for the first time; whether there was one."""
@@ -256,6 +260,8 @@ class MissionSim:
         """Check ``u``'s remaining plan for a conflict and act on it (margin event or replan)."""
         c = self._current_conflict(u)
         if c is None:
+            if u.on_fallback and not u.pending and self.t >= u.busy_until - 1e-9:
+                ev += self.planning.resume(u, self.uavs, self.t)
             return
         t_c = c.contact.t - self.t
         if c.threat.is_uav and t_c > self.config.uav_horizon_s:

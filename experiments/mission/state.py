@@ -48,6 +48,8 @@ class Pending:
     flown : ndarray, shape (n, 3), optional
         A flyable path's flown geometry from the maneuver point (arcs as chords), or
         None for a polyline (the path itself is flown).
+    fallback : bool
+        Whether the path is the UAV's fallback (a loiter, :mod:`experiments.mission.fallback`).
     """
 
     t_apply: float
@@ -55,6 +57,7 @@ class Pending:
     times: np.ndarray
     points: np.ndarray
     flown: np.ndarray | None = None
+    fallback: bool = False
 
 
 @dataclass(eq=False)
@@ -84,6 +87,11 @@ class UAVState:
     # the obstacle whose clearance margin the UAV is in without a predicted contact
     margin_note: Threat | None = None
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    # flying its fallback (a loiter circle) while it replans toward its goal
+    on_fallback: bool = False
+    # when the planning of its last resume attempt from the fallback ends (s)
+    busy_until: float = -math.inf
+    fallbacks: int = 0
 
     def __post_init__(self) -> None:
         if self.path is None:
