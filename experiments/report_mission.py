@@ -23,6 +23,7 @@ import math
 import os
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Sequence
 
@@ -127,13 +128,13 @@ def _clearance() -> float:
 
 def _consistency_rows(args: tuple) -> list[dict]:
     """One mission of the consistency study (a picklable task): its per-UAV rows."""
-    from .mission import run_mission
+    from .mission import EventKind, run_mission
 
     seed, planner, rate, initial_budget_s, clr, flyable = args
     log = run_mission(paper(int(seed)), planner, seed=int(seed), evaluation_rate=rate,
                       initial_budget_s=initial_budget_s, clearance=clr, flyable=flyable)
     s = log.summary
-    fallbacks = log.events.loc[log.events["kind"] == "fallback", "uav"].value_counts().to_dict()
+    fallbacks = Counter(p["uav"] for p in log.plans if p["kind"] == EventKind.FALLBACK.value)  # fallbacks taken
     ok = bool(s["all_reached_goal"] and s["collisions"] == 0 and s["separation_losses"] == 0)
     return [{
         "seed": int(seed), "uav": u["uav"], "status": u["status"], "reached_goal": u["reached_goal"],

@@ -392,7 +392,8 @@ class Planning:
         res = s.result
         clean = bool(res.feasible) and s.flight.margin > 0.0
         if resuming and not clean:
-            return [Event(t, u.idx, EventKind.REPLAN_FAILED, f"{cause}: no clear path yet ({res.status.value}); keeps its fallback",
+            # not a replan of a conflict: a ``fallback`` event (the summary's replans stay those of conflicts)
+            return [Event(t, u.idx, EventKind.FALLBACK, f"{cause}: no clear path yet ({res.status.value}); keeps its fallback",
                           planner_s=s.wall_s, cost=res.cost, **timing)]
         if not clean and not resuming:
             why = f"{cause}: no replan " + ("flown clear" if res.feasible else "feasible")
