@@ -46,6 +46,10 @@ class Budget:
     ----------
     seconds : float, optional
         Wall-clock seconds (``time.perf_counter``).
+    cpu_seconds : float, optional
+        CPU seconds of the planner's process (``time.process_time``): a clock that does
+        not run while the machine's other processes have the cores, so the same budget
+        buys about the same work on a busy machine as on an idle one.
     evaluations : int, optional
         Path evaluations of the shared model (one path = one evaluation). Runs with
         only an evaluation budget are reproducible bit for bit.
@@ -61,15 +65,18 @@ class Budget:
     seconds: float | None = None
     evaluations: int | None = None
     iterations: int | None = None
+    cpu_seconds: float | None = None
 
     def __post_init__(self) -> None:
-        if self.seconds is not None:
-            s = self.seconds
+        for name in ("seconds", "cpu_seconds"):
+            s = getattr(self, name)
+            if s is None:
+                continue
             if isinstance(s, bool) or not isinstance(s, (int, float, np.integer, np.floating)):
-                raise ValueError(f"Budget.seconds: expected a number, got {s!r}")
+                raise ValueError(f"Budget.{name}: expected a number, got {s!r}")
             if not math.isfinite(float(s)) or s < 0:
-                raise ValueError(f"Budget.seconds: must be a finite number >= 0, got {s!r}")
-            object.__setattr__(self, "seconds", float(s))
+                raise ValueError(f"Budget.{name}: must be a finite number >= 0, got {s!r}")
+            object.__setattr__(self, name, float(s))
         for name in ("evaluations", "iterations"):
             v = getattr(self, name)
             if v is None:
@@ -81,8 +88,8 @@ class Budget:
             if v < 0:
                 raise ValueError(f"Budget.{name}: must be >= 0, got {v}")
             object.__setattr__(self, name, int(v))
-        if self.seconds is None and self.evaluations is None and self.iterations is None:
-            raise ValueError("Budget: give seconds, evaluations or iterations (an unlimited run never ends)")
+        if self.seconds is None and self.evaluations is None and self.iterations is None and self.cpu_seconds is None:
+            raise ValueError("Budget: give seconds, cpu_seconds, evaluations or iterations (an unlimited run never ends)")
 
     def describe(self) -> str:
         """Short text such as ``'0.5 s'`` or ``'2000 evals'``."""
@@ -93,6 +100,8 @@ class Budget:
             parts.append(f"{self.evaluations} evals")
         if self.iterations is not None:
             parts.append(f"{self.iterations} iters")
+        if self.cpu_seconds is not None:
+            parts.append(f"{self.cpu_seconds:g} cpu s")
         return " / ".join(parts)
 
 
@@ -401,6 +410,7 @@ class Run:
         # load the compiled kernel before the clock starts (not counted as an evaluation)
         problem.evaluate(problem.straight_line()[None])
         self.t_start = clock()
+        self.cpu_start = time.process_time()
         self.evaluations = 0
         self.iterations = 0
         self.best_path: np.ndarray | None = None
@@ -424,11 +434,19 @@ class Run:
             return math.inf
         return max(0, self.budget.evaluations - self.evaluations)
 
+    def cpu_elapsed(self) -> float:
+        """CPU seconds of this process since the run started (``time.process_time``)."""
+        return time.process_time() - self.cpu_start
+
     def remaining_seconds(self) -> float:
-        """Seconds left (``inf`` without a time budget)."""
-        if self.budget.seconds is None:
-            return math.inf
-        return max(0.0, self.budget.seconds - self.elapsed())
+        """Seconds left (``inf`` without a time budget): of the wall clock, or of the CPU
+        budget (as the wall-clock time a solver step may take), whichever is less."""
+        left = math.inf
+        if self.budget.seconds is not None:
+            left = max(0.0, self.budget.seconds - self.elapsed())
+        if self.budget.cpu_seconds is not None:
+            left = min(left, max(0.0, self.budget.cpu_seconds - self.cpu_elapsed()))
+        return left
 
     def should_stop(self) -> bool:
         """Whether the budget is spent or the callback asked to stop."""
@@ -440,6 +458,8 @@ class Run:
         if b.iterations is not None and self.iterations >= b.iterations:
             return True
         if b.seconds is not None and self.elapsed() >= b.seconds:
+            return True
+        if b.cpu_seconds is not None and self.cpu_elapsed() >= b.cpu_seconds:
             return True
         return False
 

@@ -457,7 +457,7 @@ class HybridPlanner(PlannerBase):
         phase_evals = float(cfg.pso_evaluations)
         cycle = 0
         nlp_active = True
-        timed = budget.seconds is not None
+        timed = budget.seconds is not None or budget.cpu_seconds is not None
         route = planar_route(problem) if cfg.planar else None
         if route is not None and timed and not run.should_stop():
             # phase 0: refine the planar route around the obstacles (cheap, often the best route)

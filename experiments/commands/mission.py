@@ -37,6 +37,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
         help="reproducible clock: a replan gets R * T_m evaluations and an initial plan R * initial-budget "
         "(default: wall clock, a replan gets T_m seconds of real time)",
     )
+    p.add_argument("--clock", choices=("wall", "cpu", "evaluations"), default=None,
+                   help="what a budget of T seconds buys: wall (T s of real time), cpu (T CPU seconds of the planner, "
+                   "independent of the machine's load) or evaluations (needs --evaluation-rate; the default with it, "
+                   "wall without)")
     p.add_argument("--initial-budget", type=budget_seconds, default=10.0,
                    help="budget of each initial plan at the base in seconds (paper: 60; default: 10)")
     p.add_argument("--dt", type=pos_float, default=0.1, help="simulation step in seconds (default: 0.1)")
@@ -57,16 +61,15 @@ def add_parser(sub) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Run ``uavplan mission``; returns the exit status (0 when every UAV reached its goal, 1 otherwise)."""
     t0 = time.perf_counter()
-    from ..mission import RegistryPlanner, run_mission
+    from ..mission import Clock, MissionConfig, RegistryPlanner, run_mission
     from ..mission.files import write_mission_files
 
     sc = _scenario(args)
     planner = RegistryPlanner(args.planner)
+    config = MissionConfig(evaluation_rate=args.evaluation_rate, initial_budget_s=args.initial_budget, dt=args.dt,
+                           time_limit=args.time_limit, clock=None if args.clock is None else Clock(args.clock))
     out = ensure_out_dir(args.out)  # writable, before the mission flies
-    log = run_mission(
-        sc, planner, seed=args.seed, evaluation_rate=args.evaluation_rate, initial_budget_s=args.initial_budget,
-        dt=args.dt, time_limit=args.time_limit,
-    )
+    log = run_mission(sc, planner, seed=args.seed, config=config)
     files = write_mission_files(out, log, frames=args.frames)
     _print_summary(log, sc, args, files, out, wall_command=time.perf_counter() - t0)
     return 0 if log.summary["all_reached_goal"] else 1

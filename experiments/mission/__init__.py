@@ -114,7 +114,7 @@ check), ``planning`` (initial plans, replans), ``sim`` (the loop), ``run``
 
 from planners.timed import world_timed_boxes
 
-from .config import INITIAL_BUDGET_S, MISSION_PLANNER, MissionConfig, MissionSettings, PlannerFactory, RegistryPlanner, default_clearance
+from .config import Clock, INITIAL_BUDGET_S, MISSION_PLANNER, MissionConfig, MissionSettings, PlannerFactory, RegistryPlanner, default_clearance
 from .events import (
     EVENT_COLUMNS,
     EVENT_KINDS,
@@ -131,6 +131,7 @@ from .run import check_trajectories, run_mission
 from .sim import MissionSim
 
 __all__ = [
+    "Clock",
     "Event",
     "EventKind",
     "UAVStatus",

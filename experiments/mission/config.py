@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
+from enum import Enum
 from functools import lru_cache
 from typing import TYPE_CHECKING, Any, Mapping, Protocol, runtime_checkable
 
@@ -17,6 +18,7 @@ if TYPE_CHECKING:
     from ..scenarios import Scenario
 
 __all__ = [
+    "Clock",
     "MISSION_PLANNER",
     "INITIAL_BUDGET_S",
     "MissionConfig",
@@ -46,6 +48,21 @@ MISSION_PLANNER = "pso-paper-params"
 #: Default budget of an initial plan at the base, simulated seconds (the paper: 60 s;
 #: under the evaluation clock at 5000 per second this is 50000 evaluations).
 INITIAL_BUDGET_S = 10.0
+
+
+class Clock(Enum):
+    """What a plan's budget of ``T`` simulated seconds buys (``summary.json``: ``clock``).
+
+    ``WALL``: ``T`` seconds of real time (the paper's anytime setting; depends on the
+    machine's load). ``CPU``: ``T`` CPU seconds of the planner's process
+    (``Budget(cpu_seconds=T)``): the same work on a busy machine as on an idle one, up
+    to the planner's own variation. ``EVALUATIONS``: ``evaluation_rate * T`` path
+    evaluations, reproducible bit for bit.
+    """
+
+    WALL = "wall"
+    CPU = "cpu"
+    EVALUATIONS = "evaluations"
 
 
 @runtime_checkable
@@ -144,7 +161,10 @@ class MissionConfig:
     ----------
     evaluation_rate : float, optional
         Evaluations per simulated second of budget (the reproducible clock); ``None``
-        gives each replan ``T_m`` seconds of wall-clock time.
+        gives each replan ``T_m`` seconds of wall-clock time (or CPU time with ``clock``).
+    clock : Clock, optional
+        Default: ``EVALUATIONS`` with an ``evaluation_rate``, else ``WALL``; ``CPU``
+        (without a rate) gives each plan its budget in CPU seconds of the planner.
     initial_budget_s : float, s
         Budget of each initial plan at the base (the paper: 60 s).
     gains : guidance.Gains, optional
@@ -243,6 +263,7 @@ class MissionConfig:
     flyable_slope_deg: float = FLYABLE_MAX_SLOPE_DEG
     fallback_laps: int = 4
     resume_budget_s: float = 2.0
+    clock: Clock | None = None
 
     def __post_init__(self) -> None:
         for name in ("dt", "initial_budget_s", "check_period"):
@@ -256,6 +277,11 @@ class MissionConfig:
             raise ValueError(f"max_turn_deg: must be in (0, 180], got {self.max_turn_deg!r}")
         if self.slope_fraction is not None and not (0 < self.slope_fraction <= 1):
             raise ValueError(f"slope_fraction: must be in (0, 1], got {self.slope_fraction!r}")
+        if self.clock is not None:
+            if not isinstance(self.clock, Clock):
+                raise ValueError(f"clock: expected a Clock, got {self.clock!r}")
+            if (self.clock is Clock.EVALUATIONS) != (r is not None):
+                raise ValueError("clock: the evaluation clock needs an evaluation_rate, and only it takes one")
         if not isinstance(self.flyable, bool):
             raise ValueError(f"flyable: must be True or False, got {self.flyable!r}")
         if not (isinstance(self.turn_radius_factor, (int, float)) and self.turn_radius_factor >= 1.0):
@@ -270,6 +296,13 @@ class MissionConfig:
         _positive("resume_budget_s", self.resume_budget_s)
         if not (0 < self.flyable_slope_deg <= 40):
             raise ValueError(f"flyable_slope_deg: must be in (0, 40], got {self.flyable_slope_deg!r}")
+
+    @property
+    def resolved_clock(self) -> Clock:
+        """The clock flown (``clock``, or what ``evaluation_rate`` implies)."""
+        if self.clock is not None:
+            return self.clock
+        return Clock.WALL if self.evaluation_rate is None else Clock.EVALUATIONS
 
     @classmethod
     def keywords(cls) -> tuple[str, ...]:

@@ -20,6 +20,7 @@ import numpy as np
 from guidance import PathFollower
 from planners import Budget, PlanResult, Problem
 
+from .config import Clock
 from .conflicts import known_moving, other_uavs
 from .events import Event, EventKind
 from .flight import Flight, better_candidate, better_flight, fly, flight_contact
@@ -106,10 +107,13 @@ class Planning:
         return int(ss.generate_state(1)[0])
 
     def _budget(self, seconds: float) -> Budget:
-        rate = self.settings.config.evaluation_rate
-        if rate is None:
-            return Budget(seconds=max(seconds, 1e-3))
-        return Budget(evaluations=max(1, int(round(rate * seconds))))
+        cfg = self.settings.config
+        rate = cfg.evaluation_rate
+        if rate is not None:
+            return Budget(evaluations=max(1, int(round(rate * seconds))))
+        if cfg.resolved_clock is Clock.CPU:
+            return Budget(cpu_seconds=max(seconds, 1e-3))
+        return Budget(seconds=max(seconds, 1e-3))
 
     def flight(self, u: UAVState, f: PathFollower) -> Flight:
         """Fly ``f`` (a copy, consumed) against the obstacles ``u`` knows (not inflated)."""

@@ -322,7 +322,7 @@ class MissionSim:
             "scenario": sc.source or sc.name,
             "planner": self.planner_name,
             "seed": self.seed,
-            "clock": "wall" if rate is None else f"evaluations ({rate:g} per s)",
+            "clock": cfg.resolved_clock.value if rate is None else f"evaluations ({rate:g} per s)",
             "evaluation_rate": None if rate is None else float(rate),
             "initial_budget_s": float(cfg.initial_budget_s),
             "dt": float(cfg.dt),
