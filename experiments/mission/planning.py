@@ -255,9 +255,10 @@ class Planning:
         unavoidable = t_maneuver <= 0.0
         if unavoidable:
             u.unavoidable += 1
-            events.append(Event(t, u.idx, EventKind.UNAVOIDABLE,
-                                f"{cause}: T_m = {t_maneuver:.2f} s <= 0, too close to turn or climb away; best-effort replan",
-                                t_collide=t_collide, t_maneuver=t_maneuver))
+            detail = f"{cause}: T_m = {t_maneuver:.2f} s <= 0, too close to turn or climb away; best-effort replan"
+            if self.settings.turn_radius is not None:
+                detail += "; " + self._classify(u, threat)
+            events.append(Event(t, u.idx, EventKind.UNAVOIDABLE, detail, t_collide=t_collide, t_maneuver=t_maneuver))
         budget_s = cfg.min_budget_s if unavoidable else min(t_maneuver, self.settings.max_replan_s)
         if self.settings.turn_radius is not None and not unavoidable:
             budget_s = self._fallback_budget(u, uavs, t, budget_s)
@@ -268,6 +269,24 @@ class Planning:
                                 f"{cause}: the UAV reaches its goal before a new path could be used", **timing))
             return events
         return events + self._replan_from(u, uavs, t, pred, cause, unavoidable, timing)
+
+    def _classify(self, u: UAVState, threat: Threat) -> str:
+        """An unavoidable situation of a flyable mission: *forced* when the obstacle was
+        first sensed closer than the UAV needs to turn away (``2 R + clearance``), else
+        a *defect* (counted, with its reason). Returns the text for the event."""
+        need = 2.0 * self.settings.maneuver_radius + self.settings.clearance
+        seen = u.first_seen.get(threat)
+        if seen is not None and seen < need:
+            u.forced += 1
+            return f"forced: it appeared {seen:.1f} m away, closer than 2R + clearance = {need:.1f} m"
+        u.defects += 1
+        if seen is not None:
+            why = f"sensed {seen:.1f} m away (>= 2R + clearance = {need:.1f} m), the replans since did not get clear of it"
+        elif threat.is_uav:
+            why = "another UAV's plan or flight came this close (deconfliction by priority did not keep it away)"
+        else:
+            why = "the guidance's flight of the adopted path would touch a known obstacle"
+        return f"defect: {why}"
 
     def _pose(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction) -> tuple[float | None, list, int, int]:
         """The replan's moving boxes and clearance: the full clearance, or a narrower one

@@ -237,6 +237,7 @@ class MissionSim:
             if threat.index in known:
                 continue
             known.add(threat.index)
+            u.first_seen[threat] = float(dist)
             detected = True
             if threat.kind is ThreatKind.POPUP:
                 t_on = self.scenario.world.popups[threat.index][0]
@@ -338,6 +339,9 @@ class MissionSim:
             "separation_losses": int(kinds.get(EventKind.SEPARATION_LOSS.value, 0)),
             "replans": int(kinds.get(EventKind.REPLAN.value, 0)) + int(kinds.get(EventKind.REPLAN_FAILED.value, 0)),
             "unavoidable": int(kinds.get(EventKind.UNAVOIDABLE.value, 0)),
+            # classified in flyable missions only (None: the polyline mission does not classify)
+            "unavoidable_forced": sum(u.forced for u in self.uavs) if self.settings.turn_radius is not None else None,
+            "unavoidable_defects": sum(u.defects for u in self.uavs) if self.settings.turn_radius is not None else None,
             "min_clearance_m": min((u.min_clearance for u in self.uavs), default=math.inf),
             "min_separation_m": min((u.min_separation for u in self.uavs), default=math.inf),
             "planner_wall_s": self.planning.planner_wall,

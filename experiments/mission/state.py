@@ -92,6 +92,11 @@ class UAVState:
     # when the planning of its last resume attempt from the fallback ends (s)
     busy_until: float = -math.inf
     fallbacks: int = 0
+    # distance (m) at which each pop-up / moving obstacle was first sensed
+    first_seen: dict = field(default_factory=dict)
+    # unavoidable situations of a flyable mission: forced ones, and defects
+    forced: int = 0
+    defects: int = 0
 
     def __post_init__(self) -> None:
         if self.path is None:

@@ -64,23 +64,28 @@ def normalise(out: dict) -> dict:
     return json.loads(json.dumps(out, sort_keys=True))
 
 
-#: The output changes made after the split (issue 10's hygiene), applied to a
+#: The output changes made after the split (issue 10's hygiene; issue 11: two summary fields), applied to a
 #: reference recorded before them: UAVs are named ``uav0``, ``uav1``, ... in event
 #: details (they were ``UAV 0``). Nothing else of an outcome may differ.
 _UAV_NAME = re.compile(r"UAV (\d+)")
+#: Summary fields added later (the classification of unavoidable situations, None in the polyline mission).
+_LATER_SUMMARY = ("unavoidable_forced", "unavoidable_defects")
 
 
 def as_now(ref: dict) -> dict:
     """A reference outcome recorded before the renaming, with its event details renamed."""
     col = 3  # EVENT_COLUMNS without planner_s: t, uav, kind, detail, ...
     events = [[*r[:col], _UAV_NAME.sub(r"uav\1", r[col]), *r[col + 1:]] for r in ref["events"]]
-    return {**ref, "events": events}
+    # later summary fields: the classification of unavoidable situations (flyable missions only)
+    summary = {**ref["summary"], **{k: None for k in _LATER_SUMMARY}}
+    return {**ref, "events": events, "summary": summary}
 
 
 def digest(out: dict) -> dict:
     """The committed per-seed digest of an outcome."""
     out = normalise(out)
-    sm = out["summary"]
+    # the digest was recorded before the later summary fields (see as_now): left out of its hash
+    sm = {k: v for k, v in out["summary"].items() if k not in _LATER_SUMMARY}
 
     def sha(x) -> str:
         return hashlib.sha256(json.dumps(x, sort_keys=True).encode()).hexdigest()

@@ -124,3 +124,27 @@ def test_loiter_path_is_a_circle_of_radius_r_in_the_flyable_model():
     assert np.allclose(np.linalg.norm(pts[:, :2] - centre, axis=1), R, atol=0.05)
     assert np.allclose(pts[:, 2], 50.0)
     assert g.length == pytest.approx(2 * 2 * math.pi * R, rel=1e-3)
+
+
+def test_a_popup_appearing_closer_than_2r_plus_clearance_is_a_forced_unavoidable_situation():
+    # the pop-up appears about 20 m ahead of the UAV (t = 10 s: the UAV is near x = 170)
+    sc = scenario([((50, 500, 100), (950, 500, 100))], popups=[{"x": 210, "y": 500, "w": 40, "l": 120, "h": 450, "t": 10.0}])
+    log = fly(sc, time_limit=30.0)
+    ev = log.events
+    un = ev[ev["kind"] == "unavoidable"]
+    assert len(un) >= 1 and un["detail"].str.contains("forced: it appeared").all(), un["detail"].tolist()
+    s = log.summary
+    assert s["unavoidable_forced"] == len(un) and s["unavoidable_defects"] == 0
+
+
+def test_an_unavoidable_situation_with_an_obstacle_sensed_far_away_is_a_defect_with_its_reason():
+    sc = scenario([((50, 500, 100), (950, 500, 100))], popups=[{"x": 400, "y": 500, "w": 60, "l": 80, "h": 450, "t": 10.0}])
+    sim = MissionSim(sc, "pso", seed=0, evaluation_rate=RATE, initial_budget_s=1.0, flyable=True)
+    u = sim.uavs[0]
+    threat = Threat(ThreatKind.POPUP, 0)
+    u.first_seen[threat] = 99.0
+    text = sim.planning._classify(u, threat)
+    assert text.startswith("defect: sensed 99.0 m away") and u.defects == 1 and u.forced == 0
+    assert sim.planning._classify(u, Threat(ThreatKind.FLIGHT)).startswith("defect: the guidance's flight")
+    legacy = run_mission(sc, "pso", seed=0, evaluation_rate=RATE, initial_budget_s=1.0)
+    assert legacy.summary["unavoidable_forced"] is None  # the polyline mission does not classify
