@@ -209,13 +209,14 @@ def consistency_study(
 
 def scale_study(
     sizes: Sequence[int], *, planner: str = MISSION_PLANNER, rate: float = DEFAULT_RATE, initial_budget_s: float = DEFAULT_INITIAL_S,
-    sim_seconds: float = 60.0, seed: int = 0, clearance: float | None = None,
+    sim_seconds: float = 60.0, seed: int = 0, clearance: float | None = None, flyable: bool = False,
 ) -> pd.DataFrame:
     """Cost of a simulated second against the number of UAVs (evaluation clock).
 
     Each mission is flown for ``sim_seconds`` of simulated time (the time limit) in
     :func:`scaled_scenario`; the wall time is split into the simulation itself
     (guidance steps, sensing, conflict checks, exact collision checks) and the planner.
+    ``flyable`` flies the flyable mission (``MissionConfig.flyable``, derived clearance).
 
     Returns
     -------
@@ -226,12 +227,12 @@ def scale_study(
     """
     from .mission import run_mission
 
-    clr = _clearance() if clearance is None else clearance
+    clr = (None if flyable else _clearance()) if clearance is None else clearance
     rows = []
     for n in sizes:
         sc = scaled_scenario(int(n), seed)
         log = run_mission(sc, planner, seed=seed, evaluation_rate=rate, initial_budget_s=initial_budget_s,
-                          clearance=clr, time_limit=sim_seconds)
+                          clearance=clr, time_limit=sim_seconds, flyable=flyable)
         s = log.summary
         ev = log.events
         init = float(ev.loc[ev["kind"] == "plan", "planner_s"].sum())

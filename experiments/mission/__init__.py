@@ -93,11 +93,38 @@ R = 14.7 m and sensing at 100 m this gives ``T_m`` of about 4-7 s (the paper rep
 6.59-7.53 s without giving its formula; ours is more conservative for wide
 obstacles, which the flown trajectories showed to be necessary).
 
-Two clocks
-----------
+Flyable missions (``MissionConfig.flyable``)
+--------------------------------------------
+The polyline mission above plans sharp corners the UAV cannot fly and so inflates
+every obstacle by a whole turn radius. With ``flyable=True``:
+
+* every plan is a :class:`planners.Problem` with ``turn_radius = R`` = 1.2 x the
+  minimum turn radius (17.6 m at 12 m/s) and ``start_heading``: at the base the UAV's
+  initial heading (toward its goal, level), in flight the predicted state's heading;
+  slopes at most ``tan(20 deg)`` (the tracker's bound holds for slope changes up to
+  20 deg); inside the world's bounds shrunk by the tracking bound;
+* every path is flown by ``guidance.PathFollower(turn_radius=R)`` (``set_path`` rebuilds
+  the geometry from the current heading); the flight check stays;
+* the clearance is :func:`~experiments.mission.config.flyable_clearance`: the standoff
+  (5 m) + the measured tracking bound (1.59 m, :func:`guidance.deviation_margin` with
+  ``turn_radius``) + one step ``V dt`` (1.2 m) + the sensing margin (0.5 m) = 8.3 m;
+* conflicts are checked on the tracked geometry (arcs as chords within 0.25 m), and the
+  time to maneuver counts ``2 R`` to turn away (the first turn of a replan starts from
+  whatever heading the UAV has) and the plans' slope limit to climb;
+* contingency (:mod:`~experiments.mission.fallback`): the replan's budget is cut so
+  that the UAV has a feasible loiter circle at its end; a replan that finds no
+  feasible path (or one the guidance would fly into an obstacle) hands the UAV this
+  fallback (event ``fallback``) and it keeps replanning toward its goal from it;
+* an unavoidable situation is *forced* when the obstacle was first sensed closer than
+  ``2 R + clearance``, else a *defect*, with its reason (event detail; summary
+  ``unavoidable_forced``, ``unavoidable_defects``).
+
+Clocks
+------
 ``evaluation_rate=None`` (default): a replan gets ``T_m`` seconds of real wall-clock
 time (the paper's anytime setting); the simulation waits for the planner and
-otherwise runs faster than real time. ``evaluation_rate=R``: a replan gets
+otherwise runs faster than real time. ``clock=Clock.CPU``: ``T_m`` CPU seconds of the
+planner's process (``Budget(cpu_seconds=...)``), which the machine's load does not eat. ``evaluation_rate=R``: a replan gets
 ``R * T_m`` path evaluations and the initial plans ``R * initial_budget_s``: the
 mission is then reproducible bit for bit from its seed.
 
@@ -108,7 +135,7 @@ as one frozen :class:`MissionConfig`, their resolution for a scenario, the plann
 factory), ``geometry`` (distances, the time to maneuver), ``obstacles`` (obstacles
 and other UAVs in time with their identities), ``state`` (one UAV's state),
 ``conflicts`` (what a UAV knows, the first predicted contact), ``flight`` (the flight
-check), ``planning`` (initial plans, replans), ``sim`` (the loop), ``run``
+check), ``fallback`` (the loiter circle), ``planning`` (initial plans, replans, fallbacks), ``sim`` (the loop), ``run``
 (:func:`run_mission`, :func:`check_trajectories`), ``plots`` (figures, animation).
 """
 
