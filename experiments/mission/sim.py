@@ -328,6 +328,7 @@ class MissionSim:
             "initial_budget_s": float(cfg.initial_budget_s),
             "dt": float(cfg.dt),
             "clearance_m": self.clearance,
+            "turn_radius_m": self.settings.turn_radius,
             "separation_m": sc.separation,
             "sensor_range_m": sc.sensor_range,
             "comm_range_m": sc.comm_range,

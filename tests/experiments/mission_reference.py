@@ -68,8 +68,9 @@ def normalise(out: dict) -> dict:
 #: reference recorded before them: UAVs are named ``uav0``, ``uav1``, ... in event
 #: details (they were ``UAV 0``). Nothing else of an outcome may differ.
 _UAV_NAME = re.compile(r"UAV (\d+)")
-#: Summary fields added later (the classification of unavoidable situations, None in the polyline mission).
-_LATER_SUMMARY = ("unavoidable_forced", "unavoidable_defects")
+#: Summary fields added later (the classification of unavoidable situations and the turn radius, None in the
+#: polyline mission).
+_LATER_SUMMARY = ("unavoidable_forced", "unavoidable_defects", "turn_radius_m")
 
 
 def as_now(ref: dict) -> dict:
