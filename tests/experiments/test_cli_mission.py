@@ -140,6 +140,9 @@ def test_mission_cli_generated_world_options(tmp_path):
         (["--scenario", "SCEN", "--uavs", "3"], "generated scenario only"),
         (["--scaled", "10", "--uavs", "3"], "give it alone"),
         (["--scaled", "0"], "must be >= 1"),
+        (["--clock", "evaluations"], "needs an evaluation_rate"),
+        (["--clock", "cpu", "--evaluation-rate", "100"], "needs an evaluation_rate"),
+        (["--clock", "sundial"], "invalid choice"),
     ],
 )
 def test_mission_cli_bad_input_exits_2_with_one_line(tmp_path, scenario_file, capsys, args, message):
