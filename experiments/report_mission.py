@@ -117,13 +117,18 @@ def scaled_scenario(n_uavs: int, seed: int = 0) -> Scenario:
                     seed=int(seed), source=f"scaled ({n_uavs} UAVs, seed {seed})")
 
 
-def _clearance() -> float:
-    """The planning clearance MissionSim chooses for the paper's UAV (12 m/s; computed once per study)."""
-    from guidance import Gains, UAVParams
+def _clearance(flyable: bool | None = None) -> float:
+    """The planning clearance MissionSim chooses for the paper's UAV (12 m/s; computed once per study),
+    in the default mission or with ``flyable`` given."""
+    from .mission import MissionConfig, MissionSettings
 
-    from .mission import default_clearance
+    cfg = MissionConfig() if flyable is None else MissionConfig(flyable=flyable)
+    return MissionSettings.resolve(cfg, paper(0)).clearance
 
-    return default_clearance(Gains(), UAVParams(V=12.0))
+
+def _flyable(flyable: bool | None) -> dict:
+    """The ``flyable`` keyword for :func:`run_mission` (none: the mission's default)."""
+    return {} if flyable is None else {"flyable": bool(flyable)}
 
 
 def _consistency_rows(args: tuple) -> list[dict]:
@@ -132,7 +137,7 @@ def _consistency_rows(args: tuple) -> list[dict]:
 
     seed, planner, rate, initial_budget_s, clr, flyable = args
     log = run_mission(paper(int(seed)), planner, seed=int(seed), evaluation_rate=rate,
-                      initial_budget_s=initial_budget_s, clearance=clr, flyable=flyable)
+                      initial_budget_s=initial_budget_s, clearance=clr, **_flyable(flyable))
     s = log.summary
     fallbacks = Counter(p["uav"] for p in log.plans if p["kind"] == EventKind.FALLBACK.value)  # fallbacks taken
     ok = bool(s["all_reached_goal"] and s["collisions"] == 0 and s["separation_losses"] == 0)
@@ -150,7 +155,7 @@ def _consistency_rows(args: tuple) -> list[dict]:
 def consistency_study(
     seeds: Sequence[int], *, planner: str = MISSION_PLANNER, rate: float = DEFAULT_RATE,
     initial_budget_s: float = DEFAULT_INITIAL_S, clearance: float | None = None, workers: int = 1,
-    progress: bool = False, flyable: bool = False,
+    progress: bool = False, flyable: bool | None = None,
 ) -> pd.DataFrame:
     """The default mission over several seeds (evaluation clock).
 
@@ -168,9 +173,9 @@ def consistency_study(
         the result does not depend on the number of workers.
     progress : bool
         Show a progress bar (tqdm, on standard error).
-    flyable : bool
-        Fly the flyable mission (``MissionConfig.flyable``); its clearance is then
-        derived by the mission unless ``clearance`` is given.
+    flyable : bool, optional
+        ``MissionConfig.flyable`` (default: the mission's default, flyable); the
+        clearance is the one the mission derives for it unless ``clearance`` is given.
 
     Returns
     -------
@@ -187,8 +192,8 @@ def consistency_study(
 
     if not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers: must be an integer >= 1, got {workers!r}")
-    clr = (None if flyable else _clearance()) if clearance is None else clearance
-    tasks = [(int(seed), planner, rate, initial_budget_s, clr, bool(flyable)) for seed in seeds]
+    clr = _clearance(flyable) if clearance is None else clearance
+    tasks = [(int(seed), planner, rate, initial_budget_s, clr, flyable) for seed in seeds]
     bar = tqdm(total=len(tasks), desc=f"missions ({planner})", unit="mission", disable=not progress, leave=False)
     rows: list[dict] = []
     try:
@@ -209,7 +214,7 @@ def consistency_study(
 
 def scale_study(
     sizes: Sequence[int], *, planner: str = MISSION_PLANNER, rate: float = DEFAULT_RATE, initial_budget_s: float = DEFAULT_INITIAL_S,
-    sim_seconds: float = 60.0, seed: int = 0, clearance: float | None = None, flyable: bool = False,
+    sim_seconds: float = 60.0, seed: int = 0, clearance: float | None = None, flyable: bool | None = None,
 ) -> pd.DataFrame:
     """Cost of a simulated second against the number of UAVs (evaluation clock).
 
@@ -227,12 +232,12 @@ def scale_study(
     """
     from .mission import run_mission
 
-    clr = (None if flyable else _clearance()) if clearance is None else clearance
+    clr = _clearance(flyable) if clearance is None else clearance
     rows = []
     for n in sizes:
         sc = scaled_scenario(int(n), seed)
         log = run_mission(sc, planner, seed=seed, evaluation_rate=rate, initial_budget_s=initial_budget_s,
-                          clearance=clr, time_limit=sim_seconds, flyable=flyable)
+                          clearance=clr, time_limit=sim_seconds, **_flyable(flyable))
         s = log.summary
         ev = log.events
         init = float(ev.loc[ev["kind"] == "plan", "planner_s"].sum())
@@ -369,7 +374,10 @@ def write_mission_section(
     lines = [
         "The multi-UAV mission of the paper (Sections II.B, II.C and V): 5 UAVs at 12 m/s in the 1000 m x 1000 m "
         "world with 15 static boxes and 5 pop-ups, sensor range 100 m, communication range 250 m, separation 20 m, "
-        f"guidance K1 = K2 = 10, planner `{planner}`, clearance {clr:.1f} m. Reproducible clock: "
+        f"guidance K1 = K2 = 10, planner `{planner}`, clearance {clr:.1f} m. Flyable mission (the default, "
+        "`MissionConfig.flyable`): plans with turn radius R = 1.2 x the minimum (17.6 m) from the UAV's heading, "
+        "slopes within tan(20 deg), flown by the tracker; the clearance is the 5 m standoff + the tracking bound "
+        "+ V dt + 0.5 m sensing margin; a loiter circle of radius R is the fallback. Reproducible clock: "
         f"{DEFAULT_RATE:g} evaluations per simulated second of budget, initial plans {DEFAULT_INITIAL_S:g} s at the "
         "base (the paper: 60 s). Replans get T_m (capped at sensor range / V = 8.3 s); a plan's flight-check "
         "retries share its budget. The planner `pso-paper-params` is the paper's PSO parameters (Omega = 20, "

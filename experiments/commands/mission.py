@@ -41,9 +41,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="what a budget of T seconds buys: wall (T s of real time), cpu (T CPU seconds of the planner, "
                    "independent of the machine's load) or evaluations (needs --evaluation-rate; the default with it, "
                    "wall without)")
-    p.add_argument("--flyable", action="store_true",
-                   help="plan and fly the path as flown: turn radius 1.2 x the minimum, a first turn from the heading, "
-                   "the tracker, a clearance from the tracking bound (8.3 m instead of 14.7 m), a loiter fallback")
+    p.add_argument("--polyline", action="store_true",
+                   help="the polyline mission (plans with sharp corners, the pursuit+LOS law, a whole turn radius of "
+                   "clearance, 14.7 m) instead of the default flyable one (turn radius 1.2 x the minimum, a first turn "
+                   "from the heading, the tracker, a clearance from the tracking bound, 8.3 m, a loiter fallback)")
     p.add_argument("--initial-budget", type=budget_seconds, default=10.0,
                    help="budget of each initial plan at the base in seconds (paper: 60; default: 10)")
     p.add_argument("--dt", type=pos_float, default=0.1, help="simulation step in seconds (default: 0.1)")
@@ -71,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     planner = RegistryPlanner(args.planner)
     config = MissionConfig(evaluation_rate=args.evaluation_rate, initial_budget_s=args.initial_budget, dt=args.dt,
                            time_limit=args.time_limit, clock=None if args.clock is None else Clock(args.clock),
-                           flyable=bool(args.flyable))
+                           flyable=not args.polyline)
     out = ensure_out_dir(args.out)  # writable, before the mission flies
     log = run_mission(sc, planner, seed=args.seed, config=config)
     files = write_mission_files(out, log, frames=args.frames)

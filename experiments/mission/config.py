@@ -217,7 +217,8 @@ class MissionConfig:
         bounds shrunk by the tracking bound, and flown by
         ``guidance.PathFollower(turn_radius=R)``; conflicts are checked on the flown
         geometry. The default clearance is then :func:`flyable_clearance` instead of
-        a whole minimum turn radius. ``False`` keeps the polyline mission bit for bit.
+        a whole minimum turn radius. The default (measured on the 50-seed study, see the
+        README). ``False`` keeps the polyline mission bit for bit.
     turn_radius_factor : float
         ``R`` = this times the minimum turn radius (default 1.2: R = 17.6 m at 12 m/s).
     standoff_m, sensing_margin_m : float, metres
@@ -256,7 +257,7 @@ class MissionConfig:
     max_turn_deg: float | None = None
     slope_fraction: float | None = None
     departure_s: float = 5.0
-    flyable: bool = False
+    flyable: bool = True
     turn_radius_factor: float = TURN_RADIUS_FACTOR
     standoff_m: float = 5.0
     sensing_margin_m: float = 0.5

@@ -12,7 +12,7 @@ from __future__ import annotations
 import copy
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
@@ -186,11 +186,36 @@ class Planning:
 
     # -- at the base ----------------------------------------------------------------------------
     def initial_plan(self, u: UAVState, uavs: Sequence[UAVState]) -> list[Event]:
-        """Plan ``u``'s path at the base and hand it to a new follower."""
+        """Plan ``u``'s path at the base and hand it to a new follower.
+
+        A flyable mission plans from the UAV's initial heading (toward its goal); if no
+        attempt finds a feasible path from it (an obstacle right in front of the base),
+        it plans again, with another initial budget, without a start heading: the UAV is
+        then launched along its plan's first segment (as in the polyline mission).
+        """
+        st = self.settings
+        heading = initial_heading(u) if st.turn_radius is not None else None
+        s, follower_for, others = self._initial_solve(u, uavs, heading)
+        note = ""
+        if heading is not None and not s.result.feasible:
+            wall = s.wall_s
+            s, follower_for, others = self._initial_solve(u, uavs, None)
+            s = replace(s, wall_s=s.wall_s + wall)
+            note = "; no feasible path from the heading toward the goal: launched along the first segment of its plan"
+        self.planner_wall += s.wall_s
+        u.flight_contact = flight_contact(s.flight, 0.0)
+        u.path = np.array(s.result.path, dtype=float)
+        u.follower = follower_for(u.path)
+        self.plans.append({"uav": u.idx, "t": 0.0, "kind": EventKind.PLAN.value, "path": u.path.copy()})
+        detail = (f"initial plan at the base ({s.result.status.value}, {s.result.evaluations} evaluations, "
+                  f"{len(others)} timed boxes of other UAVs){s.note}{note}")
+        return [Event(0.0, u.idx, EventKind.PLAN, detail, budget_s=st.config.initial_budget_s, planner_s=s.wall_s,
+                      cost=s.result.cost)]
+
+    def _initial_solve(self, u: UAVState, uavs: Sequence[UAVState], heading: float | None):
+        """The flight-checked plan at the base from ``heading`` (None: lined up with the first segment)."""
         sc, st = self.scenario, self.settings
         others = [h.timed for h in other_uavs(u, uavs, 0.0, sc, st, initial=True)]
-
-        heading = initial_heading(u) if st.turn_radius is not None else None
 
         def make_problem(factor: float, n: int) -> Problem:
             return self._problem(u, u.start, n, factor * st.clearance, others, 0.0, heading)
@@ -203,20 +228,13 @@ class Planning:
             theta = math.atan2(d[2], math.hypot(d[0], d[1]))
             theta = min(max(theta, -st.params.max_descent), st.params.max_climb)
             state = np.array([*path[0], math.atan2(d[1], d[0]), theta])
-            return PathFollower(path, gains=st.gains, params=st.params, state=state)
+            return self.new_follower(path, state)
 
         N = sc.n_waypoints
         cfg = st.config
         s = self.solve_checked(u, follower_for, make_problem, cfg.initial_budget_s, initial=None,
                                attempts=((1.0, N), (1.5, N), (2.0, N), (cfg.check_fraction, N)))
-        self.planner_wall += s.wall_s
-        u.flight_contact = flight_contact(s.flight, 0.0)
-        u.path = np.array(s.result.path, dtype=float)
-        u.follower = follower_for(u.path)
-        self.plans.append({"uav": u.idx, "t": 0.0, "kind": EventKind.PLAN.value, "path": u.path.copy()})
-        detail = (f"initial plan at the base ({s.result.status.value}, {s.result.evaluations} evaluations, "
-                  f"{len(others)} timed boxes of other UAVs){s.note}")
-        return [Event(0.0, u.idx, EventKind.PLAN, detail, budget_s=cfg.initial_budget_s, planner_s=s.wall_s, cost=s.result.cost)]
+        return s, follower_for, others
 
     # -- in flight ------------------------------------------------------------------------------
     def predict(self, u: UAVState, t: float, budget_s: float) -> Prediction | None:

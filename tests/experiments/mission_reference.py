@@ -102,12 +102,13 @@ def digest(out: dict) -> dict:
 
 def fly(seed: int):
     """One mission of the study, as the report's mission section flies it."""
-    from experiments.report_mission import _clearance
-    from experiments.mission import run_mission
+    from experiments.mission import default_clearance, run_mission
     from experiments.scenarios import paper
+    from guidance import Gains, UAVParams
 
+    # the polyline mission the reference was recorded with (the legacy options)
     return run_mission(paper(int(seed)), "pso-paper-params", seed=int(seed), evaluation_rate=RATE,
-                       initial_budget_s=INITIAL_S, clearance=_clearance())
+                       initial_budget_s=INITIAL_S, clearance=default_clearance(Gains(), UAVParams(V=12.0)), flyable=False)
 
 
 def _seeds(text: str) -> list[int]:

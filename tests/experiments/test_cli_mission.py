@@ -98,8 +98,8 @@ def test_mission_cli_files_say_what_was_flown(tmp_path, scenario_file, capsys):
     summary = json.loads((out / "summary.json").read_text())
     arrival = float(ev.loc[ev["kind"] == "arrival", "t"].iloc[0])
     assert abs(arrival - summary["uavs"][0]["arrival_time_s"]) <= 5e-7
-    # scenario.toml holds the clearance flown (the mission's 14.68 m, not the file's 0.0), and replays with it
-    assert summary["clearance_m"] > 10
+    # scenario.toml holds the clearance flown (the flyable mission's 8.3 m, not the file's 0.0), and replays with it
+    assert summary["clearance_m"] > 8 and summary["turn_radius_m"] > 17
     assert load(out / "scenario.toml").clearance == summary["clearance_m"]
     assert "uav0:" in printed and "A1" not in printed
     assert "replan_0.png" in printed.splitlines()[-1] and "mission.gif" in printed.splitlines()[-1]

@@ -1,5 +1,7 @@
 """The multi-UAV mission: pop-up replanning, head-on deconfliction, unavoidable situations,
-moving obstacles, and an exact check of every trajectory step (evaluation clock: deterministic)."""
+moving obstacles, and an exact check of every trajectory step (evaluation clock: deterministic).
+These pin the polyline mission (``flyable=False``); the flyable default is tested in
+``test_mission_flyable.py``."""
 
 from __future__ import annotations
 
@@ -41,6 +43,7 @@ def scenario(uavs, popups=(), moving=(), obstacles=(), **top):
 def fly(sc, **kw):
     kw.setdefault("evaluation_rate", RATE)
     kw.setdefault("initial_budget_s", 1.0)
+    kw.setdefault("flyable", False)
     return run_mission(sc, "pso", seed=kw.pop("seed", 0), **kw)
 
 
@@ -186,7 +189,7 @@ def test_evaluation_clock_is_bit_for_bit_reproducible():
 
 def test_step_interface_and_time_limit():
     sc = scenario([((50, 500, 100), (950, 500, 100))])
-    sim = MissionSim(sc, "pso", seed=0, evaluation_rate=RATE, initial_budget_s=0.5, time_limit=5.0)
+    sim = MissionSim(sc, "pso", seed=0, evaluation_rate=RATE, initial_budget_s=0.5, time_limit=5.0, flyable=False)
     first = sim.reset(seed=0)
     assert [e.kind for e in first] == [EventKind.PLAN]
     n = 0
@@ -275,7 +278,7 @@ def test_all_attempts_of_a_plan_share_its_budget():
             return Counting(inner(seed), sim_t)
 
     sim_t = [0.0]
-    sim = MissionSim(paper(0), CountingFactory(), seed=0, evaluation_rate=RATE, initial_budget_s=1.0)
+    sim = MissionSim(paper(0), CountingFactory(), seed=0, evaluation_rate=RATE, initial_budget_s=1.0, flyable=False)
     assert sim.log().summary["planner"] == "counting"
     while not sim.finished:
         sim_t[0] = sim.t

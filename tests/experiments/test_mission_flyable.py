@@ -148,3 +148,14 @@ def test_an_unavoidable_situation_with_an_obstacle_sensed_far_away_is_a_defect_w
     assert sim.planning._classify(u, Threat(ThreatKind.FLIGHT)).startswith("defect: the guidance's flight")
     legacy = run_mission(sc, "pso", seed=0, evaluation_rate=RATE, initial_budget_s=1.0)
     assert legacy.summary["unavoidable_forced"] is None  # the polyline mission does not classify
+
+
+def test_an_obstacle_right_in_front_of_the_base_launches_the_uav_along_its_plan():
+    # 12 m from the base to the inflated face: no turn of radius R from the heading toward the goal avoids it
+    wall = {"x": 90, "y": 500, "w": 40, "l": 100, "h": 450}
+    sc = scenario([((50, 500, 100), (950, 500, 100))], obstacles=[wall])
+    log = fly(sc, initial_budget_s=5.0)
+    plan = log.events[log.events["kind"] == "plan"]["detail"].iloc[0]
+    assert "launched along the first segment" in plan
+    assert log.summary["status"] == "completed" and log.summary["collisions"] == 0
+    assert check_trajectories(sc, log.trajectories).empty
