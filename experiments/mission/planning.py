@@ -397,9 +397,11 @@ class Planning:
                       **timing)]
 
     def resume(self, u: UAVState, uavs: Sequence[UAVState], t: float) -> list[Event]:
-        """From the fallback, try again to plan to the goal (budget ``resume_budget_s``);
-        the UAV keeps loitering unless the new path is feasible and flown clear."""
-        budget_s = self.settings.config.resume_budget_s
+        """From the fallback, try again to plan to the goal (budget ``resume_budget_s``,
+        doubled after each failed attempt up to ``max_replan_s``; no warm start: the
+        loiter is no route); the UAV keeps loitering unless the new path is feasible and
+        flown clear."""
+        budget_s = min(self.settings.config.resume_budget_s * 2.0 ** min(u.resume_failures, 10), self.settings.max_replan_s)
         u.busy_until = t + budget_s
         pred = self.predict(u, t, budget_s)
         if pred is None:
@@ -427,12 +429,13 @@ class Planning:
             return f
 
         s = self.solve_checked(u, follower_for, make_problem, timing["budget_s"],
-                               initial=pred.tail if len(pred.tail) >= 2 else None,
+                               initial=pred.tail if len(pred.tail) >= 2 and not resuming else None,
                                attempts=self._attempts(n, clr0, unavoidable))
         self.planner_wall += s.wall_s
         res = s.result
         clean = bool(res.feasible) and s.flight.margin > 0.0
         if resuming and not clean:
+            u.resume_failures += 1
             # not a replan of a conflict: a ``fallback`` event (the summary's replans stay those of conflicts)
             return [Event(t, u.idx, EventKind.FALLBACK, f"{cause}: no clear path yet ({res.status.value}); keeps its fallback",
                           planner_s=s.wall_s, cost=res.cost, **timing)]

@@ -225,6 +225,7 @@ class MissionSim:
                 p = u.pending.pop(0)
                 u.path = p.path
                 u.on_fallback = p.fallback
+                u.resume_failures = 0
                 u.follower.set_path(p.path)
                 ev.append(Event(self.t, u.idx, EventKind.PATH_UPDATE,
                                 "the fallback is handed to the guidance" if p.fallback else "the new path is handed to the guidance"))

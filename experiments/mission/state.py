@@ -92,6 +92,7 @@ class UAVState:
     # when the planning of its last resume attempt from the fallback ends (s)
     busy_until: float = -math.inf
     fallbacks: int = 0
+    resume_failures: int = 0  # failed attempts to leave the current fallback
     # distance (m) at which each pop-up / moving obstacle was first sensed
     first_seen: dict = field(default_factory=dict)
     # unavoidable situations of a flyable mission: forced ones, and defects

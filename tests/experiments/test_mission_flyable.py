@@ -42,7 +42,8 @@ def test_flyable_settings_derive_radius_clearance_and_slope():
     assert st.clearance == pytest.approx(5.0 + bound + 12.0 * 0.1 + 0.5)
     assert st.clearance < min_turn_radius(12.0)
     assert st.max_slope == pytest.approx(math.tan(math.radians(20.0)))
-    legacy = MissionSettings.resolve(MissionConfig(), sc)
+    assert MissionConfig().flyable  # the default
+    legacy = MissionSettings.resolve(MissionConfig(flyable=False), sc)
     assert legacy.turn_radius is None and legacy.clearance == pytest.approx(min_turn_radius(12.0))
     assert flyable_clearance(Gains(), UAVParams(V=12.0), st.turn_radius, dt=0.1, sensing_margin=0.0, standoff=0.0,
                              scenario_clearance=20.0) == 20.0
@@ -146,7 +147,7 @@ def test_an_unavoidable_situation_with_an_obstacle_sensed_far_away_is_a_defect_w
     text = sim.planning._classify(u, threat)
     assert text.startswith("defect: sensed 99.0 m away") and u.defects == 1 and u.forced == 0
     assert sim.planning._classify(u, Threat(ThreatKind.FLIGHT)).startswith("defect: the guidance's flight")
-    legacy = run_mission(sc, "pso", seed=0, evaluation_rate=RATE, initial_budget_s=1.0)
+    legacy = run_mission(sc, "pso", seed=0, evaluation_rate=RATE, initial_budget_s=1.0, flyable=False)
     assert legacy.summary["unavoidable_forced"] is None  # the polyline mission does not classify
 
 
