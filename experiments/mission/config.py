@@ -351,6 +351,15 @@ class MissionSettings:
         return self.config.check_fraction * self.clearance
 
     @property
+    def good_flight(self) -> float:
+        """How far (m) a checked flight must stay from the known obstacles to be good:
+        half the clearance for polylines; the standoff for a flyable mission (its flights
+        keep the distance the clearance was derived for)."""
+        if self.turn_radius is None:
+            return 0.5 * self.clearance
+        return float(self.config.standoff_m)
+
+    @property
     def maneuver_radius(self) -> float:
         """The turn radius of the time to maneuver and of the remaining-plan model."""
         return self.params.min_turn_radius if self.turn_radius is None else self.turn_radius

@@ -157,7 +157,7 @@ class Planning:
         contact; the lower cost among equals. The flight is ``Flight(-1)`` when no
         attempt found a feasible path.
         """
-        good = 0.5 * self.settings.clearance
+        good = self.settings.good_flight
         shares = [1.0] if len(attempts) == 1 else [0.5] + [0.5 / (len(attempts) - 1)] * (len(attempts) - 1)
         best: tuple | None = None
         wall = 0.0
@@ -428,9 +428,15 @@ class Planning:
             f.set_path(path)
             return f
 
+        attempts = self._attempts(n, clr0, unavoidable)
+        if resuming:
+            # boxed in on the fallback (pop-ups closed the way): a last attempt with only the
+            # tracking bound and one step of clearance, still never a path known to collide
+            floor = self.settings.tracking_bound + self.scenario.speed * self.settings.config.dt
+            attempts += ((min(1.0, floor / clr0), n),)
         s = self.solve_checked(u, follower_for, make_problem, timing["budget_s"],
                                initial=pred.tail if len(pred.tail) >= 2 and not resuming else None,
-                               attempts=self._attempts(n, clr0, unavoidable))
+                               attempts=attempts)
         self.planner_wall += s.wall_s
         res = s.result
         clean = bool(res.feasible) and s.flight.margin > 0.0

@@ -288,7 +288,7 @@ class MissionSim:
         (a good flight, as in the flight check), only the margin is lost (a ``margin``
         event once per obstacle, no best-effort replan). Returns whether it was so."""
         cur = self.planning.flight(u, copy.deepcopy(u.follower))
-        if cur.margin < 0.5 * self.clearance:
+        if cur.margin < self.settings.good_flight:
             return False
         if u.margin_note != threat:
             u.margin_note = threat
