@@ -12,7 +12,7 @@ from __future__ import annotations
 import copy
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
@@ -20,18 +20,30 @@ import numpy as np
 from guidance import PathFollower
 from planners import Budget, PlanResult, Problem
 
+from .config import Clock
 from .conflicts import known_moving, other_uavs
 from .events import Event, EventKind
 from .flight import Flight, better_candidate, better_flight, fly, flight_contact
-from .geometry import dedupe
-from .obstacles import Threat, drop_containing, known_world
+from .fallback import LOITER_SIDES, loiter_path
+from .geometry import ARC_TOL, dedupe
+from .obstacles import Threat, drop_containing, known_world, shrunk
 from .state import Pending, UAVState
 
 if TYPE_CHECKING:
     from ..scenarios import Scenario
     from .config import MissionSettings, PlannerFactory
 
-__all__ = ["Planning", "Prediction"]
+__all__ = ["Planning", "Prediction", "initial_heading"]
+
+
+def initial_heading(u: UAVState) -> float:
+    """A UAV's heading at the base (rad, the guidance's ``psi``): toward its goal.
+
+    The scenarios give no heading; a UAV launched toward its goal is the natural
+    assumption, and the first turn of its flyable plan starts from it.
+    """
+    d = np.asarray(u.goal, dtype=float) - np.asarray(u.start, dtype=float)
+    return math.atan2(float(d[1]), float(d[0]))
 
 #: ``make_problem(clearance factor, free waypoints) -> Problem``
 ProblemMaker = Callable[[float, int], Problem]
@@ -48,6 +60,11 @@ class Prediction:
     times: np.ndarray
     points: np.ndarray
     follower: PathFollower
+
+    @property
+    def heading(self) -> float | None:
+        """The predicted heading (rad) for a flyable follower, else None (polylines ignore it)."""
+        return None if self.follower.turn_radius is None else float(self.follower.state[3])
 
 
 @dataclass(frozen=True, eq=False)
@@ -90,22 +107,39 @@ class Planning:
         return int(ss.generate_state(1)[0])
 
     def _budget(self, seconds: float) -> Budget:
-        rate = self.settings.config.evaluation_rate
-        if rate is None:
-            return Budget(seconds=max(seconds, 1e-3))
-        return Budget(evaluations=max(1, int(round(rate * seconds))))
+        cfg = self.settings.config
+        rate = cfg.evaluation_rate
+        if rate is not None:
+            return Budget(evaluations=max(1, int(round(rate * seconds))))
+        if cfg.resolved_clock is Clock.CPU:
+            return Budget(cpu_seconds=max(seconds, 1e-3))
+        return Budget(seconds=max(seconds, 1e-3))
 
     def flight(self, u: UAVState, f: PathFollower) -> Flight:
         """Fly ``f`` (a copy, consumed) against the obstacles ``u`` knows (not inflated)."""
         boxes = known_world(self.scenario.world, u.known_popups).box_array
         return fly(f, boxes, speed=self.scenario.speed, dt=self.settings.config.dt)
 
-    def _problem(self, u: UAVState, start: np.ndarray, n: int, clearance: float, moving: Sequence, t_start: float) -> Problem:
+    def _problem(self, u: UAVState, start: np.ndarray, n: int, clearance: float, moving: Sequence, t_start: float,
+                 heading: float | None = None) -> Problem:
+        """A plan of ``u`` from ``start``; flyable (``turn_radius``, ``heading``) when the mission is."""
         sc, st = self.scenario, self.settings
+        world = known_world(sc.world, u.known_popups)
+        if st.turn_radius is None:
+            return Problem(
+                world, start, u.goal, n_waypoints=n, cost=sc.cost, clearance=clearance,
+                moving=tuple(moving), t_start=t_start, speed=sc.speed, max_turn=st.max_turn, max_slope=st.max_slope,
+            )
         return Problem(
-            known_world(sc.world, u.known_popups), start, u.goal, n_waypoints=n, cost=sc.cost, clearance=clearance,
-            moving=tuple(moving), t_start=t_start, speed=sc.speed, max_turn=st.max_turn, max_slope=st.max_slope,
+            shrunk(world, st.tracking_bound, start, u.goal), start, u.goal, n_waypoints=n, cost=sc.cost,
+            clearance=clearance, moving=tuple(moving), t_start=t_start, speed=sc.speed, max_turn=st.max_turn,
+            max_slope=st.max_slope, turn_radius=st.turn_radius, start_heading=heading,
         )
+
+    def new_follower(self, path: np.ndarray, state: np.ndarray) -> PathFollower:
+        """A follower of ``path`` from ``state`` (the flyable tracker with the mission's ``R``, or the polyline law)."""
+        st = self.settings
+        return PathFollower(path, gains=st.gains, params=st.params, state=state, turn_radius=st.turn_radius)
 
     # -- the flight-checked solve ---------------------------------------------------------------
     def solve_checked(
@@ -123,7 +157,7 @@ class Planning:
         contact; the lower cost among equals. The flight is ``Flight(-1)`` when no
         attempt found a feasible path.
         """
-        good = 0.5 * self.settings.clearance
+        good = self.settings.good_flight
         shares = [1.0] if len(attempts) == 1 else [0.5] + [0.5 / (len(attempts) - 1)] * (len(attempts) - 1)
         best: tuple | None = None
         wall = 0.0
@@ -152,33 +186,55 @@ class Planning:
 
     # -- at the base ----------------------------------------------------------------------------
     def initial_plan(self, u: UAVState, uavs: Sequence[UAVState]) -> list[Event]:
-        """Plan ``u``'s path at the base and hand it to a new follower."""
-        sc, st = self.scenario, self.settings
-        others = [h.timed for h in other_uavs(u, uavs, 0.0, sc, st, initial=True)]
+        """Plan ``u``'s path at the base and hand it to a new follower.
 
-        def make_problem(factor: float, n: int) -> Problem:
-            return self._problem(u, u.start, n, factor * st.clearance, others, 0.0)
-
-        def follower_for(path: np.ndarray) -> PathFollower:
-            # at the base the UAV is lined up with the first segment of its path
-            d = path[1] - path[0]
-            theta = math.atan2(d[2], math.hypot(d[0], d[1]))
-            theta = min(max(theta, -st.params.max_descent), st.params.max_climb)
-            state = np.array([*path[0], math.atan2(d[1], d[0]), theta])
-            return PathFollower(path, gains=st.gains, params=st.params, state=state)
-
-        N = sc.n_waypoints
-        cfg = st.config
-        s = self.solve_checked(u, follower_for, make_problem, cfg.initial_budget_s, initial=None,
-                               attempts=((1.0, N), (1.5, N), (2.0, N), (cfg.check_fraction, N)))
+        A flyable mission plans from the UAV's initial heading (toward its goal); if no
+        attempt finds a feasible path from it (an obstacle right in front of the base),
+        it plans again, with another initial budget, without a start heading: the UAV is
+        then launched along its plan's first segment (as in the polyline mission).
+        """
+        st = self.settings
+        heading = initial_heading(u) if st.turn_radius is not None else None
+        s, follower_for, others = self._initial_solve(u, uavs, heading)
+        note = ""
+        if heading is not None and not s.result.feasible:
+            wall = s.wall_s
+            s, follower_for, others = self._initial_solve(u, uavs, None)
+            s = replace(s, wall_s=s.wall_s + wall)
+            note = "; no feasible path from the heading toward the goal: launched along the first segment of its plan"
         self.planner_wall += s.wall_s
         u.flight_contact = flight_contact(s.flight, 0.0)
         u.path = np.array(s.result.path, dtype=float)
         u.follower = follower_for(u.path)
         self.plans.append({"uav": u.idx, "t": 0.0, "kind": EventKind.PLAN.value, "path": u.path.copy()})
         detail = (f"initial plan at the base ({s.result.status.value}, {s.result.evaluations} evaluations, "
-                  f"{len(others)} timed boxes of other UAVs){s.note}")
-        return [Event(0.0, u.idx, EventKind.PLAN, detail, budget_s=cfg.initial_budget_s, planner_s=s.wall_s, cost=s.result.cost)]
+                  f"{len(others)} timed boxes of other UAVs){s.note}{note}")
+        return [Event(0.0, u.idx, EventKind.PLAN, detail, budget_s=st.config.initial_budget_s, planner_s=s.wall_s,
+                      cost=s.result.cost)]
+
+    def _initial_solve(self, u: UAVState, uavs: Sequence[UAVState], heading: float | None):
+        """The flight-checked plan at the base from ``heading`` (None: lined up with the first segment)."""
+        sc, st = self.scenario, self.settings
+        others = [h.timed for h in other_uavs(u, uavs, 0.0, sc, st, initial=True)]
+
+        def make_problem(factor: float, n: int) -> Problem:
+            return self._problem(u, u.start, n, factor * st.clearance, others, 0.0, heading)
+
+        def follower_for(path: np.ndarray) -> PathFollower:
+            if heading is not None:  # flyable: the UAV starts level on its initial heading
+                return self.new_follower(path, np.array([*path[0], heading, 0.0]))
+            # at the base the UAV is lined up with the first segment of its path
+            d = path[1] - path[0]
+            theta = math.atan2(d[2], math.hypot(d[0], d[1]))
+            theta = min(max(theta, -st.params.max_descent), st.params.max_climb)
+            state = np.array([*path[0], math.atan2(d[1], d[0]), theta])
+            return self.new_follower(path, state)
+
+        N = sc.n_waypoints
+        cfg = st.config
+        s = self.solve_checked(u, follower_for, make_problem, cfg.initial_budget_s, initial=None,
+                               attempts=((1.0, N), (1.5, N), (2.0, N), (cfg.check_fraction, N)))
+        return s, follower_for, others
 
     # -- in flight ------------------------------------------------------------------------------
     def predict(self, u: UAVState, t: float, budget_s: float) -> Prediction | None:
@@ -217,10 +273,13 @@ class Planning:
         unavoidable = t_maneuver <= 0.0
         if unavoidable:
             u.unavoidable += 1
-            events.append(Event(t, u.idx, EventKind.UNAVOIDABLE,
-                                f"{cause}: T_m = {t_maneuver:.2f} s <= 0, too close to turn or climb away; best-effort replan",
-                                t_collide=t_collide, t_maneuver=t_maneuver))
+            detail = f"{cause}: T_m = {t_maneuver:.2f} s <= 0, too close to turn or climb away; best-effort replan"
+            if self.settings.turn_radius is not None:
+                detail += "; " + self._classify(u, threat)
+            events.append(Event(t, u.idx, EventKind.UNAVOIDABLE, detail, t_collide=t_collide, t_maneuver=t_maneuver))
         budget_s = cfg.min_budget_s if unavoidable else min(t_maneuver, self.settings.max_replan_s)
+        if self.settings.turn_radius is not None and not unavoidable:
+            budget_s = self._fallback_budget(u, uavs, t, budget_s)
         timing = {"t_collide": t_collide, "t_maneuver": t_maneuver, "budget_s": budget_s}
         pred = self.predict(u, t, budget_s)
         if pred is None:
@@ -228,6 +287,24 @@ class Planning:
                                 f"{cause}: the UAV reaches its goal before a new path could be used", **timing))
             return events
         return events + self._replan_from(u, uavs, t, pred, cause, unavoidable, timing)
+
+    def _classify(self, u: UAVState, threat: Threat) -> str:
+        """An unavoidable situation of a flyable mission: *forced* when the obstacle was
+        first sensed closer than the UAV needs to turn away (``2 R + clearance``), else
+        a *defect* (counted, with its reason). Returns the text for the event."""
+        need = 2.0 * self.settings.maneuver_radius + self.settings.clearance
+        seen = u.first_seen.get(threat)
+        if seen is not None and seen < need:
+            u.forced += 1
+            return f"forced: it appeared {seen:.1f} m away, closer than 2R + clearance = {need:.1f} m"
+        u.defects += 1
+        if seen is not None:
+            why = f"sensed {seen:.1f} m away (>= 2R + clearance = {need:.1f} m), the replans since did not get clear of it"
+        elif threat.is_uav:
+            why = "another UAV's plan or flight came this close (deconfliction by priority did not keep it away)"
+        else:
+            why = "the guidance's flight of the adopted path would touch a known obstacle"
+        return f"defect: {why}"
 
     def _pose(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction) -> tuple[float | None, list, int, int]:
         """The replan's moving boxes and clearance: the full clearance, or a narrower one
@@ -243,7 +320,7 @@ class Planning:
         moving = [h.timed for h in kept]
         for clr in (st.clearance, cfg.check_fraction * st.clearance, 0.0):
             try:
-                self._problem(u, start, n, clr, moving, pred.t_apply)
+                self._problem(u, start, n, clr, moving, pred.t_apply, pred.heading)
             except ValueError:
                 continue
             return clr, moving, dropped, n
@@ -259,29 +336,123 @@ class Planning:
         N = self.scenario.n_waypoints
         return ((1.0, n),) + (((1.0, N),) if n < N else ()) + ((self.settings.config.check_fraction, n), (1.5, n))
 
+    # -- contingency (flyable missions) ------------------------------------------------------
+    def _fallback_budget(self, u: UAVState, uavs: Sequence[UAVState], t: float, budget_s: float) -> float:
+        """The longest budget, at most ``budget_s``, at whose end ``u`` still has a feasible
+        fallback (tried back in steps of ``check_period``): if the replan fails, the UAV
+        can still fly it. ``budget_s`` itself when no point has one (the replan is then
+        the only way out, and its result is taken as before)."""
+        cfg = self.settings.config
+        b = budget_s
+        while b >= cfg.min_budget_s - 1e-12:
+            pred = self.predict(u, t, b)
+            if pred is None:
+                return budget_s
+            if self.fallback(u, pred, self._pose(u, uavs, t, pred)[1]) is not None:
+                return b
+            b -= cfg.check_period
+        return budget_s
+
+    def fallback(self, u: UAVState, pred: Prediction, moving: Sequence) -> np.ndarray | None:
+        """A loiter circle from the predicted state that is feasible in what ``u`` knows
+        (:mod:`experiments.mission.fallback`), left side first; None if neither side is
+        (or the mission flies polylines)."""
+        sc, st = self.scenario, self.settings
+        if st.turn_radius is None:
+            return None
+        start, heading = pred.tail[0], float(pred.follower.state[3])
+        for side in LOITER_SIDES:
+            path = loiter_path(start, heading, st.turn_radius, side, st.config.fallback_laps)
+            try:
+                world = shrunk(known_world(sc.world, u.known_popups), st.tracking_bound, start)
+                pr = Problem(world, start, path[-1], n_waypoints=len(path) - 2, cost=sc.cost, clearance=st.check_clearance,
+                             moving=tuple(moving), t_start=pred.t_apply, speed=sc.speed, max_slope=st.max_slope,
+                             turn_radius=st.turn_radius, start_heading=heading)
+            except ValueError:
+                return None  # the maneuver point itself is within the check clearance of an obstacle
+            if float(pr.evaluate(path[None])[1][0]) == 0.0:
+                return path
+        return None
+
+    def _take_fallback(self, u: UAVState, t: float, pred: Prediction, moving: Sequence, why: str,
+                       timing: dict) -> list[Event]:
+        """Hand ``u`` its fallback at the end of this planning, if it has a feasible one."""
+        path = self.fallback(u, pred, moving)
+        if path is None:
+            return []
+        u.fallbacks += 1
+        u.pending = [p for p in u.pending if p.t_apply < pred.t_apply - 1e-9]
+        heading = float(pred.follower.state[3])
+        from planners.flyable import flyable_path
+
+        flown = flyable_path(path, self.settings.turn_radius, heading).densify(ARC_TOL)
+        u.pending.append(Pending(pred.t_apply, path, pred.times, pred.points, flown, fallback=True))
+        u.flight_contact = None
+        self.plans.append({"uav": u.idx, "t": t, "kind": EventKind.FALLBACK.value, "path": path.copy(),
+                           "start": pred.tail[0].copy()})
+        side = "left" if np.cross(path[1] - path[0], path[2] - path[1])[2] > 0 else "right"
+        return [Event(t, u.idx, EventKind.FALLBACK,
+                      f"{why}: flies its fallback from {np.round(pred.tail[0], 1).tolist()} (loiter circle of "
+                      f"R = {self.settings.turn_radius:.1f} m on the {side}, feasible in what it knows) and keeps replanning",
+                      **timing)]
+
+    def resume(self, u: UAVState, uavs: Sequence[UAVState], t: float) -> list[Event]:
+        """From the fallback, try again to plan to the goal (budget ``resume_budget_s``,
+        doubled after each failed attempt up to ``max_replan_s``; no warm start: the
+        loiter is no route); the UAV keeps loitering unless the new path is feasible and
+        flown clear."""
+        budget_s = min(self.settings.config.resume_budget_s * 2.0 ** min(u.resume_failures, 10), self.settings.max_replan_s)
+        u.busy_until = t + budget_s
+        pred = self.predict(u, t, budget_s)
+        if pred is None:
+            return []
+        timing = {"t_collide": math.nan, "t_maneuver": math.nan, "budget_s": budget_s}
+        return self._replan_from(u, uavs, t, pred, "resume from the fallback", False, timing, resuming=True)
+
     def _replan_from(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction, cause: str,
-                     unavoidable: bool, timing: dict) -> list[Event]:
+                     unavoidable: bool, timing: dict, *, resuming: bool = False) -> list[Event]:
         start = pred.tail[0]
         clr0, moving, dropped, n = self._pose(u, uavs, t, pred)
+        if clr0 is None and resuming:
+            return []
         if clr0 is None:
             u.replans.append({"t": t, "budget_s": timing["budget_s"], "feasible": False, "cause": cause})
             return [Event(t, u.idx, EventKind.REPLAN_FAILED,
                           f"{cause}: the maneuver point {np.round(start, 1).tolist()} is inside an obstacle", **timing)]
 
         def make_problem(c: float, n_free: int) -> Problem:
-            return self._problem(u, start, n_free, clr0 * c, moving, pred.t_apply)
+            return self._problem(u, start, n_free, clr0 * c, moving, pred.t_apply, pred.heading)
 
         def follower_for(path: np.ndarray) -> PathFollower:
             f = copy.deepcopy(pred.follower)
             f.set_path(path)
             return f
 
+        attempts = self._attempts(n, clr0, unavoidable)
+        if resuming:
+            # boxed in on the fallback (pop-ups closed the way): a last attempt with only the
+            # tracking bound and one step of clearance, still never a path known to collide
+            floor = self.settings.tracking_bound + self.scenario.speed * self.settings.config.dt
+            attempts += ((min(1.0, floor / clr0), n),)
         s = self.solve_checked(u, follower_for, make_problem, timing["budget_s"],
-                               initial=pred.tail if len(pred.tail) >= 2 else None,
-                               attempts=self._attempts(n, clr0, unavoidable))
+                               initial=pred.tail if len(pred.tail) >= 2 and not resuming else None,
+                               attempts=attempts)
         self.planner_wall += s.wall_s
-        adopt, note = self._adopt(u, s, pred, unavoidable)
         res = s.result
+        clean = bool(res.feasible) and s.flight.margin > 0.0
+        if resuming and not clean:
+            u.resume_failures += 1
+            # not a replan of a conflict: a ``fallback`` event (the summary's replans stay those of conflicts)
+            return [Event(t, u.idx, EventKind.FALLBACK, f"{cause}: no clear path yet ({res.status.value}); keeps its fallback",
+                          planner_s=s.wall_s, cost=res.cost, **timing)]
+        if not clean and not resuming:
+            why = f"{cause}: no replan " + ("flown clear" if res.feasible else "feasible")
+            fb = self._take_fallback(u, t, pred, moving, why, timing)
+            if fb:
+                u.replans.append({"t": t, "budget_s": timing["budget_s"], "feasible": False, "cause": cause})
+                return [Event(t, u.idx, EventKind.REPLAN_FAILED, f"{why} ({res.status.value}, {res.evaluations} evaluations)",
+                              planner_s=s.wall_s, cost=res.cost, **timing)] + fb
+        adopt, note = self._adopt(u, s, pred, unavoidable)
         u.replans.append({"t": t, "budget_s": timing["budget_s"], "feasible": bool(res.feasible), "cause": cause,
                           "t_collide": timing["t_collide"], "t_maneuver": timing["t_maneuver"], "planner_s": s.wall_s,
                           "cost": res.cost})
@@ -296,7 +467,9 @@ class Planning:
             new = np.array(res.path, dtype=float)
             # a later pending path was planned from a state this one changes: superseded
             u.pending = [p for p in u.pending if p.t_apply < pred.t_apply - 1e-9]
-            u.pending.append(Pending(pred.t_apply, new, pred.times, pred.points))
+            flown = s.problem.flown(new)
+            u.pending.append(Pending(pred.t_apply, new, pred.times, pred.points,
+                                     None if flown is None else flown.densify(ARC_TOL)))
             self.plans.append({"uav": u.idx, "t": t, "kind": kind.value, "path": new.copy(), "start": start.copy()})
         return [Event(t, u.idx, kind, detail + note, planner_s=s.wall_s, cost=res.cost, **timing)]
 

@@ -192,7 +192,9 @@ class MissionSim:
                 ev.append(Event(t1, u.idx, EventKind.COLLISION,
                                 f"hit {_obstacle_name(self.obstacles.ids[j])} between t = {t0:.2f} s and {t1:.2f} s"))
                 continue
-            if u.follower.done:
+            if u.follower.done and u.on_fallback:
+                u.follower.set_path(u.path)  # the loiter ends where it starts: fly it again
+            elif u.follower.done:
                 u.status = UAVStatus.ARRIVED
                 u.arrival_t = t1
                 ev.append(Event(t1, u.idx, EventKind.ARRIVAL, f"reached the goal, flown {u.length:.1f} m, {len(u.replans)} replans"))
@@ -220,10 +222,13 @@ class MissionSim:
         """Pending replans take effect when their planning ends."""
         for u in flying:
             while u.pending and u.pending[0].t_apply <= self.t + 1e-9:
-                new = u.pending.pop(0).path
-                u.path = new
-                u.follower.set_path(new)
-                ev.append(Event(self.t, u.idx, EventKind.PATH_UPDATE, "the new path is handed to the guidance"))
+                p = u.pending.pop(0)
+                u.path = p.path
+                u.on_fallback = p.fallback
+                u.resume_failures = 0
+                u.follower.set_path(p.path)
+                ev.append(Event(self.t, u.idx, EventKind.PATH_UPDATE,
+                                "the fallback is handed to the guidance" if p.fallback else "the new path is handed to the guidance"))
 
     def _sense(self, u: UAVState, ev: list[Event]) -> bool:
         """Pop-ups and moving obstacles ``u`` senses for the first time; whether there was one."""
@@ -233,6 +238,7 @@ class MissionSim:
             if threat.index in known:
                 continue
             known.add(threat.index)
+            u.first_seen[threat] = float(dist)
             detected = True
             if threat.kind is ThreatKind.POPUP:
                 t_on = self.scenario.world.popups[threat.index][0]
@@ -256,6 +262,8 @@ class MissionSim:
         """Check ``u``'s remaining plan for a conflict and act on it (margin event or replan)."""
         c = self._current_conflict(u)
         if c is None:
+            if u.on_fallback and not u.pending and self.t >= u.busy_until - 1e-9:
+                ev += self.planning.resume(u, self.uavs, self.t)
             return
         t_c = c.contact.t - self.t
         if c.threat.is_uav and t_c > self.config.uav_horizon_s:
@@ -263,7 +271,8 @@ class MissionSim:
         st = self.settings
         t_m, how = time_to_maneuver(
             t_c, c.contact.point, c.contact.direction, c.contact.box, speed=self.scenario.speed,
-            turn_radius=st.params.min_turn_radius, max_climb=st.params.max_climb, settle_s=self.config.settle_s,
+            turn_radius=st.maneuver_radius, max_climb=st.maneuver_climb, settle_s=self.config.settle_s,
+            max_turn=st.maneuver_max_turn, turn_room=None if st.turn_radius is None else 2.0 * st.turn_radius,
         )
         if t_m <= 0.0 and c.threat.kind is ThreatKind.POPUP and not u.pending and self._margin_only(u, c.threat, t_c, t_m, ev):
             return
@@ -279,7 +288,7 @@ class MissionSim:
         (a good flight, as in the flight check), only the margin is lost (a ``margin``
         event once per obstacle, no best-effort replan). Returns whether it was so."""
         cur = self.planning.flight(u, copy.deepcopy(u.follower))
-        if cur.margin < 0.5 * self.clearance:
+        if cur.margin < self.settings.good_flight:
             return False
         if u.margin_note != threat:
             u.margin_note = threat
@@ -315,11 +324,12 @@ class MissionSim:
             "scenario": sc.source or sc.name,
             "planner": self.planner_name,
             "seed": self.seed,
-            "clock": "wall" if rate is None else f"evaluations ({rate:g} per s)",
+            "clock": cfg.resolved_clock.value if rate is None else f"evaluations ({rate:g} per s)",
             "evaluation_rate": None if rate is None else float(rate),
             "initial_budget_s": float(cfg.initial_budget_s),
             "dt": float(cfg.dt),
             "clearance_m": self.clearance,
+            "turn_radius_m": self.settings.turn_radius,
             "separation_m": sc.separation,
             "sensor_range_m": sc.sensor_range,
             "comm_range_m": sc.comm_range,
@@ -331,6 +341,9 @@ class MissionSim:
             "separation_losses": int(kinds.get(EventKind.SEPARATION_LOSS.value, 0)),
             "replans": int(kinds.get(EventKind.REPLAN.value, 0)) + int(kinds.get(EventKind.REPLAN_FAILED.value, 0)),
             "unavoidable": int(kinds.get(EventKind.UNAVOIDABLE.value, 0)),
+            # classified in flyable missions only (None: the polyline mission does not classify)
+            "unavoidable_forced": sum(u.forced for u in self.uavs) if self.settings.turn_radius is not None else None,
+            "unavoidable_defects": sum(u.defects for u in self.uavs) if self.settings.turn_radius is not None else None,
             "min_clearance_m": min((u.min_clearance for u in self.uavs), default=math.inf),
             "min_separation_m": min((u.min_separation for u in self.uavs), default=math.inf),
             "planner_wall_s": self.planning.planner_wall,
