@@ -436,7 +436,9 @@ def _default_section(root: Path, rel, planner: str, clr: float, *, quick: bool, 
         "",
         *[f"![replan {k}]({rel(p)})" for k, p in enumerate(replan_pngs)],
         "",
-        f"Animation: [{rel(gif)}]({rel(gif)}); files: [{rel(d / 'summary.json')}]({rel(d / 'summary.json')}), "
+        (f"Interactive 3D view (turn it, slide the time): [{rel(d / 'mission.html')}]({rel(d / 'mission.html')}). "
+         if "mission.html" in written else "Interactive 3D view: install `uavplan[viz]` for mission.html. ")
+        + f"Animation: [{rel(gif)}]({rel(gif)}); files: [{rel(d / 'summary.json')}]({rel(d / 'summary.json')}), "
         f"[{rel(d / 'events.csv')}]({rel(d / 'events.csv')}), [{rel(d / 'trajectories.csv')}]({rel(d / 'trajectories.csv')}), "
         f"[{rel(d / 'scenario.toml')}]({rel(d / 'scenario.toml')}).",
         "",

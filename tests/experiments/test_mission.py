@@ -239,6 +239,7 @@ def test_report_mission_section_quick(tmp_path):
     from experiments.report_mission import scaled_scenario, write_mission_section
 
     text = write_mission_section(tmp_path, quick=True)
+    assert "mission.html" in text  # the interactive view is linked from the report
     root = tmp_path / "mission"
     for name in ("default/summary.json", "default/events.csv", "default/trajectories.csv", "default/scenario.toml",
                  "default/mission.png", "default/mission.gif", "consistency.csv", "consistency.png", "scale.csv", "scale.png"):
