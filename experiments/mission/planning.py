@@ -433,10 +433,11 @@ class Planning:
             # boxed in on the fallback (pop-ups closed the way): a last attempt with only the
             # tracking bound and one step of clearance, still never a path known to collide
             floor = self.settings.tracking_bound + self.scenario.speed * self.settings.config.dt
-            attempts += ((min(1.0, floor / clr0), n),)
+            attempts += ((min(1.0, floor / clr0) if clr0 > 0 else 1.0, n),)
+        # warm start from the rest of the current path, when it still leads to the goal (not a loiter)
+        warm = len(pred.tail) >= 2 and not resuming and np.allclose(pred.tail[-1], u.goal, atol=1e-6)
         s = self.solve_checked(u, follower_for, make_problem, timing["budget_s"],
-                               initial=pred.tail if len(pred.tail) >= 2 and not resuming else None,
-                               attempts=attempts)
+                               initial=pred.tail if warm else None, attempts=attempts)
         self.planner_wall += s.wall_s
         res = s.result
         clean = bool(res.feasible) and s.flight.margin > 0.0
