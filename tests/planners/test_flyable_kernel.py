@@ -67,7 +67,8 @@ def test_cost_and_model_violations_equal_the_geometry(pts, r, psi0, slope):
     # a next waypoint on the first-turn circle (e.g. at the start) makes the tangent
     # length sqrt(d^2 - r^2) amplify rounding: compiled and numpy math differ by ~1e-6 m
     assert v == pytest.approx(fp.violation, rel=1e-9, abs=1e-5)
-    assert (v == 0) == (fp.violation == 0)
+    # feasibility agrees, except for a room or slope shortfall at rounding level (1e-14 m)
+    assert (v == 0) == (fp.violation == 0) or max(v, fp.violation) < 1e-9
     assert (c == raw) if v == 0 else c == math.inf
 
 
