@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from planners import Box, CostModel, MovingBox, Problem, World
@@ -55,18 +55,25 @@ paths_st = st.lists(
 heading_st = st.one_of(st.none(), st.floats(-math.pi, math.pi))
 
 
+_OFF = 1.1983539538788976e-08  # a waypoint this far off a reversal line: found by hypothesis in CI
+
+
 @settings(max_examples=200, deadline=None)
 @given(paths_st, st.floats(15, 60), heading_st, st.one_of(st.none(), st.floats(0.2, 2.0)))
+@example([(0.0, _OFF, 20.0), (2.0, 0.0, 20.0), (-1.0, 0.0, 20.0), (0.0, _OFF, 20.0)], 15.0, None, None)
+@example([(1.0, _OFF, 20.0), (90.40345293712949, 0.0, 20.0), (-3.0, 0.0, 21.0), (1.0, _OFF, 20.0)], 15.0, None, None)
 def test_cost_and_model_violations_equal_the_geometry(pts, r, psi0, slope):
     path = np.array(pts)
     fp = flyable_path(path, r, psi0, max_slope=slope)
     c, v, raw = _kernel(path, r, psi0, max_slope=slope)
-    # near-reversals (a waypoint 1e-12 m off the line back) amplify the rounding of the
-    # turn angle: compiled and numpy math then differ by ~1e-9 m in length
-    assert raw == pytest.approx(fp.cost(CostModel(2.0, 0.5)), rel=1e-9, abs=1e-8)
-    # a next waypoint on the first-turn circle (e.g. at the start) makes the tangent
-    # length sqrt(d^2 - r^2) amplify rounding: compiled and numpy math differ by ~1e-6 m
-    assert v == pytest.approx(fp.violation, rel=1e-9, abs=1e-5)
+    # Near-reversals and next waypoints on the first-turn circle are ill-conditioned: the
+    # turn angle near pi and the tangent length sqrt(d^2 - r^2) lose half the digits, so
+    # compiled and numpy math may differ by ~sqrt(eps) relative to the size of the problem
+    # (hypothesis found 1.4e-8 m on a 21 m problem and 1.0e-5 m on a 200 m one).
+    scale = r + float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    tol = 1e-7 * scale
+    assert raw == pytest.approx(fp.cost(CostModel(2.0, 0.5)), rel=1e-9, abs=tol)
+    assert v == pytest.approx(fp.violation, rel=1e-9, abs=tol)
     # feasibility agrees, except for a room or slope shortfall at rounding level (1e-14 m)
     assert (v == 0) == (fp.violation == 0) or max(v, fp.violation) < 1e-9
     assert (c == raw) if v == 0 else c == math.inf
