@@ -15,6 +15,10 @@ VO_NAMES = ["ompl-vo:RRTstar", "ompl-vo:BITstar"]
 BOUNDS = ((0, 1000), (0, 1000), (0, 400))
 R = 20.0
 MAX_PITCH = math.radians(40.0)
+#: Vana-Owen planning is slow (an optimised 3D Dubins path per distance): 40 evaluations
+#: (240 motion checks) solve the easy problem in a few seconds; 400 took 30 s.
+VO_EVALUATIONS = 40
+VO_BUDGET = Budget(evaluations=VO_EVALUATIONS, seconds=30.0)
 
 
 def easy_problem(**kw) -> Problem:
@@ -55,8 +59,7 @@ def test_polyline_problem_drops_only_the_flown_model():
 @pytest.mark.parametrize("name", VO_NAMES)
 def test_vana_owen_path_is_feasible_and_flyable(name):
     problem = easy_problem()
-    budget = Budget(evaluations=400, seconds=30.0)
-    result = make(name, seed=3).solve(problem, budget)
+    result = make(name, seed=3).solve(problem, VO_BUDGET)
     assert result.feasible, result.message
     assert result.planner == name
     path = result.path
@@ -75,8 +78,8 @@ def test_vana_owen_path_is_feasible_and_flyable(name):
     assert seg[0, 0] < 0 and abs(seg[0, 1]) < 0.1 * horizontal[0]
     # the budget: motion checks within the evaluation budget's segment checks
     segs = problem.n_waypoints + 1
-    assert result.extras["segment_checks"] <= 400 * segs
-    assert result.evaluations == math.ceil(result.extras["segment_checks"] / segs) <= 400
+    assert result.extras["segment_checks"] <= VO_EVALUATIONS * segs
+    assert result.evaluations == math.ceil(result.extras["segment_checks"] / segs) <= VO_EVALUATIONS
     assert result.extras["turn_radius"] == R and result.extras["max_pitch_deg"] == pytest.approx(40.0)
     assert result.extras["margin_m"] == pytest.approx(0.6)
 
@@ -92,8 +95,8 @@ def test_vana_owen_tight_evaluation_budget_is_kept():
 @pytest.mark.ompl
 def test_vana_owen_same_seed_same_path():
     problem = easy_problem()
-    a = make("ompl-vo:BITstar", seed=5).solve(problem, Budget(evaluations=150, seconds=30.0))
-    b = make("ompl-vo:BITstar", seed=5).solve(problem, Budget(evaluations=150, seconds=30.0))
+    a = make("ompl-vo:BITstar", seed=5).solve(problem, VO_BUDGET)
+    b = make("ompl-vo:BITstar", seed=5).solve(problem, VO_BUDGET)
     assert np.array_equal(a.path, b.path) and a.cost == b.cost
 
 
@@ -145,7 +148,7 @@ def test_vana_owen_contract(name):
     problem = easy_problem()
     flat = polyline_problem(problem)
     seen = []
-    result = make(name, seed=0).solve(problem, Budget(evaluations=400, seconds=30.0), callback=seen.append)
+    result = make(name, seed=0).solve(problem, VO_BUDGET, callback=seen.append)
     t, e, c = result.trace[:, 0], result.trace[:, 1], result.trace[:, 2]
     assert np.all(np.diff(t) >= 0) and np.all(np.diff(e) >= 0) and np.all(np.diff(c) <= 0)
     assert e[-1] == result.evaluations and len(seen) == result.iterations >= 1
@@ -154,5 +157,5 @@ def test_vana_owen_contract(name):
         assert c[-1] == result.cost
     zero = make(name, seed=0).solve(problem, Budget(evaluations=0))
     assert not zero.feasible and math.isinf(zero.cost) and zero.evaluations == 0
-    stopped = make(name, seed=0).solve(problem, Budget(evaluations=400, seconds=30.0), callback=lambda r: True)
+    stopped = make(name, seed=0).solve(problem, VO_BUDGET, callback=lambda r: True)
     assert stopped.status is PlanStatus.STOPPED_BY_CALLBACK and stopped.iterations == 1
