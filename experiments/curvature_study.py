@@ -15,11 +15,9 @@ kinds of planner fly the same first turn; the flyable model's ``start_heading``,
 Vana-Owen start state's yaw). Problems: the paper's worlds (``--paper-seeds``, 5 UAVs
 each) and the shipped scenarios ``--scenarios`` (by name, or TOML paths).
 
-The harness builds a problem from a :class:`~experiments.harness.ProblemSpec`; the
-scenario TOML has no turn-radius key, so the study's problems are a subclass,
-:class:`FlownSpec`, whose :meth:`~FlownSpec.build` passes the clearance and turn radius
-to :meth:`experiments.scenarios.Scenario.problem` (``harness.py`` is unchanged). Problem
-ids carry the model: ``paper-s0-u3-R20`` (turn radius 20 m) and ``paper-s0-u3-poly``.
+The study's problems are :class:`experiments.flown_spec.FlownSpec` (a harness problem with
+the study's clearance and turn radius); problem ids carry the model: ``paper-s0-u3-R20``
+(turn radius 20 m) and ``paper-s0-u3-poly``.
 
 Writes into ``--out``: ``study.sqlite`` (the harness's results store: rerunning the same
 command skips the runs already stored), ``runs.csv``, ``table.csv`` and ``table.md``::
@@ -35,13 +33,12 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import tomllib
-from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
+from .flown_spec import FlownSpec
 from .harness import ExperimentConfig, ProblemSpec, file_problems, paper_problems
 
 __all__ = ["FlownSpec", "VANA_OWEN", "FLYABLE", "REFERENCE", "study_problems", "summarize", "markdown", "main"]
@@ -52,43 +49,6 @@ VANA_OWEN = ("ompl-vo:RRTstar", "ompl-vo:BITstar")
 FLYABLE = ("pso", "pso+nlp")
 #: The reference planner, on the polyline problem at the largest budget.
 REFERENCE = "pso+nlp"
-
-
-@dataclass(frozen=True)
-class FlownSpec(ProblemSpec):
-    """A harness problem with the study's clearance and, when given, a turn radius.
-
-    Parameters
-    ----------
-    clearance : float, metres
-        Replaces the scenario's clearance.
-    turn_radius : float or None, metres
-        With a radius: ``Problem(turn_radius=R, start_heading=<heading from start to goal>)``;
-        None: the polyline problem.
-    """
-
-    clearance: float = 3.0
-    turn_radius: float | None = None
-
-    def build(self):
-        """The :class:`planners.Problem` of this UAV with the study's clearance and turn radius."""
-        from .scenarios import from_dict
-
-        sc = from_dict(tomllib.loads(self.scenario_toml), source=self.scenario)
-        kw: dict = {"clearance": self.clearance}
-        if self.turn_radius is not None:
-            u = sc.uavs[self.uav]
-            d = np.asarray(u.goal, dtype=float) - np.asarray(u.start, dtype=float)
-            kw.update(turn_radius=self.turn_radius, start_heading=math.atan2(d[1], d[0]))
-        return sc.problem(self.uav, **kw)
-
-    @classmethod
-    def of(cls, spec: ProblemSpec, *, clearance: float, turn_radius: float | None) -> "FlownSpec":
-        """``spec`` with the study's clearance and turn radius (and the model in its id)."""
-        base = {f.name: getattr(spec, f.name) for f in fields(ProblemSpec)}
-        tag = "poly" if turn_radius is None else f"R{turn_radius:g}"
-        base["problem_id"] = f"{spec.problem_id}-{tag}"
-        return cls(**base, clearance=clearance, turn_radius=turn_radius)
 
 
 def _scenario_path(name: str) -> str:

@@ -21,7 +21,7 @@ from typing import Iterator
 
 from ..ompl_db import export_store, ompl_db_path
 from ..scenarios.families import FAMILIES
-from .common import evaluations_list, name_list, pos_int, seconds_list
+from .common import evaluations_list, name_list, pos_int, seconds_list, turn_radius_arg
 
 __all__ = ["add_parser", "run", "seconds_list", "evaluations_list", "seed_list", "parse_params", "terminate_as_interrupt", "config_from_args", "execute", "command_line", "fairness_warnings"]
 
@@ -83,6 +83,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--budgets", type=seconds_list, default=None, help="wall-clock budgets in seconds (default: 0.1,0.5,2)")
     g.add_argument("--evaluation-budgets", type=evaluations_list, default=None, help="budgets in path evaluations instead of seconds (reproducible bit for bit)")
+    p.add_argument("--turn-radius", type=turn_radius_arg, default=None, metavar="R|auto",
+                   help="plan every problem as flown (the flyable model): corners rounded with radius R metres, the "
+                   "first turn from the heading toward the goal ('auto': 1.2 x the minimum turn radius at the "
+                   "scenario's speed); problem ids get '-R<radius>'; default: the polyline")
     p.add_argument("--seeds", type=pos_int, default=5, help="repetitions per (problem, planner, budget) (default: 5)")
     p.add_argument("--root-seed", type=int, default=0, help="root of the SeedSequence all task seeds derive from (default: 0)")
     p.add_argument("--param", action="append", metavar="PLANNER:KEY=VALUE", help="planner parameter (repeatable), e.g. pso:n_particles=30")
@@ -145,6 +149,7 @@ def config_from_args(args: argparse.Namespace):
     """
     from planners import available
 
+    from ..flown_spec import FlownSpec
     from ..harness import ExperimentConfig, build_tasks, default_planners, make_problems
 
     if args.root_seed < 0:
@@ -171,8 +176,10 @@ def config_from_args(args: argparse.Namespace):
     else:
         kind, budgets = "seconds", args.budgets if args.budgets is not None else [0.1, 0.5, 2.0]
     problems = make_problems(args.scenarios, args.scenario_seeds)
+    if args.turn_radius is not None:
+        problems = [FlownSpec.of(p, turn_radius=args.turn_radius) for p in problems]
     for spec in problems:
-        spec.build()  # a waypoint count beyond planners.MAX_WAYPOINTS: bad input, not a failed run per task
+        spec.build()  # a waypoint count beyond planners.MAX_WAYPOINTS or a turn radius below the minimum: bad input
     config = ExperimentConfig(
         problems=tuple(problems),
         planners=tuple(planners),

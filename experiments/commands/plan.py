@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 
 from planners import Budget, make
-from planners.flyable import min_turn_radius
 
+from ..flown_spec import auto_turn_radius
 from ..io import ensure_out_dir, save_figure, write_csv, write_json
 from ..scenarios import load, to_toml
 from .common import (
@@ -18,11 +18,7 @@ from .common import (
     waypoint_count_or_auto,
 )
 
-__all__ = ["add_parser", "run", "AUTO_HEADROOM"]
-
-#: ``--turn-radius auto``: this many times the minimum turn radius at the scenario's speed
-#: (headroom for the tracker's feedback on top of the arc's feed-forward bank angle).
-AUTO_HEADROOM = 1.2
+__all__ = ["add_parser", "run"]
 
 #: ``--n-waypoints`` not given: the scenario's count (None would mean "the planner chooses").
 _SCENARIO_COUNT = object()
@@ -78,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--start-heading needs --turn-radius (a heading matters only for the path as flown)")
     if args.turn_radius is not None:
         overrides["turn_radius"] = (
-            AUTO_HEADROOM * min_turn_radius(sc.speed) if args.turn_radius == "auto" else args.turn_radius
+            auto_turn_radius(sc.speed) if args.turn_radius == "auto" else args.turn_radius
         )
         if args.start_heading is not None:
             overrides["start_heading"] = math.radians(args.start_heading)

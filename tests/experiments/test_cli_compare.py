@@ -38,6 +38,8 @@ def one_line_error(capsys, argv, match):
         (["--root-seed", "-3"], "--root-seed"),
         (["--scheduler", "tcp://127.0.0.1:1"], "only with --executor dask"),
         (["--param", "pso-n_particles"], "PLANNER:KEY=VALUE"),
+        (["--turn-radius", "3"], "below the minimum turn radius"),
+        (["--turn-radius", "fast"], "--turn-radius"),
         (["--param", "pso:no_such_option=3"], "pso"),
     ],
 )
@@ -99,6 +101,33 @@ def test_end_to_end_tiny_sweep_writes_the_contract_files(tmp_path, capsys):
     assert rc == 0
     assert "48 already stored, 0 run now" in capsys.readouterr().out
     assert pd.read_csv(out / "table.csv").equals(table)
+
+
+def test_turn_radius_plans_every_problem_as_flown(tmp_path, capsys):
+    """--turn-radius: problem ids carry the radius, and every stored cost is the flyable model's."""
+    import math
+
+    from experiments.flown_spec import FlownSpec, auto_turn_radius
+    from experiments.harness import make_problems
+    from experiments.store import ResultsStore, parse_path
+
+    out = tmp_path / "flown"
+    argv = ["compare", "--scenarios", "wall", "--planners", "pso", "--evaluation-budgets", "2000", "--seeds", "1",
+            "--workers", "1", "--turn-radius", "auto", "--no-figures", "--progress", "off", "--out", str(out)]
+    assert main(argv) == 0, capsys.readouterr().err
+    frame = ResultsStore(out / "store.sqlite").frame()
+    specs = {s.problem_id: s for s in (FlownSpec.of(p, turn_radius="auto") for p in make_problems(["wall"], [0]))}
+    r = auto_turn_radius(12.0)
+    assert sorted(frame["problem"]) == sorted(specs) and all(p.endswith(f"-R{r:g}") for p in frame["problem"])
+    for _, row in frame.iterrows():
+        problem = specs[row["problem"]].build()
+        assert problem.turn_radius == pytest.approx(r)
+        cost, viol = problem.evaluate(parse_path(row["path"])[None])
+        assert bool(row["feasible"]) == (viol[0] == 0.0)
+        if row["feasible"]:
+            assert row["cost"] == pytest.approx(float(cost[0]), rel=1e-12)
+        else:
+            assert math.isinf(row["cost"])
 
 
 def test_help_lists_the_options():
