@@ -39,6 +39,7 @@ CONSISTENCY_PROBLEM = "paper-s2-u2"
 SECTIONS = {
     "guidance": ("experiments.report_guidance", "write_guidance_section"),
     "mission": ("experiments.report_mission", "write_mission_section"),
+    "suite": ("experiments.report_suite", "write_suite_section"),
 }
 
 
@@ -65,7 +66,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--out", default="results", help="output directory (default: results)")
     p.add_argument("--quick", action="store_true", help="a tiny sweep (evaluation budgets, 2 problems) for tests")
     p.add_argument("--planners", type=name_list, default=None, help="planners (default: every registered one of the default list)")
-    p.add_argument("--sections", type=section_list, default=list(SECTIONS), help="other sections to include: guidance,mission (default) or none")
+    p.add_argument("--sections", type=section_list, default=list(SECTIONS), help="other sections to include: guidance,mission,suite (default; suite reads the stores under OUT/suite, see experiments/report_suite.py) or none")
     p.add_argument("--executor", choices=["local", "dask"], default="local", help="local process pool (default) or Dask")
     p.add_argument("--workers", type=pos_int, default=None, help="worker processes (default: the number of cores)")
     p.add_argument("--scheduler", default=None, help="tcp://HOST:PORT of a Dask scheduler (with --executor dask)")
@@ -226,7 +227,7 @@ def run(args: argparse.Namespace) -> int:
 
     other: list[tuple[str, str]] = []
     failed = []
-    for name, title in (("guidance", "Guidance"), ("mission", "Mission")):
+    for name, title in (("guidance", "Guidance"), ("mission", "Mission"), ("suite", "Benchmark suite (every problem family)")):
         if name not in args.sections:
             other.append((title, "_Not included in this run (`--sections`)._\n"))
             continue
