@@ -34,7 +34,7 @@ import pandas as pd
 
 __all__ = [
     "PLANNERS", "BUDGETS", "SEEDS", "SWEEPS", "sweep_argv", "load_suite", "family_table", "target_table",
-    "hardness_table", "suite_markdown", "write_suite_section", "main",
+    "hardness_table", "suite_markdown", "write_suite_figures", "write_suite_section", "main",
 ]
 
 #: Planners of the polyline sweep.
@@ -91,7 +91,8 @@ def load_suite(root: str | Path) -> pd.DataFrame | None:
     df["base"] = df["problem"].astype(str).str.replace(_FLOWN_TAG, "", regex=True)
     best, _ = _best_known_with_reference(df[df["sweep"] != "flown"])
     cost = df["cost"].where(df["feasible"].astype(bool), math.inf).astype(float)
-    df["ratio"] = cost / df["base"].map(best).astype(float)
+    df["best"] = df["base"].map(best).astype(float)
+    df["ratio"] = cost / df["best"]
     df["label"] = df["planner"] + df["sweep"].map(VARIANT)
     return df
 
@@ -228,11 +229,47 @@ def suite_markdown(root: str | Path) -> str:
     return "\n".join(parts)
 
 
+def _as_planners(df: pd.DataFrame) -> tuple[pd.DataFrame, pd.Series]:
+    """The runs with the row label as planner and the base problem as problem (so the
+    three sweeps are blocks of the same problems), and the best known per problem."""
+    runs = df.assign(planner=df["label"], problem=df["base"])
+    return runs, df.groupby("base")["best"].first()
+
+
+def write_suite_figures(df: pd.DataFrame, root: Path) -> list[str]:
+    """Anytime curves per family (runs at the largest budget) as ``root/anytime_<family>.png``
+    and the statistics per family and budget as ``root/statistics.md``; the file names."""
+    from .io import save_figure, write_text
+    from .report import anytime_figure
+    from .stats import stats_markdown
+
+    runs, best = _as_planners(df)
+    runs = runs.assign(family=df["family"])
+    top = float(runs["budget"].max())
+    names = []
+    for fam in dict.fromkeys(runs["family"]):
+        g = runs[(runs["family"] == fam) & np.isclose(runs["budget"], top)]
+        save_figure(root / f"anytime_{fam}.png", anytime_figure(g, best, by="seconds", title=f"{fam} ({top:g} s runs)"))
+        names.append(f"anytime_{fam}.png")
+    write_text(root / "statistics.md", stats_markdown(runs, best, planners=list(dict.fromkeys(runs["planner"]))))
+    return names + ["statistics.md"]
+
+
 def write_suite_section(out: str | Path, *, quick: bool = False) -> str:
-    """The report's suite section: the tables of the stores under ``out/suite`` (quick: the
-    same, no sweep is ever run by the report)."""
-    del quick  # the section only reads stores
-    return suite_markdown(Path(out) / "suite")
+    """The report's suite section: the tables of the stores under ``out/suite``, its anytime
+    curves per family and its statistics (written beside the stores). No sweep is ever run
+    by the report (``quick`` changes nothing)."""
+    del quick
+    root = Path(out) / "suite"
+    md = suite_markdown(root)
+    df = load_suite(root)
+    if df is None:
+        return md
+    files = write_suite_figures(df, root)
+    md += ("\nStatistics per family and budget (bootstrap and Wilson intervals, Friedman and Holm-corrected "
+           "Wilcoxon tests): [suite/statistics.md](suite/statistics.md).\n\n")
+    md += "\n".join(f"![anytime {f[8:-4]}](suite/{f})" for f in files if f.endswith(".png")) + "\n"
+    return md
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -78,3 +78,16 @@ def test_ratio_infinite_for_runs_without_a_feasible_path(suite_dir):
     assert np.isinf(bad["ratio"]).all()
     assert math.isfinite(df.loc[df["feasible"].astype(bool), "ratio"].max())
     assert isinstance(df, pd.DataFrame)
+
+
+def test_section_writes_figures_and_statistics(suite_dir, tmp_path):
+    import shutil
+
+    from experiments.report_suite import write_suite_section
+
+    shutil.copytree(suite_dir, tmp_path / "suite")
+    md = write_suite_section(tmp_path)
+    assert (tmp_path / "suite" / "anytime_walls.png").stat().st_size > 0
+    stats = (tmp_path / "suite" / "statistics.md").read_text()
+    assert "pso (as flown)" in stats and "walls" in stats
+    assert "suite/anytime_walls.png" in md and "suite/statistics.md" in md
