@@ -32,7 +32,7 @@ from typing import Any, Sequence
 import numpy as np
 
 __all__ = [
-    "REFERENCE_DIR", "NEAR", "best_known", "best_costs", "reference_entry", "hardness_frame", "route_classes",
+    "REFERENCE_DIR", "NEAR", "best_known", "best_costs", "reference_entry", "stored_hardness", "hardness_frame", "route_classes",
     "reference_record", "run_reference", "main",
 ]
 
@@ -123,6 +123,34 @@ def route_classes(problem, paths: Sequence[np.ndarray], costs: Sequence[float]) 
         k = sig.tobytes()
         out[k] = min(c, out.get(k, math.inf))
     return out
+
+
+def stored_hardness(runs, directory: str | Path = REFERENCE_DIR):
+    """The stored hardness figures of the problems of a sweep (no problem is built).
+
+    Parameters
+    ----------
+    runs : pandas.DataFrame
+        Rows with at least ``problem`` and ``scenario_digest``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per stored problem: ``problem``, ``best_known``, ``straight_line``,
+        ``hardness`` (best known / straight line), ``routes``, ``near_routes``; problems
+        without a stored reference are left out.
+    """
+    import pandas as pd
+
+    rows = []
+    for problem, digest in runs[["problem", "scenario_digest"]].drop_duplicates().itertuples(index=False):
+        e = reference_entry(str(problem), str(digest), directory)
+        if e is None or e["best_known"] is None or not e.get("straight_line"):
+            continue
+        rows.append({"problem": problem, "best_known": float(e["best_known"]), "straight_line": float(e["straight_line"]),
+                     "hardness": float(e["best_known"]) / float(e["straight_line"]), "routes": int(e["routes"]),
+                     "near_routes": int(e["near_routes"])})
+    return pd.DataFrame(rows, columns=["problem", "best_known", "straight_line", "hardness", "routes", "near_routes"])
 
 
 def hardness_frame(problems: Sequence, directory: str | Path = REFERENCE_DIR):

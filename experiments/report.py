@@ -507,6 +507,7 @@ def write_compare_outputs(
     if beaten:
         md += (f"\nRuns of this sweep beat the stored reference (`experiments/scenarios/reference/`) on "
                f"{', '.join(beaten)}: their best-known cost is the sweep's.\n")
+    md += _hardness_markdown(frame)
     write_text(out / "table.md", md)
     files += ["table.csv", "table.md"]
     if figures and len(frame):
@@ -521,6 +522,20 @@ def write_compare_outputs(
             save_figure(out / "gallery.png", gallery_figure(frame, store.problems(), n_problems=n_gallery))
             files.append("gallery.png")
     return {"table": table, "markdown": md, "files": files, "frame": frame, "best": best}
+
+
+def _hardness_markdown(frame: pd.DataFrame) -> str:
+    """The hardness of the sweep's problems that have a stored reference run (empty if none)."""
+    from .reference_costs import stored_hardness
+
+    h = stored_hardness(frame) if len(frame) else pd.DataFrame()
+    if not len(h):
+        return ""
+    lines = ["", "Problem hardness (stored reference run): best known / straight line, distinct routes found, "
+             "routes within 2 % of the best.", "", "| problem | best known | hardness | routes | near routes |",
+             "|---|---:|---:|---:|---:|"]
+    lines += [f"| {r.problem} | {r.best_known:.1f} | {r.hardness:.3f} | {r.routes} | {r.near_routes} |" for r in h.itertuples()]
+    return "\n".join(lines) + "\n"
 
 
 def _best_known_with_reference(runs: pd.DataFrame) -> tuple[pd.Series, list[str]]:

@@ -154,16 +154,10 @@ def target_table(df: pd.DataFrame) -> pd.DataFrame:
 def hardness_table(df: pd.DataFrame) -> pd.DataFrame:
     """Per family: instances, problems, and the stored reference run's hardness figures (best
     known over the straight line's cost; distinct route classes, and those within 2 % of the best)."""
-    from .reference_costs import REFERENCE_DIR, reference_entry
+    from .reference_costs import stored_hardness
 
-    rows = []
-    for r in df[df["sweep"] == "polyline"].drop_duplicates("problem").itertuples():
-        e = reference_entry(r.problem, r.scenario_digest, REFERENCE_DIR) or {}
-        best, straight = e.get("best_known"), e.get("straight_line")
-        rows.append({"family": r.family, "scenario": r.scenario,
-                     "hardness": best / straight if best and straight else math.nan,
-                     "routes": e.get("routes", math.nan), "near_routes": e.get("near_routes", math.nan)})
-    h = pd.DataFrame(rows, columns=["family", "scenario", "hardness", "routes", "near_routes"])
+    probs = df[df["sweep"] == "polyline"].drop_duplicates("problem")
+    h = probs[["problem", "family", "scenario"]].merge(stored_hardness(probs), on="problem", how="left")
     return h.groupby("family", sort=False).agg(
         instances=("scenario", "nunique"), problems=("scenario", "size"),
         hardness_median=("hardness", "median"), hardness_max=("hardness", "max"),

@@ -121,6 +121,12 @@ def test_compare_runs_a_family_instance(tmp_path, capsys):
                 "--workers", "1", "--out", str(out)])
     assert rc_ == 0, capsys.readouterr().err
     assert set(pd.read_csv(out / "runs.csv")["problem"]) == {"walls-i0-u0"}
+    # the table shows the problem's stored hardness
+    spec = family_problems("walls-i0")[0]
+    e = rc.reference_entry(spec.problem_id, spec.digest)
+    md = (out / "table.md").read_text()
+    assert "Problem hardness" in md
+    assert f"| walls-i0-u0 | {e['best_known']:.1f} | {e['best_known'] / e['straight_line']:.3f} | {e['routes']} |" in md
 
 
 def test_route_classes_tell_the_two_sides_of_a_box_apart():
