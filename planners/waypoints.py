@@ -36,6 +36,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from .base import resample_path
 from .problem import MAX_WAYPOINTS, Problem
+from .route_grid import RectGrid
 
 __all__ = [
     "AUTO_MIN_WAYPOINTS",
@@ -51,48 +52,43 @@ __all__ = [
 AUTO_MIN_WAYPOINTS = 5
 #: The most free waypoints a planner-chosen count uses by default (the search's
 #: dimension is three times the count; a planar route rarely has more corners).
-AUTO_MAX_WAYPOINTS = 32
+AUTO_MAX_WAYPOINTS = 64
+
+
+def _hits_open(a: np.ndarray, d: np.ndarray, rects: np.ndarray) -> np.ndarray:
+    """Whether the 2D segments ``a -> a + d`` properly overlap the open rectangles
+    ``(xmin, ymin, xmax, ymax)``, elementwise over broadcast shapes (touching an edge
+    is clear)."""
+    shape = np.broadcast_shapes(a.shape[:-1], rects.shape[:-1])
+    t0 = np.zeros(shape)
+    t1 = np.ones(shape)
+    inside_all = np.ones(shape, dtype=bool)
+    for ax in range(2):
+        lo = rects[..., ax] - a[..., ax]
+        hi = rects[..., ax + 2] - a[..., ax]
+        dd = d[..., ax]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ta = np.where(dd != 0, lo / dd, np.where(lo < 0, -np.inf, np.inf))
+            tb = np.where(dd != 0, hi / dd, np.where(hi > 0, np.inf, -np.inf))
+        inside_all &= ~((dd == 0) & ((lo >= 0) | (hi <= 0)))
+        t0 = np.maximum(t0, np.minimum(ta, tb))
+        t1 = np.minimum(t1, np.maximum(ta, tb))
+    return inside_all & (t0 < t1)
 
 
 def _segments_clear_2d(a: np.ndarray, b: np.ndarray, rects: np.ndarray) -> np.ndarray:
     """Whether each 2D segment ``a[i] -> b[i]`` misses every open rectangle (closed
     rectangles shrunk by nothing: touching an edge counts as clear). Shape (N,)."""
-    d = b - a  # (N, 2)
-    t0 = np.zeros((a.shape[0], rects.shape[0]))
-    t1 = np.ones((a.shape[0], rects.shape[0]))
-    inside_all = np.ones_like(t0, dtype=bool)
-    for ax in range(2):
-        lo = rects[None, :, ax] - a[:, ax, None]
-        hi = rects[None, :, ax + 2] - a[:, ax, None]
-        dd = d[:, ax, None]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ta = np.where(dd != 0, lo / dd, np.where(lo < 0, -np.inf, np.inf))
-            tb = np.where(dd != 0, hi / dd, np.where(hi > 0, np.inf, -np.inf))
-        tmin = np.minimum(ta, tb)
-        tmax = np.maximum(ta, tb)
-        inside_all &= ~((dd == 0) & ((lo >= 0) | (hi <= 0)))
-        t0 = np.maximum(t0, tmin)
-        t1 = np.minimum(t1, tmax)
-    hit = inside_all & (t0 < t1)  # a proper overlap with the open rectangle
-    return ~hit.any(axis=1)
+    return ~_hits_open(a[:, None, :], (b - a)[:, None, :], rects[None, :, :]).any(axis=1)
 
 
-def _route_rects(problem: Problem, clearance: float, max_boxes: int) -> np.ndarray:
+def _route_rects(problem: Problem, clearance: float) -> np.ndarray:
     """The footprints (xmin, ymin, xmax, ymax) a planar route goes around, shape (M, 4)."""
     s, g = problem.start, problem.goal
     boxes = problem.inflated_boxes
     low = min(s[2], g[2])
     rects = boxes[boxes[:, 5] >= low][:, [0, 1, 3, 4]].astype(float)
-    rects = rects + np.array([-clearance, -clearance, clearance, clearance])
-    if rects.shape[0] > max_boxes:
-        # large worlds: only the boxes nearest the start-goal ground line (the graph is
-        # quadratic in the corners); the NLP repairs what the others cut
-        centre = 0.5 * (rects[:, :2] + rects[:, 2:])
-        d = g[:2] - s[:2]
-        t = np.clip(((centre - s[:2]) @ d) / max(float(d @ d), 1e-12), 0.0, 1.0)
-        gap = np.linalg.norm(centre - (s[:2] + t[:, None] * d), axis=1)
-        rects = rects[np.argsort(gap, kind="stable")[:max_boxes]]
-    return rects
+    return rects + np.array([-clearance, -clearance, clearance, clearance])
 
 
 def planar_polyline(problem: Problem, clearance: float = 1.0, max_boxes: int = 40) -> np.ndarray | None:
@@ -101,8 +97,10 @@ def planar_polyline(problem: Problem, clearance: float = 1.0, max_boxes: int = 4
     The (inflated) boxes reaching above the lower of the start and goal altitudes are
     taken as 2D rectangles grown by ``clearance``; the route is the shortest path
     through their corners on the visibility graph (Dijkstra). With more than
-    ``max_boxes`` such boxes only the ``max_boxes`` nearest the start-goal line are
-    used (the graph grows with the square of the corners).
+    ``max_boxes`` such boxes the full graph (quadratic in the corners) is too large:
+    the route is then found on the graph of corners near each other, every edge
+    checked against the rectangles it can meet (:class:`planners.route_grid.RectGrid`), and pulled taut; it
+    avoids every rectangle but may be a little longer than the shortest.
 
     Returns
     -------
@@ -110,26 +108,30 @@ def planar_polyline(problem: Problem, clearance: float = 1.0, max_boxes: int = 4
         Start, the route's corners, goal (horizontal coordinates); None when no planar
         route exists.
     """
-    s, g = problem.start, problem.goal
-    rects = _route_rects(problem, clearance, max_boxes)
+    rects = _route_rects(problem, clearance)
+    if rects.shape[0] > max_boxes:
+        return _local_route(problem, rects)
+    return _visibility_route(problem, rects)
+
+
+def _corner_nodes(problem: Problem, rects: np.ndarray, inside_of) -> np.ndarray:
+    """Start, goal and the rectangles' corners inside the bounds and outside every other
+    rectangle (``inside_of(points)``: whether each lies strictly inside one), shape (V, 2)."""
     lo_w, hi_w = problem.world.lower[:2], problem.world.upper[:2]
     corners = np.concatenate(
         [rects[:, [0, 1]], rects[:, [2, 1]], rects[:, [2, 3]], rects[:, [0, 3]]], axis=0
     ).reshape(-1, 2)
     ok = np.all((corners >= lo_w) & (corners <= hi_w), axis=1)
     if rects.shape[0]:
-        inside = np.any(
-            (corners[:, None, 0] > rects[None, :, 0]) & (corners[:, None, 0] < rects[None, :, 2])
-            & (corners[:, None, 1] > rects[None, :, 1]) & (corners[:, None, 1] < rects[None, :, 3]),
-            axis=1,
-        )
-        ok &= ~inside
-    nodes = np.concatenate([s[None, :2], g[None, :2], corners[ok]], axis=0)
+        ok &= ~inside_of(corners)
+    return np.concatenate([problem.start[None, :2], problem.goal[None, :2], corners[ok]], axis=0)
+
+
+def _shortest(nodes: np.ndarray, ii: np.ndarray, jj: np.ndarray) -> np.ndarray | None:
+    """Dijkstra from node 0 to node 1 over the undirected edges ``ii - jj``: the route's
+    nodes, shape (V', 2), or None when node 1 is not reachable."""
     m = nodes.shape[0]
-    ii, jj = np.triu_indices(m, 1)
-    clear = _segments_clear_2d(nodes[ii], nodes[jj], rects) if rects.shape[0] else np.ones(ii.size, bool)
     w = np.linalg.norm(nodes[jj] - nodes[ii], axis=1)
-    ii, jj, w = ii[clear], jj[clear], w[clear]
     graph = csr_matrix((np.concatenate([w, w]), (np.concatenate([ii, jj]), np.concatenate([jj, ii]))), shape=(m, m))
     dist, pred = dijkstra(graph, directed=False, indices=0, return_predecessors=True)
     if not np.isfinite(dist[1]):
@@ -138,6 +140,71 @@ def planar_polyline(problem: Problem, clearance: float = 1.0, max_boxes: int = 4
     while order[-1] != 0:
         order.append(int(pred[order[-1]]))
     return nodes[order[::-1]]
+
+
+def _visibility_route(problem: Problem, rects: np.ndarray) -> np.ndarray | None:
+    """The exact shortest planar route: the full visibility graph (quadratic in the corners)."""
+    def inside_of(c: np.ndarray) -> np.ndarray:
+        return np.any((c[:, None, 0] > rects[None, :, 0]) & (c[:, None, 0] < rects[None, :, 2])
+                      & (c[:, None, 1] > rects[None, :, 1]) & (c[:, None, 1] < rects[None, :, 3]), axis=1)
+
+    nodes = _corner_nodes(problem, rects, inside_of)
+    ii, jj = np.triu_indices(nodes.shape[0], 1)
+    if rects.shape[0]:
+        clear = _segments_clear_2d(nodes[ii], nodes[jj], rects)
+        ii, jj = ii[clear], jj[clear]
+    return _shortest(nodes, ii, jj)
+
+
+#: ``_local_route``: corners kept inside the ellipse with foci start and goal whose
+#: distance sum is at most this many times theirs, widened in turn (inf: every corner).
+ELLIPSES = (1.25, 1.6, math.inf)
+
+
+def _local_route(problem: Problem, rects: np.ndarray) -> np.ndarray | None:
+    """A planar route through many rectangles: the visibility graph of the corners inside
+    an ellipse around start and goal (:data:`ELLIPSES`), restricted to corners within
+    ``radius`` of each other (every edge checked against every rectangle by
+    :class:`planners.route_grid.RectGrid`); the radius doubled, then the ellipse
+    widened, until the goal is reached; then pulled taut. Clear of every rectangle;
+    not always the shortest."""
+    from scipy.spatial import cKDTree
+
+    index = RectGrid(rects)
+    nodes = _corner_nodes(problem, rects, index.inside)
+    size = problem.world.upper[:2] - problem.world.lower[:2]
+    span = float(np.hypot(size[0], size[1]))
+    reach = 0.5 * float(np.max(np.hypot(rects[:, 2] - rects[:, 0], rects[:, 3] - rects[:, 1])))
+    r0 = max(2.0 * math.sqrt(float(size[0] * size[1]) / rects.shape[0]), 4.0 * reach)
+    foci = np.linalg.norm(nodes - nodes[0], axis=1) + np.linalg.norm(nodes - nodes[1], axis=1)
+    for ell in ELLIPSES:
+        keep = np.flatnonzero(foci <= ell * max(foci[0], 1e-9))  # start and goal always
+        sub = nodes[keep]
+        tree = cKDTree(sub)
+        radius = r0
+        while True:
+            pairs = tree.query_pairs(min(radius, span), output_type="ndarray")
+            clear = index.clear(sub[pairs[:, 0]], sub[pairs[:, 1]])
+            route = _shortest(sub, pairs[clear, 0], pairs[clear, 1])
+            if route is not None:
+                return _pull_taut(route, index)
+            if radius >= span or (math.isfinite(ell) and radius >= 2.0 * r0):
+                break
+            radius *= 2.0
+    return None
+
+
+def _pull_taut(route: np.ndarray, index: RectGrid) -> np.ndarray:
+    """``route`` without the corners that the previous kept point can see past (greedily,
+    the farthest visible point of the route next)."""
+    out = [route[0]]
+    i, last = 0, route.shape[0] - 1
+    while i < last:
+        ahead = np.arange(last, i, -1)
+        ok = index.clear(np.repeat(route[i][None], ahead.size, axis=0), route[ahead])
+        i = int(ahead[np.argmax(ok)])  # ahead ends with i + 1, a graph edge: always clear
+        out.append(route[i])
+    return np.array(out)
 
 
 def route_path(problem: Problem, poly: np.ndarray, n: int) -> np.ndarray:

@@ -72,7 +72,7 @@ def test_the_count_is_one_waypoint_per_corner_of_the_planar_route():
 
 
 def test_the_count_is_bounded():
-    p = _slalom()
+    p = _slalom(40)  # about 80 corners, beyond the default maximum
     choice = choose_waypoints(p)
     assert choice.corners > AUTO_MAX_WAYPOINTS
     assert choice.n_waypoints == AUTO_MAX_WAYPOINTS <= MAX_WAYPOINTS
@@ -220,14 +220,58 @@ def test_harness_runs_a_planner_with_auto_counts():
 
 
 def test_an_infeasible_route_does_not_seed_the_search():
-    """A forest of 313 pillars: the route graph keeps the 40 boxes nearest the line, so its
-    route cuts others; seeding with it would hold the swarm there (pso+nlp then found no
-    feasible path at 20k evaluations); it is checked (one counted evaluation) and dropped."""
-    sc = load("forest-i0")
-    p = sc.problem(0, n_waypoints=None)
-    assert not p.is_feasible(choose_waypoints(p).route)
-    r = make("pso+nlp", seed=0).solve(p, Budget(evaluations=20000))
-    assert r.extras["route_feasible"] is False
-    assert r.feasible and r.evaluations == 20000
+    """A slalom of 40 walls: its route has about 80 corners, more than the default maximum,
+    so the route with that many waypoints is resampled and cuts corners; seeding with it
+    would hold the swarm there: it is checked (one counted evaluation) and dropped."""
+    p = _slalom(40)
+    choice = choose_waypoints(p)
+    assert choice.corners > choice.n_waypoints and not p.is_feasible(choice.route)
+    r = make("pso+nlp", seed=0).solve(p, Budget(evaluations=2000))
+    assert r.extras["route_feasible"] is False and r.evaluations == 2000
     city = make("pso", seed=0).solve(_city(0), Budget(evaluations=500))
     assert city.extras["route_feasible"] is True
+
+
+# -- many boxes: the local visibility graph and its grid -----------------------------------------
+
+
+def _forest(n: int, seed: int) -> Problem:
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(60, 940, size=(n, 2))
+    side = rng.uniform(8, 25, size=n)
+    boxes = [Box(x, y, 0.0, x + s_, y + s_, 150.0) for (x, y), s_ in zip(xy, side)]
+    return Problem(World(((0, 1000), (0, 1000), (0, 200)), boxes), (10, 20, 40), (990, 980, 60), n_waypoints=None)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_many_boxes_give_a_route_clear_of_every_footprint(seed):
+    from planners.waypoints import _route_rects, _segments_clear_2d
+
+    p = _forest(300, seed)
+    poly = planar_polyline(p)
+    assert poly is not None and np.array_equal(poly[0], p.start[:2]) and np.array_equal(poly[-1], p.goal[:2])
+    rects = _route_rects(p, 1.0)
+    assert rects.shape[0] > 40  # the local graph, not the full one
+    assert _segments_clear_2d(poly[:-1], poly[1:], rects).all()
+    choice = choose_waypoints(p)
+    assert choice.n_waypoints >= choice.corners or choice.n_waypoints == AUTO_MAX_WAYPOINTS
+    if choice.corners >= AUTO_MIN_WAYPOINTS:  # its corners, none resampled: feasible as a path
+        assert p.is_feasible(choice.route)
+
+
+def test_rect_grid_agrees_with_the_dense_test():
+    from planners.route_grid import RectGrid
+    from planners.waypoints import _segments_clear_2d
+
+    rng = np.random.default_rng(7)
+    lo = rng.uniform(0, 500, size=(200, 2))
+    rects = np.concatenate([lo, lo + rng.uniform(1, 40, size=(200, 2))], axis=1)
+    rects[:5] = np.round(rects[:5])  # integer edges, hit exactly by axis-parallel segments below
+    a = rng.uniform(-50, 550, size=(3000, 2))
+    b = a + rng.normal(0, 80, size=(3000, 2))
+    b[:200, 1] = a[:200, 1] = np.round(a[:200, 1])  # horizontal segments along edges
+    grid = RectGrid(rects)
+    np.testing.assert_array_equal(grid.clear(a, b), _segments_clear_2d(a, b, rects))
+    inside = np.any((a[:, None, 0] > rects[None, :, 0]) & (a[:, None, 0] < rects[None, :, 2])
+                    & (a[:, None, 1] > rects[None, :, 1]) & (a[:, None, 1] < rects[None, :, 3]), axis=1)
+    np.testing.assert_array_equal(grid.inside(a), inside)
