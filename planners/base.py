@@ -490,7 +490,15 @@ class PlannerBase:
         ValueError
             On a bad ``rng``, ``initial``, problem or budget.
         """
+        from .waypoints import route_deadline
+
         rng = self.make_rng(rng)
+        limits = [s for s in (getattr(budget, "seconds", None), getattr(budget, "cpu_seconds", None)) if s is not None]
+        with route_deadline(min(limits, default=math.inf)):  # a route through many boxes may not overrun
+            return self._solve(problem, budget, rng, initial, callback)
+
+    def _solve(self, problem, budget, rng, initial, callback) -> PlanResult:
+        """:meth:`solve` after the generator, inside the route deadline."""
         choice, t_choose = None, time.perf_counter()
         if isinstance(problem, Problem) and problem.n_waypoints is None:
             choice = self.choose_waypoints(problem)

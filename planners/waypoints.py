@@ -26,9 +26,15 @@ with the problem's count); the chosen route seeds the search.
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import dataclasses
+import hashlib
 import math
+import time
+from collections import OrderedDict
 from dataclasses import dataclass
+from typing import Iterator
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -43,6 +49,7 @@ __all__ = [
     "AUTO_MAX_WAYPOINTS",
     "WaypointChoice",
     "planar_polyline",
+    "route_deadline",
     "route_path",
     "merge_for_turns",
     "choose_waypoints",
@@ -91,6 +98,28 @@ def _route_rects(problem: Problem, clearance: float) -> np.ndarray:
     return rects + np.array([-clearance, -clearance, clearance, clearance])
 
 
+#: The wall-clock instant (``time.perf_counter()``) by which a planar route in a world of
+#: many boxes must be found, else it is given up (None); set by :func:`route_deadline`.
+_DEADLINE: contextvars.ContextVar[float] = contextvars.ContextVar("route_deadline", default=math.inf)
+#: Routes already found in this process (a sweep solves the same problem many times).
+_ROUTES: OrderedDict[bytes, np.ndarray | None] = OrderedDict()
+_ROUTES_MAX = 64
+
+
+@contextlib.contextmanager
+def route_deadline(seconds: float) -> Iterator[None]:
+    """Inside the block, a planar route through many boxes (the only one that can take
+    long) not found within ``seconds`` of wall time is given up: :func:`planar_polyline`
+    returns None, as if there were none. :meth:`planners.base.PlannerBase.solve` sets it
+    to the budget's time (none under an evaluation budget, so those runs stay
+    reproducible)."""
+    token = _DEADLINE.set(min(_DEADLINE.get(), time.perf_counter() + float(seconds)))
+    try:
+        yield
+    finally:
+        _DEADLINE.reset(token)
+
+
 def planar_polyline(problem: Problem, clearance: float = 1.0, max_boxes: int = 40) -> np.ndarray | None:
     """The shortest ground route from start to goal around the obstacles, shape (V, 2).
 
@@ -99,19 +128,32 @@ def planar_polyline(problem: Problem, clearance: float = 1.0, max_boxes: int = 4
     through their corners on the visibility graph (Dijkstra). With more than
     ``max_boxes`` such boxes the full graph (quadratic in the corners) is too large:
     the route is then found on the graph of corners near each other, every edge
-    checked against the rectangles it can meet (:class:`planners.route_grid.RectGrid`), and pulled taut; it
-    avoids every rectangle but may be a little longer than the shortest.
+    checked against the rectangles it can meet (:class:`planners.route_grid.RectGrid`),
+    and pulled taut; it avoids every rectangle but may be a little longer than the
+    shortest. That search gives up at the :func:`route_deadline`; the routes found are
+    kept for the process (keyed by the rectangles, start, goal and bounds).
 
     Returns
     -------
     ndarray, shape (V, 2), or None
         Start, the route's corners, goal (horizontal coordinates); None when no planar
-        route exists.
+        route exists (or none was found by the deadline).
     """
     rects = _route_rects(problem, clearance)
-    if rects.shape[0] > max_boxes:
-        return _local_route(problem, rects)
-    return _visibility_route(problem, rects)
+    if rects.shape[0] <= max_boxes:
+        return _visibility_route(problem, rects)
+    key = hashlib.blake2b(b"".join(np.ascontiguousarray(a, dtype=np.float64).tobytes() for a in (
+        rects, problem.start[:2], problem.goal[:2], problem.world.lower[:2], problem.world.upper[:2])), digest_size=20).digest()
+    if key in _ROUTES:
+        _ROUTES.move_to_end(key)
+        route = _ROUTES[key]
+        return None if route is None else route.copy()
+    route, complete = _local_route(problem, rects, _DEADLINE.get())
+    if complete:
+        _ROUTES[key] = route
+        if len(_ROUTES) > _ROUTES_MAX:
+            _ROUTES.popitem(last=False)
+    return None if route is None else route.copy()
 
 
 def _corner_nodes(problem: Problem, rects: np.ndarray, inside_of) -> np.ndarray:
@@ -161,13 +203,14 @@ def _visibility_route(problem: Problem, rects: np.ndarray) -> np.ndarray | None:
 ELLIPSES = (1.25, 1.6, math.inf)
 
 
-def _local_route(problem: Problem, rects: np.ndarray) -> np.ndarray | None:
+def _local_route(problem: Problem, rects: np.ndarray, deadline: float = math.inf) -> tuple[np.ndarray | None, bool]:
     """A planar route through many rectangles: the visibility graph of the corners inside
     an ellipse around start and goal (:data:`ELLIPSES`), restricted to corners within
     ``radius`` of each other (every edge checked against every rectangle by
     :class:`planners.route_grid.RectGrid`); the radius doubled, then the ellipse
     widened, until the goal is reached; then pulled taut. Clear of every rectangle;
-    not always the shortest."""
+    not always the shortest. Also whether the search ended before ``deadline``
+    (``time.perf_counter()``; past it, ``(None, False)``)."""
     from scipy.spatial import cKDTree
 
     index = RectGrid(rects)
@@ -178,20 +221,21 @@ def _local_route(problem: Problem, rects: np.ndarray) -> np.ndarray | None:
     r0 = max(2.0 * math.sqrt(float(size[0] * size[1]) / rects.shape[0]), 4.0 * reach)
     foci = np.linalg.norm(nodes - nodes[0], axis=1) + np.linalg.norm(nodes - nodes[1], axis=1)
     for ell in ELLIPSES:
-        keep = np.flatnonzero(foci <= ell * max(foci[0], 1e-9))  # start and goal always
-        sub = nodes[keep]
+        sub = nodes[foci <= ell * max(foci[0], 1e-9)]  # start and goal always
         tree = cKDTree(sub)
         radius = r0
         while True:
+            if time.perf_counter() > deadline:
+                return None, False
             pairs = tree.query_pairs(min(radius, span), output_type="ndarray")
             clear = index.clear(sub[pairs[:, 0]], sub[pairs[:, 1]])
             route = _shortest(sub, pairs[clear, 0], pairs[clear, 1])
             if route is not None:
-                return _pull_taut(route, index)
+                return _pull_taut(route, index), True
             if radius >= span or (math.isfinite(ell) and radius >= 2.0 * r0):
                 break
             radius *= 2.0
-    return None
+    return None, True
 
 
 def _pull_taut(route: np.ndarray, index: RectGrid) -> np.ndarray:

@@ -275,3 +275,22 @@ def test_rect_grid_agrees_with_the_dense_test():
     inside = np.any((a[:, None, 0] > rects[None, :, 0]) & (a[:, None, 0] < rects[None, :, 2])
                     & (a[:, None, 1] > rects[None, :, 1]) & (a[:, None, 1] < rects[None, :, 3]), axis=1)
     np.testing.assert_array_equal(grid.inside(a), inside)
+
+
+def test_a_route_through_many_boxes_gives_up_at_the_deadline_and_is_not_kept():
+    from planners.waypoints import route_deadline
+
+    p = _forest(300, 11)
+    with route_deadline(0.0):
+        assert planar_polyline(p) is None  # given up: not "no route"
+    poly = planar_polyline(p)  # found afterwards: the give-up was not kept
+    assert poly is not None
+    again = planar_polyline(p)
+    np.testing.assert_array_equal(again, poly)  # kept for the process, a copy each time
+    again[1] += 1.0
+    np.testing.assert_array_equal(planar_polyline(p), poly)
+    # under an evaluation budget no deadline: the same route, so runs stay reproducible
+    a = make("pso", seed=3).solve(p, Budget(evaluations=300))
+    b = make("pso", seed=3).solve(p, Budget(evaluations=300))
+    assert a.extras["route_corners"] == b.extras["route_corners"] == poly.shape[0] - 2
+    np.testing.assert_array_equal(a.path, b.path)
