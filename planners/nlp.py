@@ -655,16 +655,10 @@ class NLPPlanner(PlannerBase):
         boxes = problem.inflated_boxes
         ns = n + 1
         lo_w, hi_w = problem.world.lower, problem.world.upper
-        if boxes.shape[0]:
-            normals, offsets, _ = separating_planes(cur, boxes)
-            if math.isfinite(radius):
-                near = _near_boxes(cur, boxes, radius)
-            else:
-                near = np.ones((ns, boxes.shape[0]), dtype=bool)
+        if boxes.shape[0] and math.isfinite(radius):
+            near = _near_boxes(cur, boxes, radius)
         else:
-            normals = np.zeros((ns, 0, 3))
-            offsets = np.zeros((ns, 0))
-            near = np.zeros((ns, 0), dtype=bool)
+            near = np.full((ns, boxes.shape[0]), boxes.shape[0] > 0, dtype=bool)
         count = int(near.sum(axis=1).max()) if near.size else 0
         if math.isfinite(radius) and count > self.config.min_slots:
             # a smaller trust region this solve rather than compiling a larger structure
@@ -672,11 +666,17 @@ class NLPPlanner(PlannerBase):
                 radius *= 0.5
                 near = _near_boxes(cur, boxes, radius)
                 count = int(near.sum(axis=1).max())
+        # planes only for the boxes some segment is near (each pair's plane is independent
+        # of the other boxes: the same planes as for all boxes, without the far thousands)
+        cols = np.flatnonzero(near.any(axis=0)) if near.size else np.zeros(0, dtype=np.int64)
+        normals, offsets, _ = separating_planes(cur, boxes[cols])
+        where = np.full(boxes.shape[0], -1, dtype=np.int64)
+        where[cols] = np.arange(cols.size)
         slots = self._slots(count)
         N = np.zeros((ns, slots, 3))
         C = np.full((ns, slots), -1.0)  # unused slot: 0 >= -1 + margin, always true
         for k in range(ns):
-            idx = np.flatnonzero(near[k])
+            idx = where[np.flatnonzero(near[k])]
             N[k, : idx.size] = normals[k, idx]
             C[k, : idx.size] = offsets[k, idx]
         solver, slack, n_rows, deadline = self._solver(n, slots, problem.cost)
