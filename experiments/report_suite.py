@@ -3,15 +3,17 @@
 The suite's sweeps are larger than the report's 15 minutes, so they run separately,
 through ``uavplan compare``, into result stores the report reads::
 
-    python -m experiments.report_suite --out results/suite      # the three sweeps below
+    python -m experiments.report_suite --out results/suite      # the four sweeps below
     uavplan report --out results                                # reads results/suite/*/store.sqlite
 
-The three sweeps (:data:`SWEEPS`), each ``uavplan compare --scenarios suite --budgets
+The four sweeps (:data:`SWEEPS`), each ``uavplan compare --scenarios suite --budgets
 0.1,0.5,2 --seeds 3`` with:
 
 * ``polyline``: :data:`PLANNERS` on the polyline problems, the scenario's waypoint count;
 * ``auto``: ``pso`` and ``pso+nlp`` with ``n_waypoints=auto`` (the planner chooses);
-* ``flown``: ``pso`` and ``pso+nlp`` planning the path as flown (``--turn-radius auto``).
+* ``flown``: ``pso`` and ``pso+nlp`` planning the path as flown (``--turn-radius auto``);
+* ``flown-auto``: the same, choosing their waypoint count (the count respects the room
+  each rounded corner needs).
 
 Ratios are to the best known cost of each problem: the stored long reference run
 (:mod:`experiments.reference_costs`) unless a run of the polyline or auto sweep did
@@ -47,9 +49,11 @@ SWEEPS = {
     "polyline": ["--planners", ",".join(PLANNERS)],
     "auto": ["--planners", "pso,pso+nlp", "--param", "pso:n_waypoints=auto", "--param", "pso+nlp:n_waypoints=auto"],
     "flown": ["--planners", "pso,pso+nlp", "--turn-radius", "auto"],
+    "flown-auto": ["--planners", "pso,pso+nlp", "--turn-radius", "auto", "--param", "pso:n_waypoints=auto",
+                   "--param", "pso+nlp:n_waypoints=auto"],
 }
 #: Row labels of the sweeps beside the planner name.
-VARIANT = {"polyline": "", "auto": " (waypoints: auto)", "flown": " (as flown)"}
+VARIANT = {"polyline": "", "auto": " (waypoints: auto)", "flown": " (as flown)", "flown-auto": " (as flown, waypoints: auto)"}
 #: The candidates of the targets (the default planner and the hybrid, choosing their waypoints).
 CANDIDATES = ("pso", "pso+nlp")
 #: OMPL's planner the targets compare with.
@@ -89,7 +93,7 @@ def load_suite(root: str | Path) -> pd.DataFrame | None:
     df = pd.concat(frames, ignore_index=True)
     df["family"] = df["scenario"].astype(str).map(_family)
     df["base"] = df["problem"].astype(str).str.replace(_FLOWN_TAG, "", regex=True)
-    best, _ = _best_known_with_reference(df[df["sweep"] != "flown"])
+    best, _ = _best_known_with_reference(df[~df["sweep"].str.startswith("flown")])
     cost = df["cost"].where(df["feasible"].astype(bool), math.inf).astype(float)
     df["best"] = df["base"].map(best).astype(float)
     df["ratio"] = cost / df["best"]
@@ -206,7 +210,7 @@ def suite_markdown(root: str | Path) -> str:
             f"{', '.join(f'{b:g}' for b in BUDGETS)} s, {SEEDS} seeds per (problem, planner, budget), one run for "
             "deterministic planners. Each cell: median ratio of the cost to the best known cost of the problem "
             "(stored reference run, or a better run of these sweeps; a run without a feasible path counts as inf), "
-            "and the share of feasible runs. Rows *(as flown)* plan the rounded path (`--turn-radius auto`, "
+            "and the share of feasible runs. Rows *(as flown...)* plan the rounded path (`--turn-radius auto`, "
             "R = 17.6 m) and are rated against the polyline best known. The sweeps (read from their stores, "
             "`python -m experiments.report_suite --out DIR` reruns what is missing):", "", *_sweep_lines(root), ""]
     if df is None:
@@ -225,7 +229,7 @@ def suite_markdown(root: str | Path) -> str:
 
 def _as_planners(df: pd.DataFrame) -> tuple[pd.DataFrame, pd.Series]:
     """The runs with the row label as planner and the base problem as problem (so the
-    three sweeps are blocks of the same problems), and the best known per problem."""
+    sweeps are blocks of the same problems), and the best known per problem."""
     runs = df.assign(planner=df["label"], problem=df["base"])
     return runs, df.groupby("base")["best"].first()
 

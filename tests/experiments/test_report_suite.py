@@ -24,6 +24,7 @@ def suite_dir(tmp_path_factory):
     _sweep(out, "polyline", "--planners", "pso,ompl:InformedRRTstar" if _has_ompl() else "pso")
     _sweep(out, "auto", "--planners", "pso", "--param", "pso:n_waypoints=auto")
     _sweep(out, "flown", "--planners", "pso", "--turn-radius", "auto")
+    _sweep(out, "flown-auto", "--planners", "pso", "--turn-radius", "auto", "--param", "pso:n_waypoints=auto")
     return out
 
 
@@ -41,7 +42,7 @@ def test_sweep_commands_are_compare_commands():
 
 def test_tables_from_the_stores(suite_dir):
     df = load_suite(suite_dir)
-    assert set(df["sweep"]) == {"polyline", "auto", "flown"} and set(df["family"]) == {"walls"}
+    assert set(df["sweep"]) == set(SWEEPS) and set(df["family"]) == {"walls"}
     # flown problems are rated against the polyline best known of the same problem
     flown = df[df["sweep"] == "flown"]
     assert flown["problem"].str.contains("-R").all() and (flown["base"] == "walls-i0-u0").all()
@@ -55,7 +56,7 @@ def test_tables_from_the_stores(suite_dir):
         assert r["ratio"] == pytest.approx(r["cost"] / best, rel=1e-12)
     t = family_table(df, 2.0)
     assert list(t["planner"])[:1] == ["pso"] and "pso (waypoints: auto)" in set(t["planner"])
-    assert "pso (as flown)" in set(t["planner"]) and "walls" in t.columns
+    assert {"pso (as flown)", "pso (as flown, waypoints: auto)"} <= set(t["planner"]) and "walls" in t.columns
     targets = target_table(df)
     assert list(targets["planner"]) == ["pso"]
     row = targets.iloc[0]
