@@ -99,7 +99,7 @@ _MOREBITS = 6.123233995736765886130e-17
 _T3P8 = 2.41421356237309504880
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _atan_pos(x):  # pragma: no cover - compiled
     """arctan(x) for x >= 0 (inf gives pi / 2)."""
     if x > _T3P8:
@@ -119,7 +119,7 @@ def _atan_pos(x):  # pragma: no cover - compiled
     return y + ((x * (z * num / den) + x) + extra)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def atan_half_turn(sa, dt):  # pragma: no cover - compiled
     """The angle atan2(sa, dt) in [0, pi] for sa >= 0 (the fast arctangent)."""
     if dt > 0.0:
@@ -137,7 +137,7 @@ def grow_xy(boxes: np.ndarray, margin: float) -> np.ndarray:
     return b
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def max_chord_angle(radius):  # pragma: no cover - compiled
     """Largest chord angle (rad) of an arc of ``radius``: sagitta :data:`SAGITTA`, at most
     :data:`MAX_CHORD_ANGLE`."""
@@ -145,7 +145,7 @@ def max_chord_angle(radius):  # pragma: no cover - compiled
     return MAX_CHORD_ANGLE if ratio <= math.cos(MAX_CHORD_ANGLE / 2.0) else 2.0 * math.acos(ratio)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def chord_count(radius, sweep_abs):  # pragma: no cover - compiled
     """Number of equal chords for an arc of ``radius`` and unsigned ``sweep_abs``."""
     if sweep_abs <= 0.0:
@@ -153,7 +153,7 @@ def chord_count(radius, sweep_abs):  # pragma: no cover - compiled
     return max(1, int(math.ceil(sweep_abs / max_chord_angle(radius))))
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _start_turn(x0, y0, x1, y1, psi0, r):  # pragma: no cover - compiled
     """As planners.flyable._start_turn: (side, cx, cy, sweep, qx, qy, violation)."""
     best = math.inf
@@ -195,7 +195,7 @@ def _start_turn(x0, y0, x1, y1, psi0, r):  # pragma: no cover - compiled
     return b_side, b_cx, b_cy, b_sw, b_qx, b_qy, 0.0
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _put_line(out, n, ax, ay, bx, by, lh):  # pragma: no cover - compiled
     out[n, _KIND] = 0.0
     out[n, _X0] = ax
@@ -214,7 +214,7 @@ def _put_line(out, n, ax, ay, bx, by, lh):  # pragma: no cover - compiled
     return n + 1
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _put_arc(out, n, ax, ay, bx, by, cx, cy, r, sw):  # pragma: no cover - compiled
     out[n, _KIND] = 1.0
     out[n, _X0] = ax
@@ -257,7 +257,7 @@ _L, _UX, _UY, _ANG, _SGN, _TH, _T, _FIT, _TF, _RF, _MID, _MX, _MY, _DS, _DZ, _S,
 _WS_ROWS = 17
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no cover - compiled
     """Everything but the pieces: per vertex the fillet (turn, tangent length, radius,
     middle), per station interval its horizontal length, climb, 3D length, the distance
@@ -266,17 +266,6 @@ def _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no co
     middle, its vertex and its tangent point). ``st`` receives the first turn: side,
     sweep, centre, tangent point. Returns (raw cost, room, slope, start violations)."""
     k = P.shape[0]
-    L = ws[_L]
-    ux = ws[_UX]
-    uy = ws[_UY]
-    ang = ws[_ANG]
-    sgn = ws[_SGN]
-    th = ws[_TH]
-    t = ws[_T]
-    fit = ws[_FIT]
-    tf = ws[_TF]
-    rf = ws[_RF]
-    mid = ws[_MID]
     qx = P[0, 0]
     qy = P[0, 1]
     fx = 1.0
@@ -302,65 +291,65 @@ def _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no co
     for j in range(k - 1):
         dx = P[j + 1, 0] - (qx if j == 0 else P[j, 0])
         dy = P[j + 1, 1] - (qy if j == 0 else P[j, 1])
-        L[j] = math.hypot(dx, dy)  # no underflow of tiny segments (as planners.flyable)
-        if L[j] > 0.0:
-            ux[j] = dx / L[j]
-            uy[j] = dy / L[j]
+        ws[_L, j] = math.hypot(dx, dy)  # no underflow of tiny segments (as planners.flyable)
+        if ws[_L, j] > 0.0:
+            ws[_UX, j] = dx / ws[_L, j]
+            ws[_UY, j] = dy / ws[_L, j]
             if first < 0:
                 first = j
     if first < 0:
         for j in range(k - 1):
-            ux[j] = fx
-            uy[j] = fy
+            ws[_UX, j] = fx
+            ws[_UY, j] = fy
     else:
         for j in range(first):
-            ux[j] = ux[first]
-            uy[j] = uy[first]
+            ws[_UX, j] = ws[_UX, first]
+            ws[_UY, j] = ws[_UY, first]
         for j in range(first + 1, k - 1):
-            if not L[j] > 0.0:
-                ux[j] = ux[j - 1]
-                uy[j] = uy[j - 1]
+            if not ws[_L, j] > 0.0:
+                ws[_UX, j] = ws[_UX, j - 1]
+                ws[_UY, j] = ws[_UY, j - 1]
     # turn angles; tan(a / 2) from the cross and dot products (stable on both sides)
     for i in (0, k - 1):
-        ang[i] = 0.0
-        th[i] = 0.0
-        t[i] = 0.0
-        tf[i] = 0.0
-        rf[i] = 0.0
+        ws[_ANG, i] = 0.0
+        ws[_TH, i] = 0.0
+        ws[_T, i] = 0.0
+        ws[_TF, i] = 0.0
+        ws[_RF, i] = 0.0
         ws[_MX, i] = P[i, 0]
         ws[_MY, i] = P[i, 1]
     for i in range(1, k - 1):
-        cr = ux[i - 1] * uy[i] - uy[i - 1] * ux[i]
-        dt = ux[i - 1] * ux[i] + uy[i - 1] * uy[i]
+        cr = ws[_UX, i - 1] * ws[_UY, i] - ws[_UY, i - 1] * ws[_UX, i]
+        dt = ws[_UX, i - 1] * ws[_UX, i] + ws[_UY, i - 1] * ws[_UY, i]
         sa = abs(cr)
-        ang[i] = atan_half_turn(sa, dt)
-        sgn[i] = -1.0 if cr < 0 else 1.0
+        ws[_ANG, i] = atan_half_turn(sa, dt)
+        ws[_SGN, i] = -1.0 if cr < 0 else 1.0
         if dt >= 0.0:
             h = sa / (1.0 + dt)
         elif sa > 0.0:
             h = (1.0 - dt) / sa
         else:
             h = _TAN_CAP  # an exact reversal
-        th[i] = min(h, _TAN_CAP)
-        t[i] = r * th[i]
+        ws[_TH, i] = min(h, _TAN_CAP)
+        ws[_T, i] = r * ws[_TH, i]
     room = 0.0
     for j in range(k - 1):
-        need = t[j] + t[j + 1]
-        room += min(max(need - L[j], 0.0), L[j] + r)
-        fit[j] = L[j] / need if need > L[j] else 1.0
+        need = ws[_T, j] + ws[_T, j + 1]
+        room += min(max(need - ws[_L, j], 0.0), ws[_L, j] + r)
+        ws[_FIT, j] = ws[_L, j] / need if need > ws[_L, j] else 1.0
     for i in range(1, k - 1):
         # a fillet without room is scaled down: tangent length t * fit, radius r * fit
-        rf[i] = r * min(fit[i - 1], fit[i])
-        tf[i] = rf[i] * th[i]
-        if th[i] > 0.0 and rf[i] * ang[i] > 0.0:
-            mid[i] = 1.0 / math.sqrt(1.0 + th[i] * th[i])  # |middle - centre| / |vertex - centre|
-            s = sgn[i]
-            cx = P[i, 0] - tf[i] * ux[i - 1] - s * rf[i] * uy[i - 1]
-            cy = P[i, 1] - tf[i] * uy[i - 1] + s * rf[i] * ux[i - 1]
-            ws[_MX, i] = cx + (P[i, 0] - cx) * mid[i]
-            ws[_MY, i] = cy + (P[i, 1] - cy) * mid[i]
+        ws[_RF, i] = r * min(ws[_FIT, i - 1], ws[_FIT, i])
+        ws[_TF, i] = ws[_RF, i] * ws[_TH, i]
+        if ws[_TH, i] > 0.0 and ws[_RF, i] * ws[_ANG, i] > 0.0:
+            ws[_MID, i] = 1.0 / math.sqrt(1.0 + ws[_TH, i] * ws[_TH, i])  # |middle - centre| / |vertex - centre|
+            s = ws[_SGN, i]
+            cx = P[i, 0] - ws[_TF, i] * ws[_UX, i - 1] - s * ws[_RF, i] * ws[_UY, i - 1]
+            cy = P[i, 1] - ws[_TF, i] * ws[_UY, i - 1] + s * ws[_RF, i] * ws[_UX, i - 1]
+            ws[_MX, i] = cx + (P[i, 0] - cx) * ws[_MID, i]
+            ws[_MY, i] = cy + (P[i, 1] - cy) * ws[_MID, i]
         else:
-            ang[i] = 0.0  # no fillet
+            ws[_ANG, i] = 0.0  # no fillet
             ws[_MX, i] = P[i, 0]
             ws[_MY, i] = P[i, 1]
     # station intervals
@@ -369,7 +358,7 @@ def _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no co
     flown = 0.0
     for j in range(k - 1):
         i = j + 1
-        ds = max(L[j] - tf[j] - tf[i], 0.0) + 0.5 * (rf[j] * ang[j] + rf[i] * ang[i])
+        ds = max(ws[_L, j] - ws[_TF, j] - ws[_TF, i], 0.0) + 0.5 * (ws[_RF, j] * ws[_ANG, j] + ws[_RF, i] * ws[_ANG, i])
         gx0 = min(min(P[j, 0], P[i, 0]), min(ws[_MX, j], ws[_MX, i]))
         gx1 = max(max(P[j, 0], P[i, 0]), max(ws[_MX, j], ws[_MX, i]))
         gy0 = min(min(P[j, 1], P[i, 1]), min(ws[_MY, j], ws[_MY, i]))
@@ -401,7 +390,7 @@ def _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no co
     return cost, room, slope_v, start_v
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _emit(P, j, r, psi0, ws, st, out):  # pragma: no cover - compiled
     """The pieces of station interval ``j`` into ``out`` (at most ``_GROUP_MAX``), with
     altitude, 3D length, distance flown to their start and exact bounding boxes;
@@ -409,12 +398,6 @@ def _emit(P, j, r, psi0, ws, st, out):  # pragma: no cover - compiled
     k = P.shape[0]
     i = j + 1
     n = 0
-    ux = ws[_UX]
-    uy = ws[_UY]
-    tf = ws[_TF]
-    rf = ws[_RF]
-    ang = ws[_ANG]
-    sgn = ws[_SGN]
     qx = st[4]
     qy = st[5]
     if j == 0 and st[1] > 0.0:  # the first turn, in quarter arcs at most
@@ -436,24 +419,24 @@ def _emit(P, j, r, psi0, ws, st, out):  # pragma: no cover - compiled
             n = _put_arc(out, n, px, py, ex, ey, st[2], st[3], r, side * sub)
             px = ex
             py = ey
-    ax = qx if j == 0 else P[j, 0] + tf[j] * ux[j]
-    ay = qy if j == 0 else P[j, 1] + tf[j] * uy[j]
-    bx = P[i, 0] - tf[i] * ux[j]
-    by = P[i, 1] - tf[i] * uy[j]
-    if ang[j] > 0.0:  # second half of fillet j (ang is 0 at the start)
-        s = sgn[j]
-        cx = P[j, 0] - tf[j] * ux[j - 1] - s * rf[j] * uy[j - 1]
-        cy = P[j, 1] - tf[j] * uy[j - 1] + s * rf[j] * ux[j - 1]
-        n = _put_arc(out, n, ws[_MX, j], ws[_MY, j], ax, ay, cx, cy, rf[j], s * ang[j] / 2.0)
-    lh = max(ws[_L, j] - tf[j] - tf[i], 0.0)  # along u_j (segment 0 starts at q)
+    ax = qx if j == 0 else P[j, 0] + ws[_TF, j] * ws[_UX, j]
+    ay = qy if j == 0 else P[j, 1] + ws[_TF, j] * ws[_UY, j]
+    bx = P[i, 0] - ws[_TF, i] * ws[_UX, j]
+    by = P[i, 1] - ws[_TF, i] * ws[_UY, j]
+    if ws[_ANG, j] > 0.0:  # second half of fillet j (ang is 0 at the start)
+        s = ws[_SGN, j]
+        cx = P[j, 0] - ws[_TF, j] * ws[_UX, j - 1] - s * ws[_RF, j] * ws[_UY, j - 1]
+        cy = P[j, 1] - ws[_TF, j] * ws[_UY, j - 1] + s * ws[_RF, j] * ws[_UX, j - 1]
+        n = _put_arc(out, n, ws[_MX, j], ws[_MY, j], ax, ay, cx, cy, ws[_RF, j], s * ws[_ANG, j] / 2.0)
+    lh = max(ws[_L, j] - ws[_TF, j] - ws[_TF, i], 0.0)  # along u_j (segment 0 starts at q)
     dz = ws[_DZ, j]
-    if lh > 0.0 or (n == 0 and not ang[i] > 0.0 and dz != 0.0):
+    if lh > 0.0 or (n == 0 and not ws[_ANG, i] > 0.0 and dz != 0.0):
         n = _put_line(out, n, ax, ay, bx, by, lh)
-    if ang[i] > 0.0:  # first half of fillet i (ang is 0 at the goal)
-        s = sgn[i]
-        cx = bx - s * rf[i] * uy[j]
-        cy = by + s * rf[i] * ux[j]
-        n = _put_arc(out, n, bx, by, ws[_MX, i], ws[_MY, i], cx, cy, rf[i], s * ang[i] / 2.0)
+    if ws[_ANG, i] > 0.0:  # first half of fillet i (ang is 0 at the goal)
+        s = ws[_SGN, i]
+        cx = bx - s * ws[_RF, i] * ws[_UY, j]
+        cy = by + s * ws[_RF, i] * ws[_UX, j]
+        n = _put_arc(out, n, bx, by, ws[_MX, i], ws[_MY, i], cx, cy, ws[_RF, i], s * ws[_ANG, i] / 2.0)
     # altitude linear in horizontal arc length over the interval
     ds = ws[_DS, j]
     inv = 1.0 / ds if ds > 0.0 else 0.0
@@ -477,7 +460,7 @@ def _emit(P, j, r, psi0, ws, st, out):  # pragma: no cover - compiled
     return n
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _chords(pc, cv, r, d_r, cs_r, sn_r):  # pragma: no cover - compiled
     """Chord vertices of an arc piece into ``cv`` (n + 1, 4: x, y, z, fraction of the piece),
     by rotating the start radius; returns n. An arc of radius ``r`` (the common case) gets
@@ -515,7 +498,7 @@ def _chords(pc, cv, r, d_r, cs_r, sn_r):  # pragma: no cover - compiled
     return n
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _clip(p, d, lo, hi, t0, t1):  # pragma: no cover - compiled
     if d == 0.0:
         if p < lo or p > hi:
@@ -528,7 +511,7 @@ def _clip(p, d, lo, hi, t0, t1):  # pragma: no cover - compiled
     return max(t0, ta), min(t1, tb)
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _seg_in_box(x0, y0, z0, x1, y1, z1, bx0, by0, bz0, bx1, by1, bz1):  # pragma: no cover - compiled
     """Slab clip of a segment against a closed box: (t0, t1), empty when t0 > t1."""
     t0, t1 = _clip(x0, x1 - x0, bx0, bx1, 0.0, 1.0)
@@ -539,7 +522,7 @@ def _seg_in_box(x0, y0, z0, x1, y1, z1, bx0, by0, bz0, bx1, by1, bz1):  # pragma
     return t0, t1
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _line_box(pc, bx0, by0, bz0, bx1, by1, bz1):  # pragma: no cover - compiled
     """Violation of a line piece against one closed box (the exact slab test)."""
     p0 = pc[_X0]
@@ -575,7 +558,7 @@ def _line_box(pc, bx0, by0, bz0, bx1, by1, bz1):  # pragma: no cover - compiled
     return 0.0
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _arc_chords_box(cv, nc, l3, bx0, by0, bz0, bx1, by1, bz1):  # pragma: no cover - compiled
     """Violation of an arc's chords against one closed (already grown) box: chords with
     both ends inside count whole, chords whose bounding box misses it are skipped, the
@@ -606,7 +589,7 @@ def _arc_chords_box(cv, nc, l3, bx0, by0, bz0, bx1, by1, bz1):  # pragma: no cov
     return 0.0
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _misses_circle(pc, bx0, by0, bx1, by1):  # pragma: no cover - compiled
     """Whether the box's footprint lies wholly outside or wholly inside the arc's circle
     (with the rounding slack): then the arc cannot meet the box."""
@@ -623,7 +606,7 @@ def _misses_circle(pc, bx0, by0, bx1, by1):  # pragma: no cover - compiled
     return rin > 0.0 and fx * fx + fy * fy < rin * rin
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _box_pieces(gp, n, bx0, by0, bz0, bx1, by1, bz1, e, cv, ncv, r, d_r, cs_r, sn_r):  # pragma: no cover - compiled
     """Violation of the pieces ``gp[:n]`` against one closed box (chords of arcs against
     the box grown by ``e`` in x and y)."""
@@ -644,7 +627,7 @@ def _box_pieces(gp, n, bx0, by0, bz0, bx1, by1, bz1, e, cv, ncv, r, d_r, cs_r, s
     return v
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _timed_box_pieces(gp, n, row, grown, t_start, speed, cv, ncv, r, d_r, cs_r, sn_r):  # pragma: no cover - compiled
     """Violation of the pieces ``gp[:n]`` flown from ``t_start`` at ``speed`` against one
     timed box (lines exactly; arcs' chords, flown in the arc's time, against ``grown``)."""
@@ -680,7 +663,7 @@ def _timed_box_pieces(gp, n, row, grown, t_start, speed, cv, ncv, r, d_r, cs_r, 
     return v
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _sweeps_over(row, t1, t2, xlo, xhi, ylo, yhi, zlo, zhi):  # pragma: no cover - compiled
     """Whether the timed box, over ``[t1, t2]`` (it moves linearly), meets the bounding box."""
     e1 = t1 - row[9]
@@ -692,7 +675,7 @@ def _sweeps_over(row, t1, t2, xlo, xhi, ylo, yhi, zlo, zhi):  # pragma: no cover
     return not (row[2] + min(row[8] * e1, row[8] * e2) > zhi or row[5] + max(row[8] * e1, row[8] * e2) < zlo)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp, cv, ncv, d_r, cs_r, sn_r):  # pragma: no cover - compiled
     """Bounds, static and timed violation of one prepared path. Per station interval:
     its coarse box against the bounds and the boxes (one scan of the boxes sorted by
@@ -778,18 +761,25 @@ def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp,
 @numba.njit(cache=True, error_model="numpy")
 def _evaluate(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, t_start, speed,
               costs, viol, raw):  # pragma: no cover - compiled
+    """The batch: the work arrays allocated once, then :func:`_evaluate_rows`."""
+    k = paths.shape[1]
+    nmax = chord_count(r, _QUARTER)
+    _evaluate_rows(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, t_start, speed,
+                   costs, viol, raw, np.empty((_WS_ROWS, k)), np.zeros(6), np.empty((k, 6)),
+                   np.empty((_GROUP_MAX, NCOL)), np.empty((_GROUP_MAX, nmax + 1, 4)), np.empty(_GROUP_MAX, dtype=np.int64))
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _evaluate_rows(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, t_start, speed,
+                   costs, viol, raw, ws, st, gc, gp, cv, ncv):  # pragma: no cover - compiled
+    # compiled without reference counting (``_nrt=False``, as every helper of the hot
+    # path): the arrays belong to the caller, and counting the references of every view
+    # and argument cost a quarter of the time
     n = paths.shape[0]
     k = paths.shape[1]
-    ws = np.empty((_WS_ROWS, k))
-    st = np.zeros(6)
-    gc = np.empty((k, 6))
-    gp = np.empty((_GROUP_MAX, NCOL))
     d_r = max_chord_angle(r)
     cs_r = math.cos(d_r)
     sn_r = math.sin(d_r)
-    nmax = chord_count(r, _QUARTER)
-    cv = np.empty((_GROUP_MAX, nmax + 1, 4))
-    ncv = np.empty(_GROUP_MAX, dtype=np.int64)
     for i in range(n):
         P = paths[i]
         bad = False

@@ -63,12 +63,12 @@ def _degenerate(rng: np.random.Generator, n: int) -> np.ndarray:
     return p
 
 
-def cases() -> dict[str, dict]:
+def cases(seed: int = 11) -> dict[str, dict]:
     """The reference cases: name -> keyword arguments of :func:`evaluate_flyable`."""
     out: dict[str, dict] = {}
     lo, hi = np.array([0.0, 0, 0]), np.array([1000.0, 1000, 600])
     r_bench = 1.2 * 12.0**2 / (9.80665 * math.tan(math.radians(40)))
-    rng = np.random.default_rng(11)
+    rng = np.random.default_rng(seed)
     world = _ground_boxes(rng, 20, 100, 900, (50, 150), (80, 500))
     start, goal = np.array([20.0, 100, 60]), np.array([980.0, 900, 60])
     psi = math.atan2(goal[1] - start[1], goal[0] - start[0])
