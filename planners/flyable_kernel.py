@@ -154,21 +154,21 @@ def chord_count(radius, sweep_abs):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _start_turn(x0, y0, x1, y1, psi0, r):  # pragma: no cover - compiled
-    """As planners.flyable._start_turn: (side, cx, cy, sweep, qx, qy, violation)."""
+def _start_turn(x0, y0, x1, y1, psi0, cp, sp, r):  # pragma: no cover - compiled
+    """As planners.flyable._start_turn: (side, cx, cy, sweep, qx, qy, violation);
+    ``cp``, ``sp`` are cos and sin of ``psi0`` (computed once per batch)."""
     best = math.inf
     b_side = 0
     b_cx = 0.0
     b_cy = 0.0
     b_sw = 0.0
-    b_qx = x0
-    b_qy = y0
+    b_theta = 0.0
     gap = math.inf
     if x1 == x0 and y1 == y0:  # nothing to turn toward: no first turn
         return 1, x0, y0, 0.0, x0, y0, 0.0
     for side in (1, -1):
-        cx = x0 + side * r * (-math.sin(psi0))
-        cy = y0 + side * r * math.cos(psi0)
+        cx = x0 + side * r * (-sp)
+        cy = y0 + side * r * cp
         wx = x1 - cx
         wy = y1 - cy
         d = math.hypot(wx, wy)
@@ -180,7 +180,6 @@ def _start_turn(x0, y0, x1, y1, psi0, r):  # pragma: no cover - compiled
         sweep = ((h - psi0) * side) % _TWO_PI
         if sweep > _TWO_PI - _SWEEP_TOL:
             sweep = 0.0
-        theta = psi0 + side * sweep - side * (math.pi / 2.0)
         total = r * sweep + tl
         if total < best:
             best = total
@@ -188,11 +187,10 @@ def _start_turn(x0, y0, x1, y1, psi0, r):  # pragma: no cover - compiled
             b_cx = cx
             b_cy = cy
             b_sw = sweep
-            b_qx = cx + r * math.cos(theta)
-            b_qy = cy + r * math.sin(theta)
+            b_theta = psi0 + side * sweep - side * (math.pi / 2.0)
     if b_side == 0:
         return 0, 0.0, 0.0, 0.0, x0, y0, gap
-    return b_side, b_cx, b_cy, b_sw, b_qx, b_qy, 0.0
+    return b_side, b_cx, b_cy, b_sw, b_cx + r * math.cos(b_theta), b_cy + r * math.sin(b_theta), 0.0
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
@@ -258,7 +256,7 @@ _WS_ROWS = 17
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no cover - compiled
+def _prepare(P, r, psi0, cp, sp, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no cover - compiled
     """Everything but the pieces: per vertex the fillet (turn, tangent length, radius,
     middle), per station interval its horizontal length, climb, 3D length, the distance
     flown to its start and a coarse bounding box ``gc`` that contains its pieces (the
@@ -274,9 +272,9 @@ def _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no co
     st[0] = 0.0
     st[1] = 0.0
     if has_psi:
-        fx = math.cos(psi0)
-        fy = math.sin(psi0)
-        side, cx, cy, sw, sqx, sqy, start_v = _start_turn(P[0, 0], P[0, 1], P[1, 0], P[1, 1], psi0, r)
+        fx = cp
+        fy = sp
+        side, cx, cy, sw, sqx, sqy, start_v = _start_turn(P[0, 0], P[0, 1], P[1, 0], P[1, 1], psi0, cp, sp, r)
         if side != 0:
             qx = sqx
             qy = sqy
@@ -780,6 +778,8 @@ def _evaluate_rows(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, 
     d_r = max_chord_angle(r)
     cs_r = math.cos(d_r)
     sn_r = math.sin(d_r)
+    cp = math.cos(psi0)
+    sp = math.sin(psi0)
     for i in range(n):
         P = paths[i]
         bad = False
@@ -791,7 +791,7 @@ def _evaluate_rows(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, 
             viol[i] = math.inf
             costs[i] = math.inf
             continue
-        c, room, slope_v, start_v = _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc)
+        c, room, slope_v, start_v = _prepare(P, r, psi0, cp, sp, has_psi, slope, k_c, k_d, ws, st, gc)
         v = room + slope_v + start_v
         v += _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp, cv, ncv, d_r, cs_r, sn_r)
         raw[i] = c
