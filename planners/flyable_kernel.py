@@ -250,6 +250,56 @@ def _put_arc(out, n, ax, ay, bx, by, cx, cy, r, sw):  # pragma: no cover - compi
     return n + 1
 
 
+# columns of the per-interval coarse geometry ``gc``: bounding box (x, y, z ranges), then
+# an oriented rectangle that holds the interval's pieces: reference point, direction of
+# the segment, and the ranges along it and across it
+_GX0, _GX1, _GY0, _GY1, _GZ0, _GZ1, _GRX, _GRY, _GUX, _GUY, _GA0, _GA1, _GO0, _GO1 = range(14)
+_GC_COLS = 14
+#: Relative widening of the oriented rectangle for rounding (of the pieces' points and
+#: of the box centres): far above the ~1e-16 relative error of either.
+_STRIP_TOL = 1e-9
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _put_strip(gc, j, rx, ry, ux, uy, x1, y1, x2, y2, x3, y3, size):  # pragma: no cover - compiled
+    """The oriented rectangle of interval ``j``: the pieces lie in the convex hull of the
+    segment's start ``(rx, ry)``, its end ``(x1, y1)`` and the two fillet middles (each
+    half-fillet lies in the triangle of its middle, its vertex and its tangent point), so
+    in the ranges of their projections on the direction ``u`` and on its normal."""
+    a1 = ux * (x1 - rx) + uy * (y1 - ry)
+    a2 = ux * (x2 - rx) + uy * (y2 - ry)
+    a3 = ux * (x3 - rx) + uy * (y3 - ry)
+    o1 = ux * (y1 - ry) - uy * (x1 - rx)
+    o2 = ux * (y2 - ry) - uy * (x2 - rx)
+    o3 = ux * (y3 - ry) - uy * (x3 - rx)
+    tol = 1e-6 + _STRIP_TOL * (abs(rx) + abs(ry) + size)
+    gc[j, _GRX] = rx
+    gc[j, _GRY] = ry
+    gc[j, _GUX] = ux
+    gc[j, _GUY] = uy
+    gc[j, _GA0] = min(min(0.0, a1), min(a2, a3)) - tol
+    gc[j, _GA1] = max(max(0.0, a1), max(a2, a3)) + tol
+    gc[j, _GO0] = min(min(0.0, o1), min(o2, o3)) - tol
+    gc[j, _GO1] = max(max(0.0, o1), max(o2, o3)) + tol
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _off_strip(gc, g, bx0, by0, bx1, by1, e):  # pragma: no cover - compiled
+    """Whether the box (grown by ``e`` in x and y) misses the oriented rectangle of
+    interval ``g`` (then no piece of the interval can meet it)."""
+    cx = 0.5 * (bx0 + bx1) - gc[g, _GRX]
+    cy = 0.5 * (by0 + by1) - gc[g, _GRY]
+    hx = 0.5 * (bx1 - bx0) + e
+    hy = 0.5 * (by1 - by0) + e
+    ux = gc[g, _GUX]
+    uy = gc[g, _GUY]
+    ac = ux * cx + uy * cy
+    ra = abs(ux) * hx + abs(uy) * hy
+    oc = ux * cy - uy * cx
+    ro = abs(uy) * hx + abs(ux) * hy
+    return (ac - ra > gc[g, _GA1]) | (ac + ra < gc[g, _GA0]) | (oc - ro > gc[g, _GO1]) | (oc + ro < gc[g, _GO0])
+
+
 # rows of the per-vertex / per-interval work array
 _L, _UX, _UY, _ANG, _SGN, _TH, _T, _FIT, _TF, _RF, _MID, _MX, _MY, _DS, _DZ, _S, _STR = range(17)
 _WS_ROWS = 17
@@ -373,6 +423,14 @@ def _prepare(P, r, psi0, cp, sp, has_psi, slope, k_c, k_d, ws, st, gc):  # pragm
         gc[j, 3] = gy1
         gc[j, 4] = min(P[j, 2], P[i, 2])
         gc[j, 5] = max(P[j, 2], P[i, 2])
+        if j == 0 and st[1] > 0.0:  # the first turn's arcs leave the segment's strip
+            gc[j, _GA0] = -math.inf
+            gc[j, _GA1] = math.inf
+            gc[j, _GO0] = -math.inf
+            gc[j, _GO1] = math.inf
+        else:
+            _put_strip(gc, j, st[4] if j == 0 else P[j, 0], st[5] if j == 0 else P[j, 1], ws[_UX, j], ws[_UY, j],
+                       P[i, 0], P[i, 1], ws[_MX, j], ws[_MY, j], ws[_MX, i], ws[_MY, i], ws[_L, j] + r)
         dz = P[i, 2] - P[j, 2]
         seg = math.sqrt(ds * ds + dz * dz)
         ws[_DS, j] = ds
@@ -718,7 +776,7 @@ def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp,
             if X0[j] - e > gx1:
                 break  # sorted by xmin: no later box can overlap in x
             f = (X1[j] + e >= gx0) & (Y0[j] - e <= gy1) & (Y1[j] + e >= gy0) & (Z0[j] <= gz1) & (Z1[j] >= gz0)
-            if not f:
+            if not f or _off_strip(gc, g, X0[j], Y0[j], X1[j], Y1[j], e):
                 continue
             if n < 0:
                 n = _emit(P, g, r, psi0, ws, st, gp)
@@ -763,7 +821,7 @@ def _evaluate(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, 
     k = paths.shape[1]
     nmax = chord_count(r, _QUARTER)
     _evaluate_rows(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, t_start, speed,
-                   costs, viol, raw, np.empty((_WS_ROWS, k)), np.zeros(6), np.empty((k, 6)),
+                   costs, viol, raw, np.empty((_WS_ROWS, k)), np.zeros(6), np.empty((k, _GC_COLS)),
                    np.empty((_GROUP_MAX, NCOL)), np.empty((_GROUP_MAX, nmax + 1, 4)), np.empty(_GROUP_MAX, dtype=np.int64))
 
 
