@@ -119,7 +119,7 @@ def _atan_pos(x):  # pragma: no cover - compiled
     return y + ((x * (z * num / den) + x) + extra)
 
 
-@numba.njit(cache=True, error_model="numpy", _nrt=False)
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def atan_half_turn(sa, dt):  # pragma: no cover - compiled
     """The angle atan2(sa, dt) in [0, pi] for sa >= 0 (the fast arctangent)."""
     if dt > 0.0:
@@ -301,8 +301,8 @@ def _off_strip(gc, g, bx0, by0, bx1, by1, e):  # pragma: no cover - compiled
 
 
 # rows of the per-vertex / per-interval work array
-_L, _UX, _UY, _ANG, _SGN, _TH, _T, _FIT, _TF, _RF, _MID, _MX, _MY, _DS, _DZ, _S, _STR = range(17)
-_WS_ROWS = 17
+_L, _UX, _UY, _ANG, _SGN, _TH, _T, _FIT, _TF, _RF, _MID, _MX, _MY, _FCX, _FCY, _DS, _DZ, _S, _STR = range(19)
+_WS_ROWS = 19
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
@@ -396,6 +396,8 @@ def _prepare(P, r, psi0, cp, sp, has_psi, slope, k_c, k_d, ws, st, gc):  # pragm
             cy = P[i, 1] - ws[_TF, i] * ws[_UY, i - 1] + s * ws[_RF, i] * ws[_UX, i - 1]
             ws[_MX, i] = cx + (P[i, 0] - cx) * ws[_MID, i]
             ws[_MY, i] = cy + (P[i, 1] - cy) * ws[_MID, i]
+            ws[_FCX, i] = cx  # the fillet's centre, for _emit
+            ws[_FCY, i] = cy
         else:
             ws[_ANG, i] = 0.0  # no fillet
             ws[_MX, i] = P[i, 0]
@@ -481,18 +483,14 @@ def _emit(P, j, r, psi0, ws, st, out):  # pragma: no cover - compiled
     by = P[i, 1] - ws[_TF, i] * ws[_UY, j]
     if ws[_ANG, j] > 0.0:  # second half of fillet j (ang is 0 at the start)
         s = ws[_SGN, j]
-        cx = P[j, 0] - ws[_TF, j] * ws[_UX, j - 1] - s * ws[_RF, j] * ws[_UY, j - 1]
-        cy = P[j, 1] - ws[_TF, j] * ws[_UY, j - 1] + s * ws[_RF, j] * ws[_UX, j - 1]
-        n = _put_arc(out, n, ws[_MX, j], ws[_MY, j], ax, ay, cx, cy, ws[_RF, j], s * ws[_ANG, j] / 2.0)
+        n = _put_arc(out, n, ws[_MX, j], ws[_MY, j], ax, ay, ws[_FCX, j], ws[_FCY, j], ws[_RF, j], s * ws[_ANG, j] / 2.0)
     lh = max(ws[_L, j] - ws[_TF, j] - ws[_TF, i], 0.0)  # along u_j (segment 0 starts at q)
     dz = ws[_DZ, j]
     if lh > 0.0 or (n == 0 and not ws[_ANG, i] > 0.0 and dz != 0.0):
         n = _put_line(out, n, ax, ay, bx, by, lh)
     if ws[_ANG, i] > 0.0:  # first half of fillet i (ang is 0 at the goal)
         s = ws[_SGN, i]
-        cx = bx - s * ws[_RF, i] * ws[_UY, j]
-        cy = by + s * ws[_RF, i] * ws[_UX, j]
-        n = _put_arc(out, n, bx, by, ws[_MX, i], ws[_MY, i], cx, cy, ws[_RF, i], s * ws[_ANG, i] / 2.0)
+        n = _put_arc(out, n, bx, by, ws[_MX, i], ws[_MY, i], ws[_FCX, i], ws[_FCY, i], ws[_RF, i], s * ws[_ANG, i] / 2.0)
     # altitude linear in horizontal arc length over the interval
     ds = ws[_DS, j]
     inv = 1.0 / ds if ds > 0.0 else 0.0
