@@ -22,9 +22,10 @@ never called feasible, and a reported contact means that the arc comes within
 ``ARC_MARGIN + SAGITTA`` (0.065 m, under the promised 0.1 m) of the box. Broad phase per
 station interval: a coarse box that contains its pieces (the two waypoints and the two
 fillet middles: a half-fillet lies in the triangle of its middle, its vertex and its
-tangent point) against the boxes sorted by ``xmin``; the pieces are built only when a
-box is near, then each piece's exact bounding box (lines) or grown exact bounding box
-and circle (arcs) before the slab test of every chord. The world bounds are checked
+tangent point) against the boxes sorted by ``xmin``, then the oriented rectangle of the
+same four points (along the segment and across it); the pieces are built only when a
+box is near both, then each piece's exact bounding box (lines) or grown exact bounding
+box and circle (arcs) before the slab test of every chord. The world bounds are checked
 against the pieces' exact bounding boxes (L1 distance outside); altitude exactly from
 the stations.
 
@@ -36,6 +37,20 @@ or the fraction (line) is linear in time, so a chord flown with linear time is w
 the sagitta of the UAV at the same time: the same chords against the timed boxes grown
 by :data:`ARC_MARGIN` in x and y (the exact box-frame test of :mod:`planners.timed`) are
 conservative too. Lines use that test exactly.
+
+Speed
+-----
+Everything below :func:`_evaluate` (which allocates the work arrays once per batch) is
+compiled with ``_nrt=False``: no reference counting of array arguments and views, which
+took a quarter of the time (an atomic increment and decrement per array per call). The
+cosine and sine of the start heading are computed once per batch. Measured under load
+with ``uavplan bench`` (one run): 21 % -> 26 % of the polyline rate on uniform paths,
+13 % -> 18 % on the swarm. A profile of the swarm row (perf, JIT symbols): the per-path
+geometry (``_prepare``: hypot, arctangents, the first turn) about 40 %, the box scan and
+the piece tests about 40 %, building pieces 11 %, chords 8 %; the geometry alone (about
+0.55 us a path) costs twice the whole polyline evaluation of the path (0.26 us), so 40 %
+of the polyline rate is out of reach there with results kept bit for bit
+(``tests/planners/test_flyable_kernel_reference.py``).
 
 Violation
 ---------

@@ -14,7 +14,8 @@ shows up as "inputs changed", not as a kernel difference. Cases: the bench's wor
 limit on paths leaving the bounds; many small boxes with short segments (fillets
 scaled down for lack of room); timed boxes (moving, with time windows) beside static
 ones; degenerate paths (repeated points, exact reversals, collinear points, points
-only, NaN); two-point paths.
+only, NaN); two-point paths. ``cases(seed)`` with other seeds gives more of the same
+(the speed work was also checked on seeds 0-2 against a copy of the old kernel).
 """
 
 from __future__ import annotations
