@@ -22,9 +22,10 @@ never called feasible, and a reported contact means that the arc comes within
 ``ARC_MARGIN + SAGITTA`` (0.065 m, under the promised 0.1 m) of the box. Broad phase per
 station interval: a coarse box that contains its pieces (the two waypoints and the two
 fillet middles: a half-fillet lies in the triangle of its middle, its vertex and its
-tangent point) against the boxes sorted by ``xmin``; the pieces are built only when a
-box is near, then each piece's exact bounding box (lines) or grown exact bounding box
-and circle (arcs) before the slab test of every chord. The world bounds are checked
+tangent point) against the boxes sorted by ``xmin``, then the oriented rectangle of the
+same four points (along the segment and across it); the pieces are built only when a
+box is near both, then each piece's exact bounding box (lines) or grown exact bounding
+box and circle (arcs) before the slab test of every chord. The world bounds are checked
 against the pieces' exact bounding boxes (L1 distance outside); altitude exactly from
 the stations.
 
@@ -36,6 +37,20 @@ or the fraction (line) is linear in time, so a chord flown with linear time is w
 the sagitta of the UAV at the same time: the same chords against the timed boxes grown
 by :data:`ARC_MARGIN` in x and y (the exact box-frame test of :mod:`planners.timed`) are
 conservative too. Lines use that test exactly.
+
+Speed
+-----
+Everything below :func:`_evaluate` (which allocates the work arrays once per batch) is
+compiled with ``_nrt=False``: no reference counting of array arguments and views, which
+took a quarter of the time (an atomic increment and decrement per array per call). The
+cosine and sine of the start heading are computed once per batch. Measured under load
+with ``uavplan bench`` (one run): 21 % -> 26 % of the polyline rate on uniform paths,
+13 % -> 18 % on the swarm. A profile of the swarm row (perf, JIT symbols): the per-path
+geometry (``_prepare``: hypot, arctangents, the first turn) about 40 %, the box scan and
+the piece tests about 40 %, building pieces 11 %, chords 8 %; the geometry alone (about
+0.55 us a path) costs twice the whole polyline evaluation of the path (0.26 us), so 40 %
+of the polyline rate is out of reach there with results kept bit for bit
+(``tests/planners/test_flyable_kernel_reference.py``).
 
 Violation
 ---------
@@ -99,7 +114,7 @@ _MOREBITS = 6.123233995736765886130e-17
 _T3P8 = 2.41421356237309504880
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _atan_pos(x):  # pragma: no cover - compiled
     """arctan(x) for x >= 0 (inf gives pi / 2)."""
     if x > _T3P8:
@@ -119,7 +134,7 @@ def _atan_pos(x):  # pragma: no cover - compiled
     return y + ((x * (z * num / den) + x) + extra)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def atan_half_turn(sa, dt):  # pragma: no cover - compiled
     """The angle atan2(sa, dt) in [0, pi] for sa >= 0 (the fast arctangent)."""
     if dt > 0.0:
@@ -137,7 +152,7 @@ def grow_xy(boxes: np.ndarray, margin: float) -> np.ndarray:
     return b
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def max_chord_angle(radius):  # pragma: no cover - compiled
     """Largest chord angle (rad) of an arc of ``radius``: sagitta :data:`SAGITTA`, at most
     :data:`MAX_CHORD_ANGLE`."""
@@ -145,7 +160,7 @@ def max_chord_angle(radius):  # pragma: no cover - compiled
     return MAX_CHORD_ANGLE if ratio <= math.cos(MAX_CHORD_ANGLE / 2.0) else 2.0 * math.acos(ratio)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def chord_count(radius, sweep_abs):  # pragma: no cover - compiled
     """Number of equal chords for an arc of ``radius`` and unsigned ``sweep_abs``."""
     if sweep_abs <= 0.0:
@@ -153,22 +168,22 @@ def chord_count(radius, sweep_abs):  # pragma: no cover - compiled
     return max(1, int(math.ceil(sweep_abs / max_chord_angle(radius))))
 
 
-@numba.njit(cache=True, error_model="numpy")
-def _start_turn(x0, y0, x1, y1, psi0, r):  # pragma: no cover - compiled
-    """As planners.flyable._start_turn: (side, cx, cy, sweep, qx, qy, violation)."""
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _start_turn(x0, y0, x1, y1, psi0, cp, sp, r):  # pragma: no cover - compiled
+    """As planners.flyable._start_turn: (side, cx, cy, sweep, qx, qy, violation);
+    ``cp``, ``sp`` are cos and sin of ``psi0`` (computed once per batch)."""
     best = math.inf
     b_side = 0
     b_cx = 0.0
     b_cy = 0.0
     b_sw = 0.0
-    b_qx = x0
-    b_qy = y0
+    b_theta = 0.0
     gap = math.inf
     if x1 == x0 and y1 == y0:  # nothing to turn toward: no first turn
         return 1, x0, y0, 0.0, x0, y0, 0.0
     for side in (1, -1):
-        cx = x0 + side * r * (-math.sin(psi0))
-        cy = y0 + side * r * math.cos(psi0)
+        cx = x0 + side * r * (-sp)
+        cy = y0 + side * r * cp
         wx = x1 - cx
         wy = y1 - cy
         d = math.hypot(wx, wy)
@@ -180,7 +195,6 @@ def _start_turn(x0, y0, x1, y1, psi0, r):  # pragma: no cover - compiled
         sweep = ((h - psi0) * side) % _TWO_PI
         if sweep > _TWO_PI - _SWEEP_TOL:
             sweep = 0.0
-        theta = psi0 + side * sweep - side * (math.pi / 2.0)
         total = r * sweep + tl
         if total < best:
             best = total
@@ -188,14 +202,13 @@ def _start_turn(x0, y0, x1, y1, psi0, r):  # pragma: no cover - compiled
             b_cx = cx
             b_cy = cy
             b_sw = sweep
-            b_qx = cx + r * math.cos(theta)
-            b_qy = cy + r * math.sin(theta)
+            b_theta = psi0 + side * sweep - side * (math.pi / 2.0)
     if b_side == 0:
         return 0, 0.0, 0.0, 0.0, x0, y0, gap
-    return b_side, b_cx, b_cy, b_sw, b_qx, b_qy, 0.0
+    return b_side, b_cx, b_cy, b_sw, b_cx + r * math.cos(b_theta), b_cy + r * math.sin(b_theta), 0.0
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _put_line(out, n, ax, ay, bx, by, lh):  # pragma: no cover - compiled
     out[n, _KIND] = 0.0
     out[n, _X0] = ax
@@ -214,7 +227,7 @@ def _put_line(out, n, ax, ay, bx, by, lh):  # pragma: no cover - compiled
     return n + 1
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _put_arc(out, n, ax, ay, bx, by, cx, cy, r, sw):  # pragma: no cover - compiled
     out[n, _KIND] = 1.0
     out[n, _X0] = ax
@@ -252,13 +265,63 @@ def _put_arc(out, n, ax, ay, bx, by, cx, cy, r, sw):  # pragma: no cover - compi
     return n + 1
 
 
+# columns of the per-interval coarse geometry ``gc``: bounding box (x, y, z ranges), then
+# an oriented rectangle that holds the interval's pieces: reference point, direction of
+# the segment, and the ranges along it and across it
+_GX0, _GX1, _GY0, _GY1, _GZ0, _GZ1, _GRX, _GRY, _GUX, _GUY, _GA0, _GA1, _GO0, _GO1 = range(14)
+_GC_COLS = 14
+#: Relative widening of the oriented rectangle for rounding (of the pieces' points and
+#: of the box centres): far above the ~1e-16 relative error of either.
+_STRIP_TOL = 1e-9
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _put_strip(gc, j, rx, ry, ux, uy, x1, y1, x2, y2, x3, y3, size):  # pragma: no cover - compiled
+    """The oriented rectangle of interval ``j``: the pieces lie in the convex hull of the
+    segment's start ``(rx, ry)``, its end ``(x1, y1)`` and the two fillet middles (each
+    half-fillet lies in the triangle of its middle, its vertex and its tangent point), so
+    in the ranges of their projections on the direction ``u`` and on its normal."""
+    a1 = ux * (x1 - rx) + uy * (y1 - ry)
+    a2 = ux * (x2 - rx) + uy * (y2 - ry)
+    a3 = ux * (x3 - rx) + uy * (y3 - ry)
+    o1 = ux * (y1 - ry) - uy * (x1 - rx)
+    o2 = ux * (y2 - ry) - uy * (x2 - rx)
+    o3 = ux * (y3 - ry) - uy * (x3 - rx)
+    tol = 1e-6 + _STRIP_TOL * (abs(rx) + abs(ry) + size)
+    gc[j, _GRX] = rx
+    gc[j, _GRY] = ry
+    gc[j, _GUX] = ux
+    gc[j, _GUY] = uy
+    gc[j, _GA0] = min(min(0.0, a1), min(a2, a3)) - tol
+    gc[j, _GA1] = max(max(0.0, a1), max(a2, a3)) + tol
+    gc[j, _GO0] = min(min(0.0, o1), min(o2, o3)) - tol
+    gc[j, _GO1] = max(max(0.0, o1), max(o2, o3)) + tol
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _off_strip(gc, g, bx0, by0, bx1, by1, e):  # pragma: no cover - compiled
+    """Whether the box (grown by ``e`` in x and y) misses the oriented rectangle of
+    interval ``g`` (then no piece of the interval can meet it)."""
+    cx = 0.5 * (bx0 + bx1) - gc[g, _GRX]
+    cy = 0.5 * (by0 + by1) - gc[g, _GRY]
+    hx = 0.5 * (bx1 - bx0) + e
+    hy = 0.5 * (by1 - by0) + e
+    ux = gc[g, _GUX]
+    uy = gc[g, _GUY]
+    ac = ux * cx + uy * cy
+    ra = abs(ux) * hx + abs(uy) * hy
+    oc = ux * cy - uy * cx
+    ro = abs(uy) * hx + abs(ux) * hy
+    return (ac - ra > gc[g, _GA1]) | (ac + ra < gc[g, _GA0]) | (oc - ro > gc[g, _GO1]) | (oc + ro < gc[g, _GO0])
+
+
 # rows of the per-vertex / per-interval work array
-_L, _UX, _UY, _ANG, _SGN, _TH, _T, _FIT, _TF, _RF, _MID, _MX, _MY, _DS, _DZ, _S, _STR = range(17)
-_WS_ROWS = 17
+_L, _UX, _UY, _ANG, _SGN, _TH, _T, _FIT, _TF, _RF, _MID, _MX, _MY, _FCX, _FCY, _DS, _DZ, _S, _STR = range(19)
+_WS_ROWS = 19
 
 
-@numba.njit(cache=True, error_model="numpy")
-def _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no cover - compiled
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _prepare(P, r, psi0, cp, sp, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no cover - compiled
     """Everything but the pieces: per vertex the fillet (turn, tangent length, radius,
     middle), per station interval its horizontal length, climb, 3D length, the distance
     flown to its start and a coarse bounding box ``gc`` that contains its pieces (the
@@ -266,17 +329,6 @@ def _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no co
     middle, its vertex and its tangent point). ``st`` receives the first turn: side,
     sweep, centre, tangent point. Returns (raw cost, room, slope, start violations)."""
     k = P.shape[0]
-    L = ws[_L]
-    ux = ws[_UX]
-    uy = ws[_UY]
-    ang = ws[_ANG]
-    sgn = ws[_SGN]
-    th = ws[_TH]
-    t = ws[_T]
-    fit = ws[_FIT]
-    tf = ws[_TF]
-    rf = ws[_RF]
-    mid = ws[_MID]
     qx = P[0, 0]
     qy = P[0, 1]
     fx = 1.0
@@ -285,9 +337,9 @@ def _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no co
     st[0] = 0.0
     st[1] = 0.0
     if has_psi:
-        fx = math.cos(psi0)
-        fy = math.sin(psi0)
-        side, cx, cy, sw, sqx, sqy, start_v = _start_turn(P[0, 0], P[0, 1], P[1, 0], P[1, 1], psi0, r)
+        fx = cp
+        fy = sp
+        side, cx, cy, sw, sqx, sqy, start_v = _start_turn(P[0, 0], P[0, 1], P[1, 0], P[1, 1], psi0, cp, sp, r)
         if side != 0:
             qx = sqx
             qy = sqy
@@ -302,65 +354,67 @@ def _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no co
     for j in range(k - 1):
         dx = P[j + 1, 0] - (qx if j == 0 else P[j, 0])
         dy = P[j + 1, 1] - (qy if j == 0 else P[j, 1])
-        L[j] = math.hypot(dx, dy)  # no underflow of tiny segments (as planners.flyable)
-        if L[j] > 0.0:
-            ux[j] = dx / L[j]
-            uy[j] = dy / L[j]
+        ws[_L, j] = math.hypot(dx, dy)  # no underflow of tiny segments (as planners.flyable)
+        if ws[_L, j] > 0.0:
+            ws[_UX, j] = dx / ws[_L, j]
+            ws[_UY, j] = dy / ws[_L, j]
             if first < 0:
                 first = j
     if first < 0:
         for j in range(k - 1):
-            ux[j] = fx
-            uy[j] = fy
+            ws[_UX, j] = fx
+            ws[_UY, j] = fy
     else:
         for j in range(first):
-            ux[j] = ux[first]
-            uy[j] = uy[first]
+            ws[_UX, j] = ws[_UX, first]
+            ws[_UY, j] = ws[_UY, first]
         for j in range(first + 1, k - 1):
-            if not L[j] > 0.0:
-                ux[j] = ux[j - 1]
-                uy[j] = uy[j - 1]
+            if not ws[_L, j] > 0.0:
+                ws[_UX, j] = ws[_UX, j - 1]
+                ws[_UY, j] = ws[_UY, j - 1]
     # turn angles; tan(a / 2) from the cross and dot products (stable on both sides)
     for i in (0, k - 1):
-        ang[i] = 0.0
-        th[i] = 0.0
-        t[i] = 0.0
-        tf[i] = 0.0
-        rf[i] = 0.0
+        ws[_ANG, i] = 0.0
+        ws[_TH, i] = 0.0
+        ws[_T, i] = 0.0
+        ws[_TF, i] = 0.0
+        ws[_RF, i] = 0.0
         ws[_MX, i] = P[i, 0]
         ws[_MY, i] = P[i, 1]
     for i in range(1, k - 1):
-        cr = ux[i - 1] * uy[i] - uy[i - 1] * ux[i]
-        dt = ux[i - 1] * ux[i] + uy[i - 1] * uy[i]
+        cr = ws[_UX, i - 1] * ws[_UY, i] - ws[_UY, i - 1] * ws[_UX, i]
+        dt = ws[_UX, i - 1] * ws[_UX, i] + ws[_UY, i - 1] * ws[_UY, i]
         sa = abs(cr)
-        ang[i] = atan_half_turn(sa, dt)
-        sgn[i] = -1.0 if cr < 0 else 1.0
+        ws[_ANG, i] = atan_half_turn(sa, dt)
+        ws[_SGN, i] = -1.0 if cr < 0 else 1.0
         if dt >= 0.0:
             h = sa / (1.0 + dt)
         elif sa > 0.0:
             h = (1.0 - dt) / sa
         else:
             h = _TAN_CAP  # an exact reversal
-        th[i] = min(h, _TAN_CAP)
-        t[i] = r * th[i]
+        ws[_TH, i] = min(h, _TAN_CAP)
+        ws[_T, i] = r * ws[_TH, i]
     room = 0.0
     for j in range(k - 1):
-        need = t[j] + t[j + 1]
-        room += min(max(need - L[j], 0.0), L[j] + r)
-        fit[j] = L[j] / need if need > L[j] else 1.0
+        need = ws[_T, j] + ws[_T, j + 1]
+        room += min(max(need - ws[_L, j], 0.0), ws[_L, j] + r)
+        ws[_FIT, j] = ws[_L, j] / need if need > ws[_L, j] else 1.0
     for i in range(1, k - 1):
         # a fillet without room is scaled down: tangent length t * fit, radius r * fit
-        rf[i] = r * min(fit[i - 1], fit[i])
-        tf[i] = rf[i] * th[i]
-        if th[i] > 0.0 and rf[i] * ang[i] > 0.0:
-            mid[i] = 1.0 / math.sqrt(1.0 + th[i] * th[i])  # |middle - centre| / |vertex - centre|
-            s = sgn[i]
-            cx = P[i, 0] - tf[i] * ux[i - 1] - s * rf[i] * uy[i - 1]
-            cy = P[i, 1] - tf[i] * uy[i - 1] + s * rf[i] * ux[i - 1]
-            ws[_MX, i] = cx + (P[i, 0] - cx) * mid[i]
-            ws[_MY, i] = cy + (P[i, 1] - cy) * mid[i]
+        ws[_RF, i] = r * min(ws[_FIT, i - 1], ws[_FIT, i])
+        ws[_TF, i] = ws[_RF, i] * ws[_TH, i]
+        if ws[_TH, i] > 0.0 and ws[_RF, i] * ws[_ANG, i] > 0.0:
+            ws[_MID, i] = 1.0 / math.sqrt(1.0 + ws[_TH, i] * ws[_TH, i])  # |middle - centre| / |vertex - centre|
+            s = ws[_SGN, i]
+            cx = P[i, 0] - ws[_TF, i] * ws[_UX, i - 1] - s * ws[_RF, i] * ws[_UY, i - 1]
+            cy = P[i, 1] - ws[_TF, i] * ws[_UY, i - 1] + s * ws[_RF, i] * ws[_UX, i - 1]
+            ws[_MX, i] = cx + (P[i, 0] - cx) * ws[_MID, i]
+            ws[_MY, i] = cy + (P[i, 1] - cy) * ws[_MID, i]
+            ws[_FCX, i] = cx  # the fillet's centre, for _emit
+            ws[_FCY, i] = cy
         else:
-            ang[i] = 0.0  # no fillet
+            ws[_ANG, i] = 0.0  # no fillet
             ws[_MX, i] = P[i, 0]
             ws[_MY, i] = P[i, 1]
     # station intervals
@@ -369,7 +423,7 @@ def _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no co
     flown = 0.0
     for j in range(k - 1):
         i = j + 1
-        ds = max(L[j] - tf[j] - tf[i], 0.0) + 0.5 * (rf[j] * ang[j] + rf[i] * ang[i])
+        ds = max(ws[_L, j] - ws[_TF, j] - ws[_TF, i], 0.0) + 0.5 * (ws[_RF, j] * ws[_ANG, j] + ws[_RF, i] * ws[_ANG, i])
         gx0 = min(min(P[j, 0], P[i, 0]), min(ws[_MX, j], ws[_MX, i]))
         gx1 = max(max(P[j, 0], P[i, 0]), max(ws[_MX, j], ws[_MX, i]))
         gy0 = min(min(P[j, 1], P[i, 1]), min(ws[_MY, j], ws[_MY, i]))
@@ -386,6 +440,14 @@ def _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no co
         gc[j, 3] = gy1
         gc[j, 4] = min(P[j, 2], P[i, 2])
         gc[j, 5] = max(P[j, 2], P[i, 2])
+        if j == 0 and st[1] > 0.0:  # the first turn's arcs leave the segment's strip
+            gc[j, _GA0] = -math.inf
+            gc[j, _GA1] = math.inf
+            gc[j, _GO0] = -math.inf
+            gc[j, _GO1] = math.inf
+        else:
+            _put_strip(gc, j, st[4] if j == 0 else P[j, 0], st[5] if j == 0 else P[j, 1], ws[_UX, j], ws[_UY, j],
+                       P[i, 0], P[i, 1], ws[_MX, j], ws[_MY, j], ws[_MX, i], ws[_MY, i], ws[_L, j] + r)
         dz = P[i, 2] - P[j, 2]
         seg = math.sqrt(ds * ds + dz * dz)
         ws[_DS, j] = ds
@@ -401,7 +463,7 @@ def _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc):  # pragma: no co
     return cost, room, slope_v, start_v
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _emit(P, j, r, psi0, ws, st, out):  # pragma: no cover - compiled
     """The pieces of station interval ``j`` into ``out`` (at most ``_GROUP_MAX``), with
     altitude, 3D length, distance flown to their start and exact bounding boxes;
@@ -409,12 +471,6 @@ def _emit(P, j, r, psi0, ws, st, out):  # pragma: no cover - compiled
     k = P.shape[0]
     i = j + 1
     n = 0
-    ux = ws[_UX]
-    uy = ws[_UY]
-    tf = ws[_TF]
-    rf = ws[_RF]
-    ang = ws[_ANG]
-    sgn = ws[_SGN]
     qx = st[4]
     qy = st[5]
     if j == 0 and st[1] > 0.0:  # the first turn, in quarter arcs at most
@@ -436,24 +492,20 @@ def _emit(P, j, r, psi0, ws, st, out):  # pragma: no cover - compiled
             n = _put_arc(out, n, px, py, ex, ey, st[2], st[3], r, side * sub)
             px = ex
             py = ey
-    ax = qx if j == 0 else P[j, 0] + tf[j] * ux[j]
-    ay = qy if j == 0 else P[j, 1] + tf[j] * uy[j]
-    bx = P[i, 0] - tf[i] * ux[j]
-    by = P[i, 1] - tf[i] * uy[j]
-    if ang[j] > 0.0:  # second half of fillet j (ang is 0 at the start)
-        s = sgn[j]
-        cx = P[j, 0] - tf[j] * ux[j - 1] - s * rf[j] * uy[j - 1]
-        cy = P[j, 1] - tf[j] * uy[j - 1] + s * rf[j] * ux[j - 1]
-        n = _put_arc(out, n, ws[_MX, j], ws[_MY, j], ax, ay, cx, cy, rf[j], s * ang[j] / 2.0)
-    lh = max(ws[_L, j] - tf[j] - tf[i], 0.0)  # along u_j (segment 0 starts at q)
+    ax = qx if j == 0 else P[j, 0] + ws[_TF, j] * ws[_UX, j]
+    ay = qy if j == 0 else P[j, 1] + ws[_TF, j] * ws[_UY, j]
+    bx = P[i, 0] - ws[_TF, i] * ws[_UX, j]
+    by = P[i, 1] - ws[_TF, i] * ws[_UY, j]
+    if ws[_ANG, j] > 0.0:  # second half of fillet j (ang is 0 at the start)
+        s = ws[_SGN, j]
+        n = _put_arc(out, n, ws[_MX, j], ws[_MY, j], ax, ay, ws[_FCX, j], ws[_FCY, j], ws[_RF, j], s * ws[_ANG, j] / 2.0)
+    lh = max(ws[_L, j] - ws[_TF, j] - ws[_TF, i], 0.0)  # along u_j (segment 0 starts at q)
     dz = ws[_DZ, j]
-    if lh > 0.0 or (n == 0 and not ang[i] > 0.0 and dz != 0.0):
+    if lh > 0.0 or (n == 0 and not ws[_ANG, i] > 0.0 and dz != 0.0):
         n = _put_line(out, n, ax, ay, bx, by, lh)
-    if ang[i] > 0.0:  # first half of fillet i (ang is 0 at the goal)
-        s = sgn[i]
-        cx = bx - s * rf[i] * uy[j]
-        cy = by + s * rf[i] * ux[j]
-        n = _put_arc(out, n, bx, by, ws[_MX, i], ws[_MY, i], cx, cy, rf[i], s * ang[i] / 2.0)
+    if ws[_ANG, i] > 0.0:  # first half of fillet i (ang is 0 at the goal)
+        s = ws[_SGN, i]
+        n = _put_arc(out, n, bx, by, ws[_MX, i], ws[_MY, i], ws[_FCX, i], ws[_FCY, i], ws[_RF, i], s * ws[_ANG, i] / 2.0)
     # altitude linear in horizontal arc length over the interval
     ds = ws[_DS, j]
     inv = 1.0 / ds if ds > 0.0 else 0.0
@@ -477,7 +529,7 @@ def _emit(P, j, r, psi0, ws, st, out):  # pragma: no cover - compiled
     return n
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _chords(pc, cv, r, d_r, cs_r, sn_r):  # pragma: no cover - compiled
     """Chord vertices of an arc piece into ``cv`` (n + 1, 4: x, y, z, fraction of the piece),
     by rotating the start radius; returns n. An arc of radius ``r`` (the common case) gets
@@ -515,7 +567,7 @@ def _chords(pc, cv, r, d_r, cs_r, sn_r):  # pragma: no cover - compiled
     return n
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _clip(p, d, lo, hi, t0, t1):  # pragma: no cover - compiled
     if d == 0.0:
         if p < lo or p > hi:
@@ -528,7 +580,7 @@ def _clip(p, d, lo, hi, t0, t1):  # pragma: no cover - compiled
     return max(t0, ta), min(t1, tb)
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _seg_in_box(x0, y0, z0, x1, y1, z1, bx0, by0, bz0, bx1, by1, bz1):  # pragma: no cover - compiled
     """Slab clip of a segment against a closed box: (t0, t1), empty when t0 > t1."""
     t0, t1 = _clip(x0, x1 - x0, bx0, bx1, 0.0, 1.0)
@@ -539,7 +591,7 @@ def _seg_in_box(x0, y0, z0, x1, y1, z1, bx0, by0, bz0, bx1, by1, bz1):  # pragma
     return t0, t1
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _line_box(pc, bx0, by0, bz0, bx1, by1, bz1):  # pragma: no cover - compiled
     """Violation of a line piece against one closed box (the exact slab test)."""
     p0 = pc[_X0]
@@ -575,7 +627,7 @@ def _line_box(pc, bx0, by0, bz0, bx1, by1, bz1):  # pragma: no cover - compiled
     return 0.0
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _arc_chords_box(cv, nc, l3, bx0, by0, bz0, bx1, by1, bz1):  # pragma: no cover - compiled
     """Violation of an arc's chords against one closed (already grown) box: chords with
     both ends inside count whole, chords whose bounding box misses it are skipped, the
@@ -606,7 +658,7 @@ def _arc_chords_box(cv, nc, l3, bx0, by0, bz0, bx1, by1, bz1):  # pragma: no cov
     return 0.0
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _misses_circle(pc, bx0, by0, bx1, by1):  # pragma: no cover - compiled
     """Whether the box's footprint lies wholly outside or wholly inside the arc's circle
     (with the rounding slack): then the arc cannot meet the box."""
@@ -623,7 +675,7 @@ def _misses_circle(pc, bx0, by0, bx1, by1):  # pragma: no cover - compiled
     return rin > 0.0 and fx * fx + fy * fy < rin * rin
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _box_pieces(gp, n, bx0, by0, bz0, bx1, by1, bz1, e, cv, ncv, r, d_r, cs_r, sn_r):  # pragma: no cover - compiled
     """Violation of the pieces ``gp[:n]`` against one closed box (chords of arcs against
     the box grown by ``e`` in x and y)."""
@@ -644,7 +696,7 @@ def _box_pieces(gp, n, bx0, by0, bz0, bx1, by1, bz1, e, cv, ncv, r, d_r, cs_r, s
     return v
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _timed_box_pieces(gp, n, row, grown, t_start, speed, cv, ncv, r, d_r, cs_r, sn_r):  # pragma: no cover - compiled
     """Violation of the pieces ``gp[:n]`` flown from ``t_start`` at ``speed`` against one
     timed box (lines exactly; arcs' chords, flown in the arc's time, against ``grown``)."""
@@ -680,7 +732,7 @@ def _timed_box_pieces(gp, n, row, grown, t_start, speed, cv, ncv, r, d_r, cs_r, 
     return v
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _sweeps_over(row, t1, t2, xlo, xhi, ylo, yhi, zlo, zhi):  # pragma: no cover - compiled
     """Whether the timed box, over ``[t1, t2]`` (it moves linearly), meets the bounding box."""
     e1 = t1 - row[9]
@@ -692,7 +744,7 @@ def _sweeps_over(row, t1, t2, xlo, xhi, ylo, yhi, zlo, zhi):  # pragma: no cover
     return not (row[2] + min(row[8] * e1, row[8] * e2) > zhi or row[5] + max(row[8] * e1, row[8] * e2) < zlo)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp, cv, ncv, d_r, cs_r, sn_r):  # pragma: no cover - compiled
     """Bounds, static and timed violation of one prepared path. Per station interval:
     its coarse box against the bounds and the boxes (one scan of the boxes sorted by
@@ -737,7 +789,7 @@ def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp,
             if X0[j] - e > gx1:
                 break  # sorted by xmin: no later box can overlap in x
             f = (X1[j] + e >= gx0) & (Y0[j] - e <= gy1) & (Y1[j] + e >= gy0) & (Z0[j] <= gz1) & (Z1[j] >= gz0)
-            if not f:
+            if not f or _off_strip(gc, g, X0[j], Y0[j], X1[j], Y1[j], e):
                 continue
             if n < 0:
                 n = _emit(P, g, r, psi0, ws, st, gp)
@@ -778,18 +830,27 @@ def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp,
 @numba.njit(cache=True, error_model="numpy")
 def _evaluate(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, t_start, speed,
               costs, viol, raw):  # pragma: no cover - compiled
+    """The batch: the work arrays allocated once, then :func:`_evaluate_rows`."""
+    k = paths.shape[1]
+    nmax = chord_count(r, _QUARTER)
+    _evaluate_rows(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, t_start, speed,
+                   costs, viol, raw, np.empty((_WS_ROWS, k)), np.zeros(6), np.empty((k, _GC_COLS)),
+                   np.empty((_GROUP_MAX, NCOL)), np.empty((_GROUP_MAX, nmax + 1, 4)), np.empty(_GROUP_MAX, dtype=np.int64))
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _evaluate_rows(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, t_start, speed,
+                   costs, viol, raw, ws, st, gc, gp, cv, ncv):  # pragma: no cover - compiled
+    # compiled without reference counting (``_nrt=False``, as every helper of the hot
+    # path): the arrays belong to the caller, and counting the references of every view
+    # and argument cost a quarter of the time
     n = paths.shape[0]
     k = paths.shape[1]
-    ws = np.empty((_WS_ROWS, k))
-    st = np.zeros(6)
-    gc = np.empty((k, 6))
-    gp = np.empty((_GROUP_MAX, NCOL))
     d_r = max_chord_angle(r)
     cs_r = math.cos(d_r)
     sn_r = math.sin(d_r)
-    nmax = chord_count(r, _QUARTER)
-    cv = np.empty((_GROUP_MAX, nmax + 1, 4))
-    ncv = np.empty(_GROUP_MAX, dtype=np.int64)
+    cp = math.cos(psi0)
+    sp = math.sin(psi0)
     for i in range(n):
         P = paths[i]
         bad = False
@@ -801,7 +862,7 @@ def _evaluate(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, 
             viol[i] = math.inf
             costs[i] = math.inf
             continue
-        c, room, slope_v, start_v = _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc)
+        c, room, slope_v, start_v = _prepare(P, r, psi0, cp, sp, has_psi, slope, k_c, k_d, ws, st, gc)
         v = room + slope_v + start_v
         v += _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp, cv, ncv, d_r, cs_r, sn_r)
         raw[i] = c
