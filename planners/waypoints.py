@@ -57,6 +57,8 @@ __all__ = [
 
 #: The fewest free waypoints a planner-chosen count uses (the paper's 5).
 AUTO_MIN_WAYPOINTS = 5
+#: Metres the planar route keeps from the inflated footprints (more with a turn radius).
+ROUTE_CLEARANCE = 1.0
 #: The most free waypoints a planner-chosen count uses by default (the search's
 #: dimension is three times the count; a planar route rarely has more corners).
 AUTO_MAX_WAYPOINTS = 64
@@ -376,7 +378,13 @@ def choose_waypoints(
             raise ValueError(f"choose_waypoints: {name} must be an integer, got {v!r}")
     if not 1 <= minimum <= maximum <= MAX_WAYPOINTS:
         raise ValueError(f"choose_waypoints: need 1 <= minimum <= maximum <= {MAX_WAYPOINTS}, got {minimum}, {maximum}")
-    poly = planar_polyline(problem)
+    poly = None
+    if problem.turn_radius is not None:
+        # a fillet of radius R cuts its corner by up to R (1 / cos(a / 2) - 1): keep the
+        # corners that far out (right turns or less) where the passages leave room
+        poly = planar_polyline(problem, ROUTE_CLEARANCE + problem.turn_radius * (math.sqrt(2.0) - 1.0))
+    if poly is None:
+        poly = planar_polyline(problem, ROUTE_CLEARANCE)
     if poly is None:
         return WaypointChoice(int(minimum), -1, None)
     if problem.turn_radius is not None:

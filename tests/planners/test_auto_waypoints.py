@@ -294,3 +294,16 @@ def test_a_route_through_many_boxes_gives_up_at_the_deadline_and_is_not_kept():
     b = make("pso", seed=3).solve(p, Budget(evaluations=300))
     assert a.extras["route_corners"] == b.extras["route_corners"] == poly.shape[0] - 2
     np.testing.assert_array_equal(a.path, b.path)
+
+
+def test_with_a_turn_radius_the_route_keeps_room_for_its_fillets():
+    """In a maze (corridors, right-angle turns around wall ends), the route at 1 m from the
+    walls is cut by its fillets; kept R (sqrt 2 - 1) farther out it is flyable as it is."""
+    from planners.waypoints import ROUTE_CLEARANCE
+
+    sc = load("maze-i0")
+    p = sc.problem(0, n_waypoints=None, turn_radius=17.6, start_heading=math.pi / 4)
+    choice = choose_waypoints(p)
+    assert p.is_feasible(choice.route)
+    tight = merge_for_turns(planar_polyline(p, ROUTE_CLEARANCE), 17.6)
+    assert not p.is_feasible(route_path(p, tight, tight.shape[0] - 2))
