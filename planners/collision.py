@@ -29,7 +29,10 @@ their x-extent (boxes are sorted by ``xmin`` once per problem, so the scan stops
 the first box starting beyond the segment), then by a branch-free bounding-box
 overlap, and runs the slab clip only on the few remaining candidates, multiplying
 by the reciprocal direction computed once per segment (see :data:`T_EPS` for why
-this stays conservative).
+this stays conservative). From :data:`planners.broadphase.GRID_MIN_BOXES` boxes on, the
+scan is replaced by the candidates of a uniform grid near the segment
+(:mod:`planners.broadphase`), with the same tests and the contacts added in the same
+order: the results are bit-identical.
 """
 
 from __future__ import annotations
@@ -38,6 +41,8 @@ import math
 
 import numba
 import numpy as np
+
+from .broadphase import NO_GRID, BoxGrid, grid_for, query_segment, sorted_sum, worth_building
 
 __all__ = [
     "CONTACT_VIOLATION",
@@ -169,8 +174,42 @@ def _clip_axis(p, r, lo, hi, t0, t1):  # pragma: no cover - compiled
     return max(t0, ta), min(t1, tb)
 
 
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _near(grid, bT, stamp, tag, cand, hit_j, hit_v, v, p0, p1, p2, q0, q1, r0, r1, r2, par0, par1, par2, seg,
+          xlo, xhi, ylo, yhi, zlo, zhi):  # pragma: no cover - compiled
+    """``v`` plus the violation of one segment against the boxes of ``bT`` near it: the
+    grid's candidates (:mod:`planners.broadphase`) through the very tests of the scan in
+    :func:`_evaluate` (with its x-extent rejection as a test), the contacts added in box
+    order as the scan adds them."""
+    X0 = bT[0]
+    Y0 = bT[1]
+    Z0 = bT[2]
+    X1 = bT[3]
+    Y1 = bT[4]
+    Z1 = bT[5]
+    # the query compares the stored extents with the segment's bounding box exactly as
+    # the scan's overlap test does: every candidate passes that test
+    nc = query_segment(grid, p0, p1, q0, q1, xlo, xhi, ylo, yhi, zlo, zhi, stamp, tag, cand)
+    nh = 0
+    for a in range(nc):
+        j = cand[a]
+        t0 = 0.0
+        t1 = 1.0
+        if not par0:
+            t0, t1 = _clip_axis(p0, r0, X0[j], X1[j], t0, t1)
+        if not par1:
+            t0, t1 = _clip_axis(p1, r1, Y0[j], Y1[j], t0, t1)
+        if not par2:
+            t0, t1 = _clip_axis(p2, r2, Z0[j], Z1[j], t0, t1)
+        if t0 <= t1 + T_EPS:
+            hit_j[nh] = j
+            hit_v[nh] = max(t1 - t0, 0.0) * seg + CONTACT_VIOLATION
+            nh += 1
+    return sorted_sum(v, hit_j, hit_v, nh)
+
+
 @numba.njit(cache=True, error_model="numpy")
-def _evaluate(paths, bT, lo, hi, k_c, k_d, costs, viol, raw):  # pragma: no cover - compiled
+def _evaluate(paths, bT, lo, hi, k_c, k_d, grid, costs, viol, raw):  # pragma: no cover - compiled
     n = paths.shape[0]
     k = paths.shape[1]
     m = bT.shape[1]
@@ -186,6 +225,13 @@ def _evaluate(paths, bT, lo, hi, k_c, k_d, costs, viol, raw):  # pragma: no cove
     hi0 = hi[0]
     hi1 = hi[1]
     hi2 = hi[2]
+    use_grid = grid[1].shape[0] > 1
+    mg = m if use_grid else 0
+    stamp = np.zeros(mg, dtype=np.int64)
+    cand = np.empty(mg, dtype=np.int64)
+    hit_j = np.empty(mg, dtype=np.int64)
+    hit_v = np.empty(mg)
+    tag = 0
     for i in range(n):
         c = 0.0
         v = 0.0
@@ -231,6 +277,11 @@ def _evaluate(paths, bT, lo, hi, k_c, k_d, costs, viol, raw):  # pragma: no cove
             r0 = 0.0 if par0 else 1.0 / d0
             r1 = 0.0 if par1 else 1.0 / d1
             r2 = 0.0 if par2 else 1.0 / d2
+            if use_grid:
+                tag += 1
+                v = _near(grid, bT, stamp, tag, cand, hit_j, hit_v, v, p0, p1, p2, q0, q1, r0, r1, r2,
+                          par0, par1, par2, seg, xlo, xhi, ylo, yhi, zlo, zhi)
+                continue
             for j in range(m):
                 if X0[j] > xhi:
                     break  # sorted by xmin: no later box can overlap in x
@@ -262,6 +313,7 @@ def evaluate_batch(
     k_d: float,
     *,
     presorted: bool = False,
+    grid: BoxGrid | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Eq. 1 cost, violation and raw cost of a batch of paths.
 
@@ -276,6 +328,12 @@ def evaluate_batch(
         Eq. 1 gains.
     presorted : bool
         Whether ``boxes`` is already sorted by ``xmin`` (:func:`sort_boxes`).
+    grid : BoxGrid, optional
+        Broad phase over the sorted boxes (:func:`planners.broadphase.grid_for` of them;
+        :data:`planners.broadphase.NO_GRID` for the brute-force scan). Default: built
+        here when it pays (:func:`planners.broadphase.worth_building`; a
+        :class:`planners.problem.Problem` passes the grid it keeps).
+        The results are the same either way, bit for bit.
 
     Returns
     -------
@@ -289,6 +347,10 @@ def evaluate_batch(
     p = np.ascontiguousarray(paths, dtype=np.float64)
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 6) if presorted else sort_boxes(boxes)
     bT = np.ascontiguousarray(b.T)
+    g = grid_for(b) if grid is None and worth_building(b.shape[0], p.shape[0] * max(p.shape[1] - 1, 0)) else grid
+    g = NO_GRID if g is None else g
+    if g.active and g.n_boxes != b.shape[0]:
+        raise ValueError(f"evaluate_batch: the grid indexes {g.n_boxes} boxes, not {b.shape[0]}")
     n = p.shape[0]
     costs = np.empty(n)
     viol = np.empty(n)
@@ -300,6 +362,7 @@ def evaluate_batch(
         np.ascontiguousarray(upper, dtype=np.float64),
         float(k_c),
         float(k_d),
+        g.arrays,
         costs,
         viol,
         raw,

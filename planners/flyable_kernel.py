@@ -53,6 +53,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from .broadphase import NO_GRID, REL_MARGIN, BoxGrid, grid_for, query_box, slack, sorted_sum, timed_grid_for
 from .collision import CONTACT_VIOLATION, T_EPS
 from .timed import _pair
 
@@ -693,10 +694,77 @@ def _sweeps_over(row, t1, t2, xlo, xhi, ylo, yhi, zlo, zhi):  # pragma: no cover
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp, cv, ncv, d_r, cs_r, sn_r):  # pragma: no cover - compiled
+def _near_boxes(grid, scratch, bT, e, gx0, gx1, gy0, gy1, gz0, gz1, P, g, r, psi0, ws, st, gp, n, cv, ncv, d_r, cs_r,
+                sn_r):  # pragma: no cover - compiled
+    """The static box loop of :func:`_collide` over the grid's candidates near the coarse
+    box (:mod:`planners.broadphase`; the grid indexes the boxes before the rounding
+    slack): the same tests, the contacts added in box order. Returns (pieces, violation)."""
+    stamp, cand, hit_j, hit_v, tags = scratch
+    X0 = bT[0]
+    Y0 = bT[1]
+    Z0 = bT[2]
+    X1 = bT[3]
+    Y1 = bT[4]
+    Z1 = bT[5]
+    tags[0] += 1
+    mu = slack(grid, gx0, gx1, gy0, gy1) + REL_MARGIN * (abs(gz0) + abs(gz1)) + ROUNDING_SLACK
+    nc = query_box(grid, gx0 - e - mu, gx1 + e + mu, gy0 - e - mu, gy1 + e + mu, gz0 - mu, gz1 + mu, stamp, tags[0], cand)
+    nh = 0
+    for a in range(nc):
+        j = cand[a]
+        f = (X0[j] - e <= gx1) & (X1[j] + e >= gx0) & (Y0[j] - e <= gy1) & (Y1[j] + e >= gy0) & (Z0[j] <= gz1) & (
+            Z1[j] >= gz0)
+        if not f:
+            continue
+        if n < 0:
+            n = _emit(P, g, r, psi0, ws, st, gp)
+            for q in range(n):
+                ncv[q] = -1
+        w = _box_pieces(gp, n, X0[j], Y0[j], Z0[j], X1[j], Y1[j], Z1[j], e, cv, ncv, r, d_r, cs_r, sn_r)
+        if w != 0.0:
+            hit_j[nh] = j
+            hit_v[nh] = w
+            nh += 1
+    return n, sorted_sum(0.0, hit_j, hit_v, nh)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _near_timed(grid, scratch, tb, tbg, ta, tz, gx0, gx1, gy0, gy1, gz0, gz1, P, g, r, psi0, ws, st, gp, n, t_start,
+                speed, cv, ncv, d_r, cs_r, sn_r):  # pragma: no cover - compiled
+    """The timed box loop of :func:`_collide` over the grid's candidates (swept extents
+    near the coarse box, grown as ``tbg``), as :func:`_near_boxes`."""
+    stamp, cand, hit_j, hit_v, tags = scratch
+    tags[0] += 1
+    mu = slack(grid, gx0, gx1, gy0, gy1) + REL_MARGIN * (abs(gz0) + abs(gz1)) + ROUNDING_SLACK
+    e = ARC_MARGIN
+    nc = query_box(grid, gx0 - e - mu, gx1 + e + mu, gy0 - e - mu, gy1 + e + mu, gz0 - mu, gz1 + mu, stamp, tags[0], cand)
+    nh = 0
+    for a in range(nc):
+        j = cand[a]
+        row = tbg[j]
+        t1 = max(ta, row[10])
+        t2 = min(tz, row[11])
+        if t1 > t2 or not _sweeps_over(row, t1, t2, gx0, gx1, gy0, gy1, gz0, gz1):
+            continue
+        if n < 0:
+            n = _emit(P, g, r, psi0, ws, st, gp)
+            for q in range(n):
+                ncv[q] = -1
+        w = _timed_box_pieces(gp, n, tb[j], row, t_start, speed, cv, ncv, r, d_r, cs_r, sn_r)
+        if w != 0.0:
+            hit_j[nh] = j
+            hit_v[nh] = w
+            nh += 1
+    return n, sorted_sum(0.0, hit_j, hit_v, nh)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp, cv, ncv, d_r, cs_r, sn_r,
+             grid, tgrid, scratch):  # pragma: no cover - compiled
     """Bounds, static and timed violation of one prepared path. Per station interval:
     its coarse box against the bounds and the boxes (one scan of the boxes sorted by
-    ``xmin``); the pieces are built only when something is near."""
+    ``xmin``, or the candidates of a grid, :func:`_near_boxes`); the pieces are built
+    only when something is near."""
     k = P.shape[0]
     m = bT.shape[1]
     mt = tb.shape[0]
@@ -733,7 +801,14 @@ def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp,
                 ey1 = max(ey1, gp[q, _BY1])
             if n > 0:
                 v += max(lo[0] - ex0, 0.0) + max(ex1 - hi[0], 0.0) + max(lo[1] - ey0, 0.0) + max(ey1 - hi[1], 0.0)
-        for j in range(m):
+        if grid[1].shape[0] > 1:
+            n, w = _near_boxes(grid, scratch, bT, e, gx0, gx1, gy0, gy1, gz0, gz1, P, g, r, psi0, ws, st, gp, n, cv,
+                               ncv, d_r, cs_r, sn_r)
+            v += w
+            m_scan = 0
+        else:
+            m_scan = m
+        for j in range(m_scan):
             if X0[j] - e > gx1:
                 break  # sorted by xmin: no later box can overlap in x
             f = (X1[j] + e >= gx0) & (Y0[j] - e <= gy1) & (Y1[j] + e >= gy0) & (Z0[j] <= gz1) & (Z1[j] >= gz0)
@@ -747,7 +822,14 @@ def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp,
         if mt > 0:
             ta = t_start + ws[_S, g] / speed
             tz = t_start + (ws[_S, g + 1] if g + 1 < k - 1 else ws[_S, g] + ws[_DS, g] * ws[_STR, g] + abs(ws[_DZ, g]) * (ws[_DS, g] == 0.0)) / speed
-            for j in range(mt):
+            if tgrid[1].shape[0] > 1:
+                n, w = _near_timed(tgrid, scratch, tb, tbg, ta, tz, gx0, gx1, gy0, gy1, gz0, gz1, P, g, r, psi0, ws, st,
+                                   gp, n, t_start, speed, cv, ncv, d_r, cs_r, sn_r)
+                v += w
+                mt_scan = 0
+            else:
+                mt_scan = mt
+            for j in range(mt_scan):
                 row = tbg[j]
                 t1 = max(ta, row[10])
                 t2 = min(tz, row[11])
@@ -777,7 +859,7 @@ def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp,
 
 @numba.njit(cache=True, error_model="numpy")
 def _evaluate(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, t_start, speed,
-              costs, viol, raw):  # pragma: no cover - compiled
+              costs, viol, raw, grid, tgrid):  # pragma: no cover - compiled
     n = paths.shape[0]
     k = paths.shape[1]
     ws = np.empty((_WS_ROWS, k))
@@ -790,6 +872,9 @@ def _evaluate(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, 
     nmax = chord_count(r, _QUARTER)
     cv = np.empty((_GROUP_MAX, nmax + 1, 4))
     ncv = np.empty(_GROUP_MAX, dtype=np.int64)
+    ms = max(bT.shape[1] if grid[1].shape[0] > 1 else 0, tb.shape[0] if tgrid[1].shape[0] > 1 else 0)
+    scratch = (np.zeros(ms, dtype=np.int64), np.empty(ms, dtype=np.int64), np.empty(ms, dtype=np.int64), np.empty(ms),
+               np.zeros(1, dtype=np.int64))
     for i in range(n):
         P = paths[i]
         bad = False
@@ -803,7 +888,8 @@ def _evaluate(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, 
             continue
         c, room, slope_v, start_v = _prepare(P, r, psi0, has_psi, slope, k_c, k_d, ws, st, gc)
         v = room + slope_v + start_v
-        v += _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp, cv, ncv, d_r, cs_r, sn_r)
+        v += _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp, cv, ncv, d_r, cs_r, sn_r,
+                      grid, tgrid, scratch)
         raw[i] = c
         viol[i] = v
         costs[i] = c if v == 0.0 else math.inf
@@ -827,6 +913,8 @@ class FlownModel:
     max_slope: float
     t_start: float
     speed: float
+    grid: BoxGrid = NO_GRID
+    timed_grid: BoxGrid = NO_GRID
 
     def evaluate(self, paths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Costs, violations and raw costs of a batch (N, K, 3), as :func:`evaluate_flyable`."""
@@ -842,6 +930,7 @@ class FlownModel:
             p, self.boxes_t, ARC_MARGIN - ROUNDING_SLACK, self.lower, self.upper, self.k_c, self.k_d,
             self.turn_radius, 0.0 if psi is None else psi, psi is not None, self.max_slope,
             self.timed, self.timed_grown, self.t_start, self.speed, costs, viol, raw,
+            self.grid.arrays, self.timed_grid.arrays,
         )
         return costs, viol, raw
 
@@ -859,8 +948,12 @@ def flown_model(
     timed: np.ndarray | None = None,
     t_start: float = 0.0,
     speed: float | None = None,
+    grid: BoxGrid | None = None,
+    timed_grid: BoxGrid | None = None,
 ) -> FlownModel:
-    """Prepare the flown model (parameters as :func:`evaluate_flyable`)."""
+    """Prepare the flown model (parameters as :func:`evaluate_flyable`; ``grid`` and
+    ``timed_grid``: the broad phase over ``boxes`` and ``timed`` as given, before the
+    rounding slack, built here when ``None``, :func:`planners.broadphase.grid_for`)."""
     from .flyable import DEFAULT_MAX_SLOPE
 
     # every box grown by the rounding slack in all axes, then (for arcs) by the rest of
@@ -884,6 +977,8 @@ def flown_model(
         max_slope=DEFAULT_MAX_SLOPE if max_slope is None else float(max_slope),
         t_start=float(t_start),
         speed=1.0 if speed is None else float(speed),
+        grid=grid_for(boxes) if grid is None else grid,
+        timed_grid=(NO_GRID if timed is None else timed_grid_for(timed)) if timed_grid is None else timed_grid,
     )
 
 

@@ -403,6 +403,9 @@ class Problem:
         sorted_boxes = sort_boxes(boxes)
         sorted_boxes.setflags(write=False)
         object.__setattr__(self, "_sorted", sorted_boxes)
+        from .broadphase import grid_for
+
+        object.__setattr__(self, "_grid", grid_for(sorted_boxes))  # broad phase, once per problem
         for name, p in (("start", self.start), ("goal", self.goal)):
             if not self.world.contains(p):
                 raise ValueError(f"Problem.{name} {p.tolist()} is outside the world bounds {self.world.bounds}")
@@ -442,6 +445,9 @@ class Problem:
             tb = timed_box_array(moving, self.clearance)
             tb.setflags(write=False)
             object.__setattr__(self, "_timed", tb)
+            from .broadphase import timed_grid_for
+
+            object.__setattr__(self, "_timed_grid", timed_grid_for(tb))
         # flown paths (optional): turn radius and start heading
         if self.turn_radius is not None:
             from .flyable import check_turn_radius
@@ -459,6 +465,7 @@ class Problem:
                 self._sorted, self.world.lower, self.world.upper, self.cost.k_c, self.cost.k_d,
                 self.turn_radius, self.start_heading, self.max_slope,
                 timed=self.timed_boxes if self.moving else None, t_start=self.t_start, speed=self.speed,
+                grid=self._grid, timed_grid=getattr(self, "_timed_grid", None),
             )
             object.__setattr__(self, "_flown_model", fm)
 
@@ -554,7 +561,8 @@ class Problem:
             costs, viol, _ = self.evaluate_full(arr)
             return costs, viol
         costs, viol, _ = evaluate_batch(
-            arr, self._sorted, self.world.lower, self.world.upper, self.cost.k_c, self.cost.k_d, presorted=True
+            arr, self._sorted, self.world.lower, self.world.upper, self.cost.k_c, self.cost.k_d, presorted=True,
+            grid=self._grid,
         )
         return costs, viol
 
@@ -574,12 +582,14 @@ class Problem:
         from .collision import evaluate_batch
 
         costs, viol, raw = evaluate_batch(
-            arr, self._sorted, self.world.lower, self.world.upper, self.cost.k_c, self.cost.k_d, presorted=True
+            arr, self._sorted, self.world.lower, self.world.upper, self.cost.k_c, self.cost.k_d, presorted=True,
+            grid=self._grid,
         )
         if self.moving:
             from .timed import timed_violations
 
-            viol = viol + timed_violations(arr, self._timed, speed=self.speed, t_start=self.t_start)
+            viol = viol + timed_violations(arr, self._timed, speed=self.speed, t_start=self.t_start,
+                                           grid=self._timed_grid)
             costs = np.where(viol == 0.0, raw, np.inf)
         if self.max_turn is not None or self.max_slope is not None:
             from .limits import limit_violations

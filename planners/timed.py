@@ -33,6 +33,13 @@ UAVs more than ``separation`` apart (the box contains the ball of that radius).
 :func:`flyable_tube` does the same for the path another UAV flies with a turn radius
 (:mod:`planners.flyable`), from chords of the flown curve.
 
+Broad phase
+-----------
+From :data:`planners.broadphase.GRID_MIN_BOXES` timed boxes on, each segment is tested
+only against the boxes whose extent swept over their window is near it (a uniform grid,
+:mod:`planners.broadphase`; boxes moving forever are always tested), with the contacts
+added in box order: the same violations, bit for bit.
+
 Flown paths
 -----------
 With ``Problem(turn_radius=...)`` the planned path itself is evaluated as flown, arcs
@@ -49,6 +56,7 @@ from typing import Iterable, Sequence
 import numba
 import numpy as np
 
+from .broadphase import NO_GRID, REL_MARGIN, BoxGrid, query_segment, slack, sorted_sum, timed_grid_for, worth_building
 from .collision import CONTACT_VIOLATION, _slab
 from .problem import Box, MovingBox, World
 
@@ -370,10 +378,17 @@ def _pair(p0, p1, p2, q0, q1, q2, ta, tb, tbox):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _timed(paths, tboxes, t_start, speed, viol, first):  # pragma: no cover - compiled
+def _timed(paths, tboxes, t_start, speed, grid, viol, first):  # pragma: no cover - compiled
     n = paths.shape[0]
     k = paths.shape[1]
     m = tboxes.shape[0]
+    use_grid = grid[1].shape[0] > 1
+    mg = m if use_grid else 0
+    stamp = np.zeros(mg, dtype=np.int64)
+    cand = np.empty(mg, dtype=np.int64)
+    hit_j = np.empty(mg, dtype=np.int64)
+    hit_v = np.empty(mg)
+    tag = 0
     for i in range(n):
         v = 0.0
         tfirst = math.inf
@@ -390,12 +405,31 @@ def _timed(paths, tboxes, t_start, speed, viol, first):  # pragma: no cover - co
             d2 = q2 - p2
             seg = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
             tb = ta + seg / speed
-            for j in range(m):
-                hit, g0, g1, tc = _pair(p0, p1, p2, q0, q1, q2, ta, tb, tboxes[j])
-                if hit:
-                    v += (g1 - g0) * seg + CONTACT_VIOLATION
-                    if tc < tfirst:
-                        tfirst = tc
+            if use_grid:
+                # the candidates whose swept extent is near the segment (planners.broadphase),
+                # the contacts added in box order as below
+                tag += 1
+                mu = slack(grid, p0, p1, q0, q1) + REL_MARGIN * (abs(p2) + abs(q2))
+                nc = query_segment(grid, p0, p1, q0, q1, min(p0, q0) - mu, max(p0, q0) + mu, min(p1, q1) - mu,
+                                   max(p1, q1) + mu, min(p2, q2) - mu, max(p2, q2) + mu, stamp, tag, cand)
+                nh = 0
+                for a in range(nc):
+                    j = cand[a]
+                    hit, g0, g1, tc = _pair(p0, p1, p2, q0, q1, q2, ta, tb, tboxes[j])
+                    if hit:
+                        hit_j[nh] = j
+                        hit_v[nh] = (g1 - g0) * seg + CONTACT_VIOLATION
+                        nh += 1
+                        if tc < tfirst:
+                            tfirst = tc
+                v = sorted_sum(v, hit_j, hit_v, nh)
+            else:
+                for j in range(m):
+                    hit, g0, g1, tc = _pair(p0, p1, p2, q0, q1, q2, ta, tb, tboxes[j])
+                    if hit:
+                        v += (g1 - g0) * seg + CONTACT_VIOLATION
+                        if tc < tfirst:
+                            tfirst = tc
             ta = tb
         viol[i] += v
         first[i] = tfirst
@@ -413,7 +447,20 @@ def _prep(paths: np.ndarray, tboxes: np.ndarray, speed: float) -> tuple[np.ndarr
     return p, b
 
 
-def timed_violations(paths: np.ndarray, tboxes: np.ndarray, *, speed: float, t_start: float = 0.0) -> np.ndarray:
+def _grid(grid: BoxGrid | None, b: np.ndarray, p: np.ndarray) -> BoxGrid:
+    """The grid to use: ``grid``, else one built when it pays (:mod:`planners.broadphase`)."""
+    if grid is not None:
+        if grid.active and grid.n_boxes != b.shape[0]:
+            raise ValueError(f"timed: the grid indexes {grid.n_boxes} boxes, not {b.shape[0]}")
+        return grid
+    if worth_building(b.shape[0], p.shape[0] * (p.shape[1] - 1)):
+        return timed_grid_for(b)
+    return NO_GRID
+
+
+def timed_violations(
+    paths: np.ndarray, tboxes: np.ndarray, *, speed: float, t_start: float = 0.0, grid: BoxGrid | None = None
+) -> np.ndarray:
     """Violation of each path against timed boxes (0 exactly when no contact).
 
     Parameters
@@ -424,6 +471,10 @@ def timed_violations(paths: np.ndarray, tboxes: np.ndarray, *, speed: float, t_s
     speed : float, m/s
     t_start : float, s
         When each path is at its first point.
+    grid : BoxGrid, optional
+        Broad phase over ``tboxes`` (:func:`planners.broadphase.timed_grid_for`;
+        :data:`planners.broadphase.NO_GRID`: test every box). Default: built when it
+        pays. The result is the same either way, bit for bit.
 
     Returns
     -------
@@ -434,7 +485,7 @@ def timed_violations(paths: np.ndarray, tboxes: np.ndarray, *, speed: float, t_s
     p, b = _prep(paths, tboxes, speed)
     viol = np.zeros(p.shape[0])
     first = np.empty(p.shape[0])
-    _timed(p, b, float(t_start), float(speed), viol, first)
+    _timed(p, b, float(t_start), float(speed), _grid(grid, b, p).arrays, viol, first)
     return viol
 
 
@@ -451,7 +502,7 @@ def first_contact_time(path: np.ndarray, tboxes: np.ndarray, *, speed: float, t_
     p, b = _prep(path, tboxes, speed)
     viol = np.zeros(p.shape[0])
     first = np.empty(p.shape[0])
-    _timed(p[:1], b, float(t_start), float(speed), viol, first)
+    _timed(p[:1], b, float(t_start), float(speed), _grid(None, b, p[:1]).arrays, viol, first)
     return float(first[0])
 
 
