@@ -58,6 +58,8 @@ import numpy as np
 __all__ = [
     "GRID_MIN_BOXES",
     "GRID_MIN_CELLS",
+    "GRID_MIN_TIMED_BOXES",
+    "GRID_MIN_TIMED_CELLS",
     "worth_building",
     "BoxGrid",
     "NO_GRID",
@@ -79,6 +81,10 @@ __all__ = [
 GRID_MIN_BOXES = 200
 #: Fewest cells for a grid to pay (see :data:`GRID_MIN_BOXES`).
 GRID_MIN_CELLS = 100
+#: The same for timed boxes: the time-aware scan has no cheap rejection, so the grid pays
+#: from 20 boxes on (4 x 4 cells: 1.8 x the scan's rate; 100 boxes: 8 x).
+GRID_MIN_TIMED_BOXES = 16
+GRID_MIN_TIMED_CELLS = 9
 
 #: Relative margin of queries and registrations (see the module notes).
 REL_MARGIN = 1e-9
@@ -292,11 +298,11 @@ def grid_for(boxes: np.ndarray, *, min_boxes: int | None = None, min_cells: int 
     return _worth(build_grid(b[:, [0, 3, 1, 4, 2, 5]]), GRID_MIN_CELLS if min_cells is None else int(min_cells))
 
 
-def worth_building(n_boxes: int, n_segments: int) -> bool:
-    """Whether a kernel called without a grid should build one for a batch of
-    ``n_segments`` segments (building costs about one microsecond per box, a problem
-    builds its grids once)."""
-    return n_boxes >= GRID_MIN_BOXES and 8 * n_segments >= n_boxes
+def worth_building(n_boxes: int, n_segments: int, min_boxes: int = GRID_MIN_BOXES) -> bool:
+    """Whether a kernel called without a grid should build one (of at least ``min_boxes``
+    boxes) for a batch of ``n_segments`` segments: building costs about a microsecond
+    per box, so not for a handful of segments (a problem builds its grids once)."""
+    return n_boxes >= min_boxes and 8 * n_segments >= n_boxes
 
 
 def timed_extents(tboxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -329,12 +335,12 @@ def timed_extents(tboxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def timed_grid_for(tboxes: np.ndarray, *, min_boxes: int | None = None, min_cells: int | None = None) -> BoxGrid:
     """The grid of timed boxes (M, 12) over their swept extents (:func:`timed_extents`),
-    as :func:`grid_for`."""
+    as :func:`grid_for` (defaults :data:`GRID_MIN_TIMED_BOXES`, :data:`GRID_MIN_TIMED_CELLS`)."""
     tb = np.asarray(tboxes, dtype=np.float64).reshape(-1, 12)
-    if tb.shape[0] < (GRID_MIN_BOXES if min_boxes is None else int(min_boxes)):
+    if tb.shape[0] < (GRID_MIN_TIMED_BOXES if min_boxes is None else int(min_boxes)):
         return NO_GRID
     ext, unbounded = timed_extents(tb)
-    return _worth(build_grid(ext, always=unbounded), GRID_MIN_CELLS if min_cells is None else int(min_cells))
+    return _worth(build_grid(ext, always=unbounded), GRID_MIN_TIMED_CELLS if min_cells is None else int(min_cells))
 
 
 @numba.njit(cache=True, inline="always")
@@ -420,18 +426,17 @@ def query_box(grid, x0, x1, y0, y1, z0, z1, stamp, tag, out):  # pragma: no cove
 
 
 @numba.njit(cache=True, inline="always")
-def query_segment(grid, p0, p1, q0, q1, x0, x1, y0, y1, z0, z1, stamp, tag, out):  # pragma: no cover - compiled
-    """Candidates near the x-y segment ``(p0, p1) -> (q0, q1)`` that meet the closed box
-    ``[x0, x1] x [y0, y1] x [z0, z1]`` (which must contain the segment's bounding box;
-    its excess over it in x and y is the distance from the segment searched) into
-    ``out``, as :func:`query_box`. A segment over three or more cell columns is looked up
-    column by column, each column's boxes also compared with the bounding box of the
-    segment's piece in it (module notes)."""
+def query_segment(grid, p0, p1, q0, q1, pad, x0, x1, y0, y1, z0, z1, stamp, tag, out):  # pragma: no cover - compiled
+    """Candidates within ``pad`` (m, in x and y) of the x-y segment ``(p0, p1) -> (q0, q1)``
+    that meet the closed box ``[x0, x1] x [y0, y1] x [z0, z1]`` into ``out``, as
+    :func:`query_box` (the box should contain the segment grown by ``pad``; a segment
+    shorter than three cells is :func:`query_box` of it). A longer segment is looked up
+    column by column, each column's boxes compared with the bounding box of the segment's
+    piece in it and with the strip along its line (module notes)."""
     meta, start, items, ibox, always = grid
     xlo = min(p0, q0)
     xhi = max(p0, q0)
     cell = meta[_CELL]
-    pad = max(max(xlo - x0, x1 - xhi), max(min(p1, q1) - y0, y1 - max(p1, q1)), 0.0)
     mu = slack(grid, p0, p1, q0, q1) + pad
     ox = meta[_OX]
     oy = meta[_OY]
@@ -443,7 +448,9 @@ def query_segment(grid, p0, p1, q0, q1, x0, x1, y0, y1, z0, z1, stamp, tag, out)
     if ib - ia < 2 or not (xhi - xlo >= cell and mu < math.inf and xhi - xlo < math.inf and abs(q1 - p1) < math.inf):
         return query_box(grid, x0, x1, y0, y1, z0, z1, stamp, tag, out)
     n = _always(always, stamp, tag, out) if always.shape[0] else 0
-    # from left to right: y = ya + (x - xa) * slope, slope finite (xb - xa >= cell)
+    # in cell units from the left end (xa, ya): y = ya + x * slope over x in [0, span];
+    # the boxes of a column are compared with the query box and the strip along the line
+    # (which, inside the query box, is the segment grown by mu)
     if p0 <= q0:
         xa = p0
         ya = p1
@@ -453,27 +460,25 @@ def query_segment(grid, p0, p1, q0, q1, x0, x1, y0, y1, z0, z1, stamp, tag, out)
         ya = q1
         yb = p1
     slope = (yb - ya) / (xhi - xlo)
-    # the strip around the segment's line: normal (n0, n1), distances doubled (box centres
-    # are compared as sums of their extents)
+    span = (xhi - xlo) * inv
+    u = (ox - xa) * inv
+    fya = (ya - oy) * inv
+    mc = mu * inv
     n0 = ya - yb
     n1 = xhi - xlo
     cst = n0 * xa + n1 * ya
-    tol = 2.0 * mu * (abs(n0) + abs(n1))
+    tol = 2.0 * mu * (abs(n0) + abs(n1))  # distances doubled: box centres as sums of extents
     nyi = int(ny)
     for ix in range(ia, ib + 1):
-        s0 = max(xlo, ox + ix * cell - mu)
-        s1 = min(xhi, ox + (ix + 1) * cell + mu)
-        if s0 > s1:
+        left = max(ix + u - mc, 0.0)
+        right = min(ix + 1.0 + u + mc, span)
+        if left > right:
             continue
-        y_0 = ya + (s0 - xa) * slope
-        y_1 = yb if s1 == xhi else ya + (s1 - xa) * slope
-        c0 = min(y_0, y_1) - mu
-        c1 = max(y_0, y_1) + mu
-        # _cell_lo / _cell_hi without branches (finite here; jb may exceed floor by one)
-        ja = int(min(max((c0 - oy) * inv, 0.0), ny))
-        jb = int(min(max((c1 - oy) * inv + 1.0, 0.0), ny)) - 1
-        n = _column(start, items, ibox, ix * nyi, ja, jb, max(x0, s0 - mu), min(x1, s1 + mu),
-                    max(y0, c0), min(y1, c1), z0, z1, n0, n1, cst, tol, stamp, tag, out, n)
+        ya_c = fya + left * slope
+        yb_c = fya + right * slope
+        ja = int(min(max(min(ya_c, yb_c) - mc, 0.0), ny))
+        jb = int(min(max(max(ya_c, yb_c) + mc + 1.0, 0.0), ny)) - 1
+        n = _column(start, items, ibox, ix * nyi, ja, jb, x0, x1, y0, y1, z0, z1, n0, n1, cst, tol, stamp, tag, out, n)
     return n
 
 
@@ -516,7 +521,7 @@ def candidates(grid: BoxGrid, box: np.ndarray, segment: np.ndarray | None = None
         n = query_box(grid.arrays, *f, stamp, 1, out)
     else:
         sg = [float(c) for c in np.asarray(segment, dtype=np.float64).reshape(4)]
-        n = query_segment(grid.arrays, *sg, *f, stamp, 1, out)
+        n = query_segment(grid.arrays, *sg, 0.0, *f, stamp, 1, out)
     return np.sort(out[:n])
 
 

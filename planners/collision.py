@@ -189,7 +189,7 @@ def _near(grid, bT, stamp, tag, cand, hit_j, hit_v, v, p0, p1, p2, q0, q1, r0, r
     Z1 = bT[5]
     # the query compares the stored extents with the segment's bounding box exactly as
     # the scan's overlap test does: every candidate passes that test
-    nc = query_segment(grid, p0, p1, q0, q1, xlo, xhi, ylo, yhi, zlo, zhi, stamp, tag, cand)
+    nc = query_segment(grid, p0, p1, q0, q1, 0.0, xlo, xhi, ylo, yhi, zlo, zhi, stamp, tag, cand)
     nh = 0
     for a in range(nc):
         j = cand[a]

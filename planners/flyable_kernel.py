@@ -53,7 +53,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .broadphase import NO_GRID, REL_MARGIN, BoxGrid, grid_for, query_box, slack, sorted_sum, timed_grid_for
+from .broadphase import NO_GRID, REL_MARGIN, BoxGrid, grid_for, query_box, query_segment, slack, sorted_sum, timed_grid_for
 from .collision import CONTACT_VIOLATION, T_EPS
 from .timed import _pair
 
@@ -693,12 +693,34 @@ def _sweeps_over(row, t1, t2, xlo, xhi, ylo, yhi, zlo, zhi):  # pragma: no cover
     return not (row[2] + min(row[8] * e1, row[8] * e2) > zhi or row[5] + max(row[8] * e1, row[8] * e2) < zlo)
 
 
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _query_interval(grid, scratch, e, gx0, gx1, gy0, gy1, gz0, gz1, P, g, ws, st):  # pragma: no cover - compiled
+    """Candidates of station interval ``g`` (coarse box ``g*``) for boxes grown by ``e`` in
+    x and y (and the rounding slack): its pieces lie in the hull of its two waypoints and
+    their fillet middles, so within ``max |middle - waypoint|`` of the segment between the
+    waypoints, which is looked up along the segment; the first turn's interval by its box."""
+    stamp, cand, hit_j, hit_v, tags = scratch
+    tags[0] += 1
+    mu = slack(grid, gx0, gx1, gy0, gy1) + REL_MARGIN * (abs(gz0) + abs(gz1)) + ROUNDING_SLACK
+    x0 = gx0 - e - mu
+    x1 = gx1 + e + mu
+    y0 = gy0 - e - mu
+    y1 = gy1 + e + mu
+    if g == 0 and st[1] > 0.0:
+        return query_box(grid, x0, x1, y0, y1, gz0 - mu, gz1 + mu, stamp, tags[0], cand)
+    i = g + 1
+    dev = max(max(abs(ws[_MX, g] - P[g, 0]), abs(ws[_MY, g] - P[g, 1])),
+              max(abs(ws[_MX, i] - P[i, 0]), abs(ws[_MY, i] - P[i, 1])))
+    return query_segment(grid, P[g, 0], P[g, 1], P[i, 0], P[i, 1], dev + e + mu, x0, x1, y0, y1, gz0 - mu, gz1 + mu,
+                         stamp, tags[0], cand)
+
+
 @numba.njit(cache=True, error_model="numpy")
 def _near_boxes(grid, scratch, bT, e, gx0, gx1, gy0, gy1, gz0, gz1, P, g, r, psi0, ws, st, gp, n, cv, ncv, d_r, cs_r,
-                sn_r):  # pragma: no cover - compiled
+                sn_r, v):  # pragma: no cover - compiled
     """The static box loop of :func:`_collide` over the grid's candidates near the coarse
     box (:mod:`planners.broadphase`; the grid indexes the boxes before the rounding
-    slack): the same tests, the contacts added in box order. Returns (pieces, violation)."""
+    slack): the same tests, the contacts added to ``v`` in box order. Returns (pieces, v)."""
     stamp, cand, hit_j, hit_v, tags = scratch
     X0 = bT[0]
     Y0 = bT[1]
@@ -706,9 +728,7 @@ def _near_boxes(grid, scratch, bT, e, gx0, gx1, gy0, gy1, gz0, gz1, P, g, r, psi
     X1 = bT[3]
     Y1 = bT[4]
     Z1 = bT[5]
-    tags[0] += 1
-    mu = slack(grid, gx0, gx1, gy0, gy1) + REL_MARGIN * (abs(gz0) + abs(gz1)) + ROUNDING_SLACK
-    nc = query_box(grid, gx0 - e - mu, gx1 + e + mu, gy0 - e - mu, gy1 + e + mu, gz0 - mu, gz1 + mu, stamp, tags[0], cand)
+    nc = _query_interval(grid, scratch, e, gx0, gx1, gy0, gy1, gz0, gz1, P, g, ws, st)
     nh = 0
     for a in range(nc):
         j = cand[a]
@@ -725,19 +745,16 @@ def _near_boxes(grid, scratch, bT, e, gx0, gx1, gy0, gy1, gz0, gz1, P, g, r, psi
             hit_j[nh] = j
             hit_v[nh] = w
             nh += 1
-    return n, sorted_sum(0.0, hit_j, hit_v, nh)
+    return n, sorted_sum(v, hit_j, hit_v, nh)
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _near_timed(grid, scratch, tb, tbg, ta, tz, gx0, gx1, gy0, gy1, gz0, gz1, P, g, r, psi0, ws, st, gp, n, t_start,
-                speed, cv, ncv, d_r, cs_r, sn_r):  # pragma: no cover - compiled
+                speed, cv, ncv, d_r, cs_r, sn_r, v):  # pragma: no cover - compiled
     """The timed box loop of :func:`_collide` over the grid's candidates (swept extents
     near the coarse box, grown as ``tbg``), as :func:`_near_boxes`."""
     stamp, cand, hit_j, hit_v, tags = scratch
-    tags[0] += 1
-    mu = slack(grid, gx0, gx1, gy0, gy1) + REL_MARGIN * (abs(gz0) + abs(gz1)) + ROUNDING_SLACK
-    e = ARC_MARGIN
-    nc = query_box(grid, gx0 - e - mu, gx1 + e + mu, gy0 - e - mu, gy1 + e + mu, gz0 - mu, gz1 + mu, stamp, tags[0], cand)
+    nc = _query_interval(grid, scratch, ARC_MARGIN, gx0, gx1, gy0, gy1, gz0, gz1, P, g, ws, st)
     nh = 0
     for a in range(nc):
         j = cand[a]
@@ -755,7 +772,7 @@ def _near_timed(grid, scratch, tb, tbg, ta, tz, gx0, gx1, gy0, gy1, gz0, gz1, P,
             hit_j[nh] = j
             hit_v[nh] = w
             nh += 1
-    return n, sorted_sum(0.0, hit_j, hit_v, nh)
+    return n, sorted_sum(v, hit_j, hit_v, nh)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -802,9 +819,8 @@ def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp,
             if n > 0:
                 v += max(lo[0] - ex0, 0.0) + max(ex1 - hi[0], 0.0) + max(lo[1] - ey0, 0.0) + max(ey1 - hi[1], 0.0)
         if grid[1].shape[0] > 1:
-            n, w = _near_boxes(grid, scratch, bT, e, gx0, gx1, gy0, gy1, gz0, gz1, P, g, r, psi0, ws, st, gp, n, cv,
-                               ncv, d_r, cs_r, sn_r)
-            v += w
+            n, v = _near_boxes(grid, scratch, bT, e, gx0, gx1, gy0, gy1, gz0, gz1, P, g, r, psi0, ws, st, gp, n, cv,
+                               ncv, d_r, cs_r, sn_r, v)
             m_scan = 0
         else:
             m_scan = m
@@ -823,9 +839,8 @@ def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp,
             ta = t_start + ws[_S, g] / speed
             tz = t_start + (ws[_S, g + 1] if g + 1 < k - 1 else ws[_S, g] + ws[_DS, g] * ws[_STR, g] + abs(ws[_DZ, g]) * (ws[_DS, g] == 0.0)) / speed
             if tgrid[1].shape[0] > 1:
-                n, w = _near_timed(tgrid, scratch, tb, tbg, ta, tz, gx0, gx1, gy0, gy1, gz0, gz1, P, g, r, psi0, ws, st,
-                                   gp, n, t_start, speed, cv, ncv, d_r, cs_r, sn_r)
-                v += w
+                n, v = _near_timed(tgrid, scratch, tb, tbg, ta, tz, gx0, gx1, gy0, gy1, gz0, gz1, P, g, r, psi0, ws, st,
+                                   gp, n, t_start, speed, cv, ncv, d_r, cs_r, sn_r, v)
                 mt_scan = 0
             else:
                 mt_scan = mt

@@ -35,7 +35,7 @@ UAVs more than ``separation`` apart (the box contains the ball of that radius).
 
 Broad phase
 -----------
-From :data:`planners.broadphase.GRID_MIN_BOXES` timed boxes on, each segment is tested
+From :data:`planners.broadphase.GRID_MIN_TIMED_BOXES` timed boxes on, each segment is tested
 only against the boxes whose extent swept over their window is near it (a uniform grid,
 :mod:`planners.broadphase`; boxes moving forever are always tested), with the contacts
 added in box order: the same violations, bit for bit.
@@ -56,7 +56,7 @@ from typing import Iterable, Sequence
 import numba
 import numpy as np
 
-from .broadphase import NO_GRID, REL_MARGIN, BoxGrid, query_segment, slack, sorted_sum, timed_grid_for, worth_building
+from .broadphase import GRID_MIN_TIMED_BOXES, NO_GRID, REL_MARGIN, BoxGrid, query_segment, slack, sorted_sum, timed_grid_for, worth_building
 from .collision import CONTACT_VIOLATION, _slab
 from .problem import Box, MovingBox, World
 
@@ -410,7 +410,7 @@ def _timed(paths, tboxes, t_start, speed, grid, viol, first):  # pragma: no cove
                 # the contacts added in box order as below
                 tag += 1
                 mu = slack(grid, p0, p1, q0, q1) + REL_MARGIN * (abs(p2) + abs(q2))
-                nc = query_segment(grid, p0, p1, q0, q1, min(p0, q0) - mu, max(p0, q0) + mu, min(p1, q1) - mu,
+                nc = query_segment(grid, p0, p1, q0, q1, mu, min(p0, q0) - mu, max(p0, q0) + mu, min(p1, q1) - mu,
                                    max(p1, q1) + mu, min(p2, q2) - mu, max(p2, q2) + mu, stamp, tag, cand)
                 nh = 0
                 for a in range(nc):
@@ -453,7 +453,7 @@ def _grid(grid: BoxGrid | None, b: np.ndarray, p: np.ndarray) -> BoxGrid:
         if grid.active and grid.n_boxes != b.shape[0]:
             raise ValueError(f"timed: the grid indexes {grid.n_boxes} boxes, not {b.shape[0]}")
         return grid
-    if worth_building(b.shape[0], p.shape[0] * (p.shape[1] - 1)):
+    if worth_building(b.shape[0], p.shape[0] * (p.shape[1] - 1), GRID_MIN_TIMED_BOXES):
         return timed_grid_for(b)
     return NO_GRID
 
