@@ -103,24 +103,28 @@ class BoxGrid:
         Origin x and y, 1 / cell, cell, columns, rows, coordinate scale (metres).
     start : ndarray of int64, shape (nx * ny + 1,)
         CSR offsets: the boxes of cell ``(ix, iy)`` are ``items[start[c]:start[c + 1]]``,
-        ``c = ix * ny + iy``.
-    items : ndarray of int32
-        Box indices, ascending within each cell.
+        ``c = ix * ny + iy``; after ``start[-1]`` the boxes every query returns.
+    items : ndarray of int64
+        Box indices, ascending within each cell. Queries return *positions* in ``items``
+        (so that a kernel reads the box's extent from ``ibox`` where the query did).
     ibox : ndarray, shape (len(items), 6)
         The extent ``xmin, xmax, ymin, ymax, zmin, zmax`` of each item's box (copied,
         so a query compares them bit for bit as the brute-force loops do).
-    always : ndarray of int64
-        Boxes returned by every query (not registered in cells).
     n_boxes : int
-        Boxes the grid indexes (registered or in ``always``).
+        Boxes the grid indexes.
     """
 
     meta: np.ndarray
     start: np.ndarray
     items: np.ndarray
     ibox: np.ndarray
-    always: np.ndarray
     n_boxes: int
+
+    @property
+    def always(self) -> np.ndarray:
+        """Boxes every query returns (not registered in cells: not finite, or timed boxes
+        moving forever)."""
+        return self.items[int(self.start[-1]):]
 
     @property
     def active(self) -> bool:
@@ -138,9 +142,9 @@ class BoxGrid:
         return int(self.meta[_NX]), int(self.meta[_NY])
 
     @property
-    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(meta, start, items, ibox, always)``: the tuple the compiled kernels take."""
-        return (self.meta, self.start, self.items, self.ibox, self.always)
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(meta, start, items, ibox)``: the tuple the compiled kernels take."""
+        return (self.meta, self.start, self.items, self.ibox)
 
 
 def _frozen(a: np.ndarray, dtype) -> np.ndarray:
@@ -151,8 +155,8 @@ def _frozen(a: np.ndarray, dtype) -> np.ndarray:
 
 #: The inactive grid: the kernels run their brute-force loops.
 NO_GRID = BoxGrid(
-    _frozen(np.zeros(7), np.float64), _frozen(np.zeros(1), np.int64), _frozen(np.zeros(0), np.int32),
-    _frozen(np.zeros((0, 6)), np.float64), _frozen(np.zeros(0), np.int64), 0,
+    _frozen(np.zeros(7), np.float64), _frozen(np.zeros(1), np.int64), _frozen(np.zeros(0), np.int64),
+    _frozen(np.zeros((0, 6)), np.float64), 0,
 )
 
 
@@ -203,7 +207,7 @@ def _fill(meta, x0, x1, y0, y1, boxed):  # pragma: no cover - compiled
                 count[ix * nyi + iy + 1] += 1
     for c in range(1, count.shape[0]):
         count[c] += count[c - 1]
-    items = np.empty(count[-1], dtype=np.int32)
+    items = np.empty(count[-1], dtype=np.int64)
     fill = count[:-1].copy()
     for j in range(m):
         if not boxed[j]:
@@ -246,8 +250,9 @@ def build_grid(extents: np.ndarray, *, always: np.ndarray | None = None) -> BoxG
     boxed = ~alw & np.all(np.isfinite(ext), axis=1)
     if not boxed.any():
         meta = np.array([0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 0.0])
-        return BoxGrid(_frozen(meta, np.float64), _frozen(np.zeros(2), np.int64), _frozen(np.zeros(0), np.int32),
-                       _frozen(np.zeros((0, 6)), np.float64), _frozen(np.flatnonzero(~boxed), np.int64), m)
+        alw = np.flatnonzero(~boxed)
+        return BoxGrid(_frozen(meta, np.float64), _frozen(np.zeros(2), np.int64), _frozen(alw, np.int64),
+                       _frozen(ext[alw], np.float64), m)
     e = ext[boxed]
     ox, x_hi = float(e[:, 0].min()), float(e[:, 1].max())
     oy, y_hi = float(e[:, 2].min()), float(e[:, 3].max())
@@ -261,13 +266,14 @@ def build_grid(extents: np.ndarray, *, always: np.ndarray | None = None) -> BoxG
     gx = _pad(x0, x1, scale)
     gy = _pad(y0, y1, scale)
     start, items = _fill(meta, x0 - gx, x1 + gx, y0 - gy, y1 + gy, boxed)
-    return BoxGrid(_frozen(meta, np.float64), _frozen(start, np.int64), _frozen(items, np.int32),
-                   _frozen(ext[items], np.float64), _frozen(np.flatnonzero(~boxed), np.int64), m)
+    items = np.concatenate([items, np.flatnonzero(~boxed)])
+    return BoxGrid(_frozen(meta, np.float64), _frozen(start, np.int64), _frozen(items, np.int64),
+                   _frozen(ext[items], np.float64), m)
 
 
 #: Cell side over the mean box footprint side (``uavplan bench --scale`` worlds: the
 #: rates are flat from 1.5 to 3 and fall off outside).
-CELL_OVER_BOX = 3.0
+CELL_OVER_BOX = 2.5
 
 
 def _cell_side(e: np.ndarray, w: float, h: float, scale: float) -> float:
@@ -362,18 +368,18 @@ def _column(start, items, ibox, c, ja, jb, fx0, fx1, fy0, fy1, fz0, fz1, n0, n1,
         ok = (bx0 <= fx1) & (bx1 >= fx0) & (by0 <= fy1) & (by1 >= fy0) & (ibox[k, 4] <= fz1) & (
             ibox[k, 5] >= fz0) & (old != tag) & line
         stamp[j] = tag if ok else old
-        out[n] = j
+        out[n] = k
         n += ok
     return n
 
 
 @numba.njit(cache=True, inline="always")
-def _always(always, stamp, tag, out):  # pragma: no cover - compiled
+def _always(start, items, stamp, tag, out):  # pragma: no cover - compiled
+    """The boxes every query returns (after ``start[-1]``), stamped."""
     n = 0
-    for a in range(always.shape[0]):
-        j = always[a]
-        stamp[j] = tag
-        out[n] = j
+    for k in range(start[start.shape[0] - 1], items.shape[0]):
+        stamp[items[k]] = tag
+        out[n] = k
         n += 1
     return n
 
@@ -404,10 +410,11 @@ def query_box(grid, x0, x1, y0, y1, z0, z1, stamp, tag, out):  # pragma: no cove
     Returns
     -------
     int
-        Number of candidates written to ``out`` (each box once, in no particular order).
+        Number of candidates written to ``out``: positions ``k`` in ``items`` (box
+        ``items[k]``, extent ``ibox[k]``), each box once, in no particular order.
     """
-    meta, start, items, ibox, always = grid
-    n = _always(always, stamp, tag, out)
+    meta, start, items, ibox = grid
+    n = _always(start, items, stamp, tag, out)
     ox = meta[_OX]
     oy = meta[_OY]
     inv = meta[_INV]
@@ -433,7 +440,7 @@ def query_segment(grid, p0, p1, q0, q1, pad, x0, x1, y0, y1, z0, z1, stamp, tag,
     shorter than three cells is :func:`query_box` of it). A longer segment is looked up
     column by column, each column's boxes compared with the bounding box of the segment's
     piece in it and with the strip along its line (module notes)."""
-    meta, start, items, ibox, always = grid
+    meta, start, items, ibox = grid
     xlo = min(p0, q0)
     xhi = max(p0, q0)
     cell = meta[_CELL]
@@ -447,7 +454,7 @@ def query_segment(grid, p0, p1, q0, q1, pad, x0, x1, y0, y1, z0, z1, stamp, tag,
     ib = _cell_hi(xhi + mu, ox, inv, nx)
     if ib - ia < 2 or not (xhi - xlo >= cell and mu < math.inf and xhi - xlo < math.inf and abs(q1 - p1) < math.inf):
         return query_box(grid, x0, x1, y0, y1, z0, z1, stamp, tag, out)
-    n = _always(always, stamp, tag, out) if always.shape[0] else 0
+    n = _always(start, items, stamp, tag, out)
     # in cell units from the left end (xa, ya): y = ya + x * slope over x in [0, span];
     # the boxes of a column are compared with the query box and the strip along the line
     # (which, inside the query box, is the segment grown by mu)
@@ -522,7 +529,7 @@ def candidates(grid: BoxGrid, box: np.ndarray, segment: np.ndarray | None = None
     else:
         sg = [float(c) for c in np.asarray(segment, dtype=np.float64).reshape(4)]
         n = query_segment(grid.arrays, *sg, 0.0, *f, stamp, 1, out)
-    return np.sort(out[:n])
+    return np.sort(grid.items[out[:n]])
 
 
 def _warm_up() -> None:

@@ -175,34 +175,30 @@ def _clip_axis(p, r, lo, hi, t0, t1):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _near(grid, bT, stamp, tag, cand, hit_j, hit_v, v, p0, p1, p2, q0, q1, r0, r1, r2, par0, par1, par2, seg,
+def _near(grid, stamp, tag, cand, hit_j, hit_v, v, p0, p1, p2, q0, q1, r0, r1, r2, par0, par1, par2, seg,
           xlo, xhi, ylo, yhi, zlo, zhi):  # pragma: no cover - compiled
-    """``v`` plus the violation of one segment against the boxes of ``bT`` near it: the
+    """``v`` plus the violation of one segment against the boxes near it: the
     grid's candidates (:mod:`planners.broadphase`) through the very tests of the scan in
     :func:`_evaluate` (with its x-extent rejection as a test), the contacts added in box
     order as the scan adds them."""
-    X0 = bT[0]
-    Y0 = bT[1]
-    Z0 = bT[2]
-    X1 = bT[3]
-    Y1 = bT[4]
-    Z1 = bT[5]
     # the query compares the stored extents with the segment's bounding box exactly as
     # the scan's overlap test does: every candidate passes that test
     nc = query_segment(grid, p0, p1, q0, q1, 0.0, xlo, xhi, ylo, yhi, zlo, zhi, stamp, tag, cand)
+    items = grid[2]
+    ibox = grid[3]  # the boxes' extents, as in bT, where the query just read them
     nh = 0
     for a in range(nc):
-        j = cand[a]
+        k = cand[a]
         t0 = 0.0
         t1 = 1.0
         if not par0:
-            t0, t1 = _clip_axis(p0, r0, X0[j], X1[j], t0, t1)
+            t0, t1 = _clip_axis(p0, r0, ibox[k, 0], ibox[k, 1], t0, t1)
         if not par1:
-            t0, t1 = _clip_axis(p1, r1, Y0[j], Y1[j], t0, t1)
+            t0, t1 = _clip_axis(p1, r1, ibox[k, 2], ibox[k, 3], t0, t1)
         if not par2:
-            t0, t1 = _clip_axis(p2, r2, Z0[j], Z1[j], t0, t1)
+            t0, t1 = _clip_axis(p2, r2, ibox[k, 4], ibox[k, 5], t0, t1)
         if t0 <= t1 + T_EPS:
-            hit_j[nh] = j
+            hit_j[nh] = items[k]
             hit_v[nh] = max(t1 - t0, 0.0) * seg + CONTACT_VIOLATION
             nh += 1
     return sorted_sum(v, hit_j, hit_v, nh)
@@ -279,7 +275,7 @@ def _evaluate(paths, bT, lo, hi, k_c, k_d, grid, costs, viol, raw):  # pragma: n
             r2 = 0.0 if par2 else 1.0 / d2
             if use_grid:
                 tag += 1
-                v = _near(grid, bT, stamp, tag, cand, hit_j, hit_v, v, p0, p1, p2, q0, q1, r0, r1, r2,
+                v = _near(grid, stamp, tag, cand, hit_j, hit_v, v, p0, p1, p2, q0, q1, r0, r1, r2,
                           par0, par1, par2, seg, xlo, xhi, ylo, yhi, zlo, zhi)
                 continue
             for j in range(m):

@@ -731,7 +731,7 @@ def _near_boxes(grid, scratch, bT, e, gx0, gx1, gy0, gy1, gz0, gz1, P, g, r, psi
     nc = _query_interval(grid, scratch, e, gx0, gx1, gy0, gy1, gz0, gz1, P, g, ws, st)
     nh = 0
     for a in range(nc):
-        j = cand[a]
+        j = grid[2][cand[a]]
         f = (X0[j] - e <= gx1) & (X1[j] + e >= gx0) & (Y0[j] - e <= gy1) & (Y1[j] + e >= gy0) & (Z0[j] <= gz1) & (
             Z1[j] >= gz0)
         if not f:
@@ -757,7 +757,7 @@ def _near_timed(grid, scratch, tb, tbg, ta, tz, gx0, gx1, gy0, gy1, gz0, gz1, P,
     nc = _query_interval(grid, scratch, ARC_MARGIN, gx0, gx1, gy0, gy1, gz0, gz1, P, g, ws, st)
     nh = 0
     for a in range(nc):
-        j = cand[a]
+        j = grid[2][cand[a]]
         row = tbg[j]
         t1 = max(ta, row[10])
         t2 = min(tz, row[11])

@@ -414,7 +414,7 @@ def _timed(paths, tboxes, t_start, speed, grid, viol, first):  # pragma: no cove
                                    max(p1, q1) + mu, min(p2, q2) - mu, max(p2, q2) + mu, stamp, tag, cand)
                 nh = 0
                 for a in range(nc):
-                    j = cand[a]
+                    j = grid[2][cand[a]]
                     hit, g0, g1, tc = _pair(p0, p1, p2, q0, q1, q2, ta, tb, tboxes[j])
                     if hit:
                         hit_j[nh] = j

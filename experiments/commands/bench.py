@@ -149,7 +149,9 @@ def scale_table(seed: int, batch: int, seconds: float, boxes: tuple[int, ...] = 
     rows = []
     for n in boxes:
         case = scale_case(n, np.random.default_rng([seed, n]), batch)
-        row = {"table": "scale", "boxes": n, "world_side_m": case.side, "grid": bool(case.problem._grid.active)}  # type: ignore[attr-defined]
+        row = {"table": "scale", "boxes": n, "world_side_m": case.side,
+               "grid": bool(case.problem._grid.active),  # type: ignore[attr-defined]
+               "timed_grid": bool(case.timed._timed_grid.active)}  # type: ignore[attr-defined]
         for kernel, problem in (("polyline", case.problem), ("flyable", case.flown), ("timed", case.timed)):
             row[f"{kernel}_paths_per_s"] = measure(lambda: problem.evaluate(case.paths), batch, seconds)
         rows.append(row)
@@ -164,12 +166,13 @@ def scale_table(seed: int, batch: int, seconds: float, boxes: tuple[int, ...] = 
 def _print_scale(rows: list[dict]) -> None:
     ref = rows[0]["boxes"]
     print(f"scale at constant density (side 1000 sqrt(n / 20) m, swarm paths across, 6 segments, one core), "
-          f"ratio to the {ref}-box rate:")
-    print(f"{'boxes':>6s} {'side m':>7s} {'grid':>5s} {'polyline/s':>11s} {'ratio':>6s} {'target':>7s} "
+          f"ratio to the {ref}-box rate; grids: static/timed broad phase used:")
+    print(f"{'boxes':>6s} {'side m':>7s} {'grids':>6s} {'polyline/s':>11s} {'ratio':>6s} {'target':>7s} "
           f"{'flyable/s':>10s} {'ratio':>6s} {'timed/s':>10s} {'ratio':>6s}")
     for r in rows:
         target = "" if math.isnan(r["polyline_target"]) else f">={r['polyline_target']:.2f}"
-        print(f"{r['boxes']:6d} {r['world_side_m']:7.0f} {'yes' if r['grid'] else 'no':>5s} "
+        grids = f"{'yes' if r['grid'] else 'no'}/{'yes' if r['timed_grid'] else 'no'}"
+        print(f"{r['boxes']:6d} {r['world_side_m']:7.0f} {grids:>6s} "
               f"{r['polyline_paths_per_s']:11,.0f} {r[f'polyline_ratio_to_{ref}']:6.3f} {target:>7s} "
               f"{r['flyable_paths_per_s']:10,.0f} {r[f'flyable_ratio_to_{ref}']:6.3f} "
               f"{r['timed_paths_per_s']:10,.0f} {r[f'timed_ratio_to_{ref}']:6.3f}")

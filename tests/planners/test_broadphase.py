@@ -254,3 +254,24 @@ def test_scale_worlds_all_kernels_identical(n):
     assert _same(timed_brute, _timed_both(paths, rows, case.timed._timed_grid, 12.0, 0.0))
     assert np.array_equal(case.timed.evaluate(paths)[1],
                           evaluate_batch(paths, np.zeros((0, 6)), lo, hi, 2.0, 0.5, grid=bp.NO_GRID)[1] + timed_brute[0])
+
+
+def test_bench_scale_writes_the_table(tmp_path, capsys):
+    from experiments.cli import main
+
+    assert main(["bench", "--scale", "--seconds", "0.01", "--batch", "50", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "scale at constant density" in out and ">=0.12" in out
+    import json
+
+    import pandas as pd
+
+    frame = pd.read_csv(tmp_path / "bench.csv")
+    scale = frame[frame["table"] == "scale"]
+    assert scale["boxes"].tolist() == [20, 100, 1000, 5000]
+    assert scale["grid"].tolist() == [False, False, True, True]
+    assert scale["timed_grid"].tolist() == [True, True, True, True]
+    assert scale["polyline_ratio_to_20"].iloc[0] == 1.0 and (scale["timed_paths_per_s"] > 0).all()
+    info = json.loads((tmp_path / "bench.json").read_text())
+    assert [r["boxes"] for r in info["scale"]] == [20, 100, 1000, 5000]
+    assert info["scale"][2]["polyline_target"] == 0.12
