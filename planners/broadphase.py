@@ -11,26 +11,29 @@ narrow phase on those only.
 
 The grid
 --------
-Cells are squares of side ``cell`` over the x-y extent of the boxes (z is left to the
-narrow phase); the cell side is the larger of the mean box footprint side and half the
-mean spacing of the boxes (``sqrt(area / M) / 2``), so that a box covers a few cells and
-a cell holds about one box at the paper's density (20 boxes of 50-150 m per km^2: about
-112 m). Then the cell count is capped at ``4 M + 16``. Each box is registered, in index
-order, in every cell its footprint (grown by :func:`_pad`) meets, in one CSR array
-(cells column-major, so the rows ``ja..jb`` of one column are one contiguous range).
-A box that cannot be bounded (a timed box moving forever) is in the ``always`` list and
-is a candidate of every query. Built once per problem (:class:`planners.problem.Problem`
-keeps them), below :data:`GRID_MIN_BOXES` boxes not at all (:data:`NO_GRID`): the
-brute-force scans are faster there.
+Cells are squares over the x-y extent of the boxes (z is left to the narrow phase) of side
+:data:`CELL_OVER_BOX` (2.5) times the mean box footprint side, at least half the mean
+spacing of the boxes (``sqrt(area / M) / 2``), with at most ``4 M + 16`` cells: at the
+paper's density (boxes of 50-150 m) about 250 m, two or three boxes per cell. Each box is
+registered, in index order, in every cell its footprint (grown by the margin below)
+meets, in one CSR array (cells column-major, so the rows ``ja..jb`` of one column are one
+contiguous range), with a copy of its extent beside its index. A box that cannot be
+bounded (a timed box moving forever, a non-finite extent) is returned by every query.
+Built once per problem (:class:`planners.problem.Problem` keeps them), and only where it
+pays (:data:`GRID_MIN_BOXES`, :data:`GRID_MIN_CELLS`, :data:`GRID_MIN_TIMED_BOXES`);
+otherwise :data:`NO_GRID` and the kernels' brute-force scans.
 
 Queries
 -------
-:func:`query_box` appends the boxes registered in the cells an axis-aligned query
-rectangle meets; :func:`query_segment` those near a segment (grown by ``pad``): a
-segment over three or more cell columns is cut at the column boundaries and each piece's
-own y-range is looked up, so a long diagonal segment visits the cells along it, not its
-whole bounding rectangle. Each candidate is returned once per query: a stamp array holds,
-per box, the tag of the last query that returned it (no sort).
+:func:`query_box` returns the boxes that meet a closed query box (the extents compared
+exactly, so a kernel may take the comparison as its own bounding-box test);
+:func:`query_segment` those within ``pad`` of an x-y segment that meet a query box: a
+segment over three or more cell columns is looked up column by column (the rows its
+piece in the column spans) and each box is also tested against the strip along the
+segment's line, so a long diagonal segment visits the cells along it and returns the
+boxes it passes, not those of its whole bounding rectangle. Each box is returned once per
+query: a stamp array holds, per box, the tag of the last query that returned it (no
+sort); a query returns positions in the CSR array, whose extents the kernels then read.
 
 Exactness
 ---------
@@ -44,7 +47,10 @@ segment): every box a narrow phase could report is a candidate. The kernels then
 the candidates with the same arithmetic as the brute-force loop and add the non-zero
 contributions in box index order (:func:`sorted_sum`), so costs and violations are
 bit-identical to the brute-force kernels (``tests/planners/test_broadphase.py``).
-Non-finite query coordinates make a query return every box.
+Non-finite query coordinates make a query return every box. The flyable kernel's pieces
+of a station interval lie in the hull of its two waypoints and their fillet middles, so
+within ``max |middle - waypoint|`` of the segment between the waypoints, which is the
+``pad`` it queries with (the first interval with a start turn queries its coarse box).
 """
 
 from __future__ import annotations
@@ -271,8 +277,8 @@ def build_grid(extents: np.ndarray, *, always: np.ndarray | None = None) -> BoxG
                    _frozen(ext[items], np.float64), m)
 
 
-#: Cell side over the mean box footprint side (``uavplan bench --scale`` worlds: the
-#: rates are flat from 1.5 to 3 and fall off outside).
+#: Cell side over the mean box footprint side (``uavplan bench --scale`` worlds, polyline:
+#: the rates are within noise from 2 to 3, 10-40 % lower at 1 and at 4).
 CELL_OVER_BOX = 2.5
 
 
