@@ -312,9 +312,10 @@ def grid_for(boxes: np.ndarray, *, min_boxes: int | None = None, min_cells: int 
 
 def worth_building(n_boxes: int, n_segments: int, min_boxes: int = GRID_MIN_BOXES) -> bool:
     """Whether a kernel called without a grid should build one (of at least ``min_boxes``
-    boxes) for a batch of ``n_segments`` segments: building costs about a microsecond
-    per box, so not for a handful of segments (a problem builds its grids once)."""
-    return n_boxes >= min_boxes and 8 * n_segments >= n_boxes
+    boxes) for a batch of ``n_segments`` segments: building costs tens of microseconds
+    plus about a microsecond per box, so not for a few paths (a problem builds its grids
+    once)."""
+    return n_boxes >= min_boxes and n_segments >= 64 and 8 * n_segments >= n_boxes
 
 
 def timed_extents(tboxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -275,3 +275,10 @@ def test_bench_scale_writes_the_table(tmp_path, capsys):
     info = json.loads((tmp_path / "bench.json").read_text())
     assert [r["boxes"] for r in info["scale"]] == [20, 100, 1000, 5000]
     assert info["scale"][2]["polyline_target"] == 0.12
+
+
+def test_kernels_build_a_grid_only_for_batches_that_pay():
+    assert not bp.worth_building(5000, 6)  # one path: the scan is cheaper than building
+    assert bp.worth_building(5000, 6000)
+    assert not bp.worth_building(bp.GRID_MIN_BOXES - 1, 10**6)
+    assert bp.worth_building(bp.GRID_MIN_TIMED_BOXES, 600, bp.GRID_MIN_TIMED_BOXES)
