@@ -12,9 +12,9 @@ narrow phase on those only.
 The grid
 --------
 Cells are squares over the x-y extent of the boxes (z is left to the narrow phase) of side
-:data:`CELL_OVER_BOX` (2.5) times the mean box footprint side, at least half the mean
+:data:`CELL_OVER_BOX` (2) times the mean box footprint side, at least half the mean
 spacing of the boxes (``sqrt(area / M) / 2``), with at most ``4 M + 16`` cells: at the
-paper's density (boxes of 50-150 m) about 250 m, two or three boxes per cell. Each box is
+paper's density (boxes of 50-150 m) about 200 m, about two boxes per cell. Each box is
 registered, in index order, in every cell its footprint (grown by the margin below)
 meets, in one CSR array (cells column-major, so the rows ``ja..jb`` of one column are one
 contiguous range), with a copy of its extent beside its index. A box that cannot be
@@ -277,9 +277,9 @@ def build_grid(extents: np.ndarray, *, always: np.ndarray | None = None) -> BoxG
                    _frozen(ext[items], np.float64), m)
 
 
-#: Cell side over the mean box footprint side (``uavplan bench --scale`` worlds, polyline:
-#: the rates are within noise from 2 to 3, 10-40 % lower at 1 and at 4).
-CELL_OVER_BOX = 2.5
+#: Cell side over the mean box footprint side (``uavplan bench --scale`` worlds, polyline,
+#: 1000 boxes: 0.121-0.123 of the 20-box rate at 1.75-2, 0.117 at 2.5 and 3, 0.108 at 4).
+CELL_OVER_BOX = 2.0
 
 
 def _cell_side(e: np.ndarray, w: float, h: float, scale: float) -> float:
