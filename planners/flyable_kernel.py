@@ -68,6 +68,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from .broadphase import NO_GRID, REL_MARGIN, BoxGrid, grid_for, query_box, query_segment, slack, sorted_sum, timed_grid_for
 from .collision import CONTACT_VIOLATION, T_EPS
 from .timed import _pair
 
@@ -744,11 +745,95 @@ def _sweeps_over(row, t1, t2, xlo, xhi, ylo, yhi, zlo, zhi):  # pragma: no cover
     return not (row[2] + min(row[8] * e1, row[8] * e2) > zhi or row[5] + max(row[8] * e1, row[8] * e2) < zlo)
 
 
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _query_interval(grid, scratch, e, gx0, gx1, gy0, gy1, gz0, gz1, P, g, ws, st):  # pragma: no cover - compiled
+    """Candidates of station interval ``g`` (coarse box ``g*``) for boxes grown by ``e`` in
+    x and y (and the rounding slack): its pieces lie in the hull of its two waypoints and
+    their fillet middles, so within ``max |middle - waypoint|`` of the segment between the
+    waypoints, which is looked up along the segment; the first turn's interval by its box."""
+    stamp, cand, hit_j, hit_v, tags = scratch
+    tags[0] += 1
+    mu = slack(grid, gx0, gx1, gy0, gy1) + REL_MARGIN * (abs(gz0) + abs(gz1)) + ROUNDING_SLACK
+    x0 = gx0 - e - mu
+    x1 = gx1 + e + mu
+    y0 = gy0 - e - mu
+    y1 = gy1 + e + mu
+    if g == 0 and st[1] > 0.0:
+        return query_box(grid, x0, x1, y0, y1, gz0 - mu, gz1 + mu, stamp, tags[0], cand)
+    i = g + 1
+    dev = max(max(abs(ws[_MX, g] - P[g, 0]), abs(ws[_MY, g] - P[g, 1])),
+              max(abs(ws[_MX, i] - P[i, 0]), abs(ws[_MY, i] - P[i, 1])))
+    return query_segment(grid, P[g, 0], P[g, 1], P[i, 0], P[i, 1], dev + e + mu, x0, x1, y0, y1, gz0 - mu, gz1 + mu,
+                         stamp, tags[0], cand)
+
+
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp, cv, ncv, d_r, cs_r, sn_r):  # pragma: no cover - compiled
+def _near_boxes(grid, scratch, bT, e, gx0, gx1, gy0, gy1, gz0, gz1, P, g, r, psi0, ws, st, gp, n, cv, ncv, d_r, cs_r,
+                sn_r, v):  # pragma: no cover - compiled
+    """The static box loop of :func:`_collide` over the grid's candidates near the coarse
+    box (:mod:`planners.broadphase`; the grid indexes the boxes before the rounding
+    slack): the same tests, the contacts added to ``v`` in box order. Returns (pieces, v)."""
+    stamp, cand, hit_j, hit_v, tags = scratch
+    X0 = bT[0]
+    Y0 = bT[1]
+    Z0 = bT[2]
+    X1 = bT[3]
+    Y1 = bT[4]
+    Z1 = bT[5]
+    nc = _query_interval(grid, scratch, e, gx0, gx1, gy0, gy1, gz0, gz1, P, g, ws, st)
+    nh = 0
+    for a in range(nc):
+        j = grid[2][cand[a]]
+        f = (X0[j] - e <= gx1) & (X1[j] + e >= gx0) & (Y0[j] - e <= gy1) & (Y1[j] + e >= gy0) & (Z0[j] <= gz1) & (
+            Z1[j] >= gz0)
+        if not f:
+            continue
+        if n < 0:
+            n = _emit(P, g, r, psi0, ws, st, gp)
+            for q in range(n):
+                ncv[q] = -1
+        w = _box_pieces(gp, n, X0[j], Y0[j], Z0[j], X1[j], Y1[j], Z1[j], e, cv, ncv, r, d_r, cs_r, sn_r)
+        if w != 0.0:
+            hit_j[nh] = j
+            hit_v[nh] = w
+            nh += 1
+    return n, sorted_sum(v, hit_j, hit_v, nh)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _near_timed(grid, scratch, tb, tbg, ta, tz, gx0, gx1, gy0, gy1, gz0, gz1, P, g, r, psi0, ws, st, gp, n, t_start,
+                speed, cv, ncv, d_r, cs_r, sn_r, v):  # pragma: no cover - compiled
+    """The timed box loop of :func:`_collide` over the grid's candidates (swept extents
+    near the coarse box, grown as ``tbg``), as :func:`_near_boxes`."""
+    stamp, cand, hit_j, hit_v, tags = scratch
+    nc = _query_interval(grid, scratch, ARC_MARGIN, gx0, gx1, gy0, gy1, gz0, gz1, P, g, ws, st)
+    nh = 0
+    for a in range(nc):
+        j = grid[2][cand[a]]
+        row = tbg[j]
+        t1 = max(ta, row[10])
+        t2 = min(tz, row[11])
+        if t1 > t2 or not _sweeps_over(row, t1, t2, gx0, gx1, gy0, gy1, gz0, gz1):
+            continue
+        if n < 0:
+            n = _emit(P, g, r, psi0, ws, st, gp)
+            for q in range(n):
+                ncv[q] = -1
+        w = _timed_box_pieces(gp, n, tb[j], row, t_start, speed, cv, ncv, r, d_r, cs_r, sn_r)
+        if w != 0.0:
+            hit_j[nh] = j
+            hit_v[nh] = w
+            nh += 1
+    return n, sorted_sum(v, hit_j, hit_v, nh)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp, cv, ncv, d_r, cs_r, sn_r,
+             grid, tgrid, scratch):  # pragma: no cover - compiled
     """Bounds, static and timed violation of one prepared path. Per station interval:
     its coarse box against the bounds and the boxes (one scan of the boxes sorted by
-    ``xmin``); the pieces are built only when something is near."""
+    ``xmin``, or the candidates of a grid, :func:`_near_boxes`); the pieces are built
+    only when something is near."""
     k = P.shape[0]
     m = bT.shape[1]
     mt = tb.shape[0]
@@ -785,7 +870,13 @@ def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp,
                 ey1 = max(ey1, gp[q, _BY1])
             if n > 0:
                 v += max(lo[0] - ex0, 0.0) + max(ex1 - hi[0], 0.0) + max(lo[1] - ey0, 0.0) + max(ey1 - hi[1], 0.0)
-        for j in range(m):
+        if grid[1].shape[0] > 1:
+            n, v = _near_boxes(grid, scratch, bT, e, gx0, gx1, gy0, gy1, gz0, gz1, P, g, r, psi0, ws, st, gp, n, cv,
+                               ncv, d_r, cs_r, sn_r, v)
+            m_scan = 0
+        else:
+            m_scan = m
+        for j in range(m_scan):
             if X0[j] - e > gx1:
                 break  # sorted by xmin: no later box can overlap in x
             f = (X1[j] + e >= gx0) & (Y0[j] - e <= gy1) & (Y1[j] + e >= gy0) & (Z0[j] <= gz1) & (Z1[j] >= gz0)
@@ -799,7 +890,13 @@ def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp,
         if mt > 0:
             ta = t_start + ws[_S, g] / speed
             tz = t_start + (ws[_S, g + 1] if g + 1 < k - 1 else ws[_S, g] + ws[_DS, g] * ws[_STR, g] + abs(ws[_DZ, g]) * (ws[_DS, g] == 0.0)) / speed
-            for j in range(mt):
+            if tgrid[1].shape[0] > 1:
+                n, v = _near_timed(tgrid, scratch, tb, tbg, ta, tz, gx0, gx1, gy0, gy1, gz0, gz1, P, g, r, psi0, ws, st,
+                                   gp, n, t_start, speed, cv, ncv, d_r, cs_r, sn_r, v)
+                mt_scan = 0
+            else:
+                mt_scan = mt
+            for j in range(mt_scan):
                 row = tbg[j]
                 t1 = max(ta, row[10])
                 t2 = min(tz, row[11])
@@ -829,18 +926,22 @@ def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp,
 
 @numba.njit(cache=True, error_model="numpy")
 def _evaluate(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, t_start, speed,
-              costs, viol, raw):  # pragma: no cover - compiled
+              costs, viol, raw, grid, tgrid):  # pragma: no cover - compiled
     """The batch: the work arrays allocated once, then :func:`_evaluate_rows`."""
     k = paths.shape[1]
     nmax = chord_count(r, _QUARTER)
+    ms = max(bT.shape[1] if grid[1].shape[0] > 1 else 0, tb.shape[0] if tgrid[1].shape[0] > 1 else 0)
+    scratch = (np.zeros(ms, dtype=np.int64), np.empty(ms, dtype=np.int64), np.empty(ms, dtype=np.int64), np.empty(ms),
+               np.zeros(1, dtype=np.int64))
     _evaluate_rows(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, t_start, speed,
                    costs, viol, raw, np.empty((_WS_ROWS, k)), np.zeros(6), np.empty((k, _GC_COLS)),
-                   np.empty((_GROUP_MAX, NCOL)), np.empty((_GROUP_MAX, nmax + 1, 4)), np.empty(_GROUP_MAX, dtype=np.int64))
+                   np.empty((_GROUP_MAX, NCOL)), np.empty((_GROUP_MAX, nmax + 1, 4)), np.empty(_GROUP_MAX, dtype=np.int64),
+                   grid, tgrid, scratch)
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _evaluate_rows(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, t_start, speed,
-                   costs, viol, raw, ws, st, gc, gp, cv, ncv):  # pragma: no cover - compiled
+                   costs, viol, raw, ws, st, gc, gp, cv, ncv, grid, tgrid, scratch):  # pragma: no cover - compiled
     # compiled without reference counting (``_nrt=False``, as every helper of the hot
     # path): the arrays belong to the caller, and counting the references of every view
     # and argument cost a quarter of the time
@@ -864,7 +965,8 @@ def _evaluate_rows(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, 
             continue
         c, room, slope_v, start_v = _prepare(P, r, psi0, cp, sp, has_psi, slope, k_c, k_d, ws, st, gc)
         v = room + slope_v + start_v
-        v += _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp, cv, ncv, d_r, cs_r, sn_r)
+        v += _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp, cv, ncv, d_r, cs_r, sn_r,
+                      grid, tgrid, scratch)
         raw[i] = c
         viol[i] = v
         costs[i] = c if v == 0.0 else math.inf
@@ -888,6 +990,8 @@ class FlownModel:
     max_slope: float
     t_start: float
     speed: float
+    grid: BoxGrid = NO_GRID
+    timed_grid: BoxGrid = NO_GRID
 
     def evaluate(self, paths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Costs, violations and raw costs of a batch (N, K, 3), as :func:`evaluate_flyable`."""
@@ -903,6 +1007,7 @@ class FlownModel:
             p, self.boxes_t, ARC_MARGIN - ROUNDING_SLACK, self.lower, self.upper, self.k_c, self.k_d,
             self.turn_radius, 0.0 if psi is None else psi, psi is not None, self.max_slope,
             self.timed, self.timed_grown, self.t_start, self.speed, costs, viol, raw,
+            self.grid.arrays, self.timed_grid.arrays,
         )
         return costs, viol, raw
 
@@ -920,8 +1025,12 @@ def flown_model(
     timed: np.ndarray | None = None,
     t_start: float = 0.0,
     speed: float | None = None,
+    grid: BoxGrid | None = None,
+    timed_grid: BoxGrid | None = None,
 ) -> FlownModel:
-    """Prepare the flown model (parameters as :func:`evaluate_flyable`)."""
+    """Prepare the flown model (parameters as :func:`evaluate_flyable`; ``grid`` and
+    ``timed_grid``: the broad phase over ``boxes`` and ``timed`` as given, before the
+    rounding slack, built here when ``None``, :func:`planners.broadphase.grid_for`)."""
     from .flyable import DEFAULT_MAX_SLOPE
 
     # every box grown by the rounding slack in all axes, then (for arcs) by the rest of
@@ -945,6 +1054,8 @@ def flown_model(
         max_slope=DEFAULT_MAX_SLOPE if max_slope is None else float(max_slope),
         t_start=float(t_start),
         speed=1.0 if speed is None else float(speed),
+        grid=grid_for(boxes) if grid is None else grid,
+        timed_grid=(NO_GRID if timed is None else timed_grid_for(timed)) if timed_grid is None else timed_grid,
     )
 
 
