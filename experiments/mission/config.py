@@ -231,6 +231,11 @@ class MissionConfig:
         flown again while no replan succeeds).
     resume_budget_s : float, s
         Budget of each attempt to plan to the goal from the fallback (one at a time).
+    fallback_horizon_s : float, s
+        How far ahead on its flight a UAV of a flyable mission looks for the branch point of
+        the fallback it holds (:meth:`~experiments.mission.planning.Planning.hold`): the
+        latest point with a feasible fallback is held, so that a stretch without room for
+        one (a narrow passage shorter than this) is flown through rather than loitered before.
 
     Raises
     ------
@@ -265,6 +270,7 @@ class MissionConfig:
     fallback_laps: int = 4
     resume_budget_s: float = 2.0
     clock: Clock | None = None
+    fallback_horizon_s: float = 20.0
 
     def __post_init__(self) -> None:
         for name in ("dt", "initial_budget_s", "check_period"):
@@ -295,6 +301,7 @@ class MissionConfig:
         if isinstance(self.fallback_laps, bool) or not isinstance(self.fallback_laps, int) or self.fallback_laps < 1:
             raise ValueError(f"fallback_laps: must be an integer >= 1, got {self.fallback_laps!r}")
         _positive("resume_budget_s", self.resume_budget_s)
+        _positive("fallback_horizon_s", self.fallback_horizon_s)
         if not (0 < self.flyable_slope_deg <= 40):
             raise ValueError(f"flyable_slope_deg: must be in (0, 40], got {self.flyable_slope_deg!r}")
 
@@ -349,6 +356,15 @@ class MissionSettings:
     def check_clearance(self) -> float:
         """The margin conflicts are detected with (``check_fraction`` x the clearance)."""
         return self.config.check_fraction * self.clearance
+
+    @property
+    def fallback_clearance(self) -> float:
+        """The clearance a fallback is checked with (flyable missions): ``standoff + tracking
+        bound + V dt`` (the planning clearance without the sensing margin: a fallback is
+        checked against boxes already sensed), at most the planning clearance. Flown by the
+        tracker, it keeps the standoff from every obstacle it was checked against."""
+        own = float(self.config.standoff_m) + self.tracking_bound + float(self.params.V) * float(self.config.dt)
+        return min(self.clearance, own)
 
     @property
     def good_flight(self) -> float:

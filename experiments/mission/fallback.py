@@ -24,31 +24,62 @@ the bounds shrunk by the tracking bound.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["loiter_path", "LOITER_SIDES"]
+__all__ = ["loiter_path", "LOITER_SIDES", "FallbackKind", "FALLBACK_KINDS"]
 
 #: Sides tried, in order: +1 left (counter-clockwise), -1 right.
 LOITER_SIDES = (1, -1)
+
+
+@dataclass(frozen=True)
+class FallbackKind:
+    """One fallback manoeuvre: a loiter circle on ``side`` (+1 left, -1 right), level
+    (``climb = False``) or a helix climbing at half the plans' slope limit (a UAV boxed
+    in at its altitude climbs over what surrounds it while it replans)."""
+
+    side: int
+    climb: bool = False
+
+    @property
+    def label(self) -> str:
+        """The text of events: ``"loiter left"``, ``"climbing loiter right"``."""
+        return ("climbing " if self.climb else "") + "loiter " + ("left" if self.side > 0 else "right")
+
+
+#: The fallbacks tried at each branch point, in order of preference among equals.
+FALLBACK_KINDS = (FallbackKind(1), FallbackKind(-1), FallbackKind(1, True), FallbackKind(-1, True))
 #: The square is this much larger than the circle's (relative), so that the fillets' room is not short by rounding.
 _SLACK = 1e-6
 
 
-def loiter_path(pos: np.ndarray, heading: float, radius: float, side: int, laps: int) -> np.ndarray:
+def loiter_path(pos: np.ndarray, heading: float, radius: float, side: int, laps: int, climb: float = 0.0) -> np.ndarray:
     """Waypoints whose flyable geometry (radius ``radius``, start heading ``heading``) is
     ``laps`` circles of that radius, tangent to ``heading`` at ``pos``, on ``side``
-    (+1 left, -1 right), level at ``pos``'s altitude, ending back at ``pos``.
+    (+1 left, -1 right), ending above (or at) ``pos``.
+
+    ``climb`` (rise over horizontal run, >= 0) makes it a helix: the flyable model's
+    altitude is linear in arc length between the middles of the fillets (its stations),
+    so each waypoint is raised by ``climb`` times the arc length to its station (a
+    quarter circle between corners, an eighth at both ends): a constant slope ``climb``.
 
     Returns
     -------
     ndarray, shape (4 laps + 2, 3)
     """
-    if side not in (1, -1) or laps < 1 or not radius > 0:
-        raise ValueError(f"loiter_path: side must be +1 or -1, laps >= 1 and radius > 0, got {side!r}, {laps!r}, {radius!r}")
+    if side not in (1, -1) or laps < 1 or not radius > 0 or not (math.isfinite(climb) and climb >= 0):
+        raise ValueError(f"loiter_path: side must be +1 or -1, laps >= 1, radius > 0 and climb >= 0, "
+                         f"got {side!r}, {laps!r}, {radius!r}, {climb!r}")
     p = np.asarray(pos, dtype=float)
     r = float(radius) * (1.0 + _SLACK)
     h = np.array([math.cos(heading), math.sin(heading), 0.0])
     n = side * np.array([-math.sin(heading), math.cos(heading), 0.0])
     corners = [p + r * h, p + r * h + 2 * r * n, p - r * h + 2 * r * n, p - r * h]
-    return np.vstack([p] + corners * int(laps) + [p])
+    out = np.vstack([p] + corners * int(laps) + [p])
+    if climb > 0:
+        quarter = 0.5 * math.pi * float(radius)
+        s = np.concatenate([[0.0], 0.5 * quarter + quarter * np.arange(4 * int(laps)), [4 * int(laps) * quarter]])
+        out[:, 2] += climb * s
+    return out

@@ -24,10 +24,10 @@ from .config import Clock
 from .conflicts import known_moving, other_uavs
 from .events import Event, EventKind
 from .flight import Flight, better_candidate, better_flight, fly, flight_contact
-from .fallback import LOITER_SIDES, loiter_path
+from .fallback import FALLBACK_KINDS, FallbackKind, loiter_path
 from .geometry import ARC_TOL, dedupe
 from .obstacles import Threat, drop_containing, known_world, shrunk
-from .state import Pending, UAVState
+from .state import Held, Pending, UAVState
 
 if TYPE_CHECKING:
     from ..scenarios import Scenario
@@ -44,6 +44,11 @@ def initial_heading(u: UAVState) -> float:
     """
     d = np.asarray(u.goal, dtype=float) - np.asarray(u.start, dtype=float)
     return math.atan2(float(d[1]), float(d[0]))
+
+#: Failed attempts to leave a level fallback after which the UAV takes a climbing one.
+_CLIMB_AFTER = 2
+#: The fallback kinds with the climbing ones first.
+_CLIMBING_FIRST = tuple(k for k in FALLBACK_KINDS if k.climb) + tuple(k for k in FALLBACK_KINDS if not k.climb)
 
 #: ``make_problem(clearance factor, free waypoints) -> Problem``
 ProblemMaker = Callable[[float, int], Problem]
@@ -277,6 +282,11 @@ class Planning:
             if self.settings.turn_radius is not None:
                 detail += "; " + self._classify(u, threat)
             events.append(Event(t, u.idx, EventKind.UNAVOIDABLE, detail, t_collide=t_collide, t_maneuver=t_maneuver))
+        if unavoidable and self.settings.turn_radius is not None and self._held_valid(u, uavs, t) and u.held.path is not None:
+            # a flyable UAV always holds a fallback: it flies it rather than a best-effort path
+            timing = {"t_collide": t_collide, "t_maneuver": t_maneuver, "budget_s": 0.0}
+            events[-1] = replace(events[-1], detail=events[-1].detail.replace("best-effort replan", "flies its held fallback"))
+            return events + self._commit(u, t, u.held, f"{cause}: T_m <= 0", timing)
         budget_s = cfg.min_budget_s if unavoidable else min(t_maneuver, self.settings.max_replan_s)
         if self.settings.turn_radius is not None and not unavoidable:
             budget_s = self._fallback_budget(u, uavs, t, budget_s)
@@ -353,48 +363,225 @@ class Planning:
             b -= cfg.check_period
         return budget_s
 
-    def fallback(self, u: UAVState, pred: Prediction, moving: Sequence) -> np.ndarray | None:
-        """A loiter circle from the predicted state that is feasible in what ``u`` knows
-        (:mod:`experiments.mission.fallback`), left side first; None if neither side is
-        (or the mission flies polylines)."""
-        sc, st = self.scenario, self.settings
+    def fallback(self, u: UAVState, pred: Prediction, moving: Sequence, kinds: Sequence[FallbackKind] = FALLBACK_KINDS,
+                 ) -> tuple[np.ndarray, FallbackKind] | None:
+        """:meth:`fallback_from` the predicted state ``pred``."""
+        return self.fallback_from(u, pred.tail[0], float(pred.follower.state[3]), pred.t_apply, moving, kinds)
+
+    def fallback_from(self, u: UAVState, start: np.ndarray, heading: float, t_start: float, moving: Sequence,
+                      kinds: Sequence[FallbackKind] = FALLBACK_KINDS) -> tuple[np.ndarray, FallbackKind] | None:
+        """The fallback from ``start`` (heading ``heading``, at ``t_start``) that is feasible
+        in what ``u`` knows and keeps the most room (:mod:`experiments.mission.fallback`),
+        or None (none of ``kinds`` is feasible, or the mission flies polylines).
+
+        Each candidate is checked like any plan (time-aware, against the known boxes and
+        ``moving``) with :attr:`MissionSettings.fallback_clearance`; the kinds of the first
+        one's group (level or climbing) are tried first, the others only when none of those
+        is feasible. Among the feasible ones of a group the one whose flown circle is
+        farthest from the known boxes is taken (ties: the order of ``kinds``).
+        """
+        st = self.settings
         if st.turn_radius is None:
             return None
-        start, heading = pred.tail[0], float(pred.follower.state[3])
-        for side in LOITER_SIDES:
-            path = loiter_path(start, heading, st.turn_radius, side, st.config.fallback_laps)
-            try:
-                world = shrunk(known_world(sc.world, u.known_popups), st.tracking_bound, start)
-                pr = Problem(world, start, path[-1], n_waypoints=len(path) - 2, cost=sc.cost, clearance=st.check_clearance,
-                             moving=tuple(moving), t_start=pred.t_apply, speed=sc.speed, max_slope=st.max_slope,
-                             turn_radius=st.turn_radius, start_heading=heading)
-            except ValueError:
-                return None  # the maneuver point itself is within the check clearance of an obstacle
-            if float(pr.evaluate(path[None])[1][0]) == 0.0:
-                return path
+        known = known_world(self.scenario.world, u.known_popups)
+        world = shrunk(known, st.tracking_bound, start)
+        boxes = known.box_array
+        groups = [[k for k in kinds if k.climb == c] for c in (kinds[0].climb, not kinds[0].climb)]
+        for group in groups:
+            best: tuple[float, np.ndarray, FallbackKind] | None = None
+            for kind in group:
+                path = self._fallback_path(start, heading, kind)
+                try:
+                    pr = Problem(world, start, path[-1], n_waypoints=len(path) - 2, cost=self.scenario.cost,
+                                 clearance=st.fallback_clearance, moving=tuple(moving), t_start=t_start,
+                                 speed=self.scenario.speed, max_slope=st.max_slope, turn_radius=st.turn_radius,
+                                 start_heading=heading)
+                except ValueError:
+                    return None  # the maneuver point itself is within the fallback clearance of an obstacle
+                if float(pr.evaluate(path[None])[1][0]) != 0.0:
+                    continue
+                room = self._room(path, heading, boxes)
+                if best is None or room > best[0]:
+                    best = (room, path, kind)
+            if best is not None:
+                return best[1], best[2]
         return None
 
-    def _take_fallback(self, u: UAVState, t: float, pred: Prediction, moving: Sequence, why: str,
-                       timing: dict) -> list[Event]:
-        """Hand ``u`` its fallback at the end of this planning, if it has a feasible one."""
-        path = self.fallback(u, pred, moving)
-        if path is None:
-            return []
-        u.fallbacks += 1
-        u.pending = [p for p in u.pending if p.t_apply < pred.t_apply - 1e-9]
-        heading = float(pred.follower.state[3])
+    def _fallback_path(self, start: np.ndarray, heading: float, kind: FallbackKind) -> np.ndarray:
+        st = self.settings
+        climb = 0.5 * st.max_slope if kind.climb and st.max_slope is not None else 0.0
+        return loiter_path(start, heading, st.turn_radius, kind.side, st.config.fallback_laps, climb)
+
+    def _room(self, path: np.ndarray, heading: float, boxes: np.ndarray) -> float:
+        """Smallest distance (m) of a fallback's flown geometry (first lap) to ``boxes``, capped at twice the clearance."""
+        cap = 2.0 * self.settings.clearance
+        if boxes.shape[0] == 0:
+            return cap
         from planners.flyable import flyable_path
 
-        flown = flyable_path(path, self.settings.turn_radius, heading).densify(ARC_TOL)
-        u.pending.append(Pending(pred.t_apply, path, pred.times, pred.points, flown, fallback=True))
+        pts = flyable_path(path[:6], self.settings.turn_radius, heading).densify(2.0)
+        d = np.maximum(0.0, np.maximum(boxes[None, :, :3] - pts[:, None, :], pts[:, None, :] - boxes[None, :, 3:]))
+        return min(cap, float(np.sqrt((d * d).sum(axis=2)).min()))
+
+    # -- the held fallback ----------------------------------------------------------------------
+    def _flight_ahead(self, u: UAVState, t: float, lead: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+        """``u``'s flight for ``lead`` seconds from ``t`` (its current path, the pending ones as
+        they take effect), flown with a copy of its follower: times (n,), positions (n, 3),
+        headings (n,), and whether it reaches its goal first (the arrays then end there)."""
+        dt = self.settings.config.dt
+        f = copy.deepcopy(u.follower)
+        pend = list(u.pending)
+        n_steps = max(1, int(math.ceil(lead / dt - 1e-9)))
+        ts, pts, psis = [t], [np.asarray(f.state, dtype=float)[:3].copy()], [float(f.state[3])]
+        tk = t
+        for _ in range(n_steps):
+            if f.done:
+                break
+            f.step(dt)
+            tk += dt
+            s = np.asarray(f.state, dtype=float)
+            ts.append(tk)
+            pts.append(s[:3].copy())
+            psis.append(float(s[3]))
+            while pend and pend[0].t_apply <= tk + 1e-9:
+                f.set_path(pend.pop(0).path)
+        return np.array(ts), np.array(pts), np.array(psis), bool(f.done)
+
+    def _clear_prefix(self, u: UAVState, pts: np.ndarray) -> np.ndarray:
+        """For each point of a flight, whether the flight up to it keeps the standoff from the boxes ``u`` knows."""
+        boxes = known_world(self.scenario.world, u.known_popups).box_array
+        if boxes.shape[0] == 0:
+            return np.ones(len(pts), dtype=bool)
+        d = np.maximum(0.0, np.maximum(boxes[None, :, :3] - pts[:, None, :], pts[:, None, :] - boxes[None, :, 3:]))
+        ok = np.sqrt((d * d).sum(axis=2)).min(axis=1) >= self.settings.good_flight
+        return np.logical_and.accumulate(ok)
+
+    def _prefix_clear(self, u: UAVState, pred: Prediction) -> bool:
+        """Whether the predicted flight until ``pred`` keeps the standoff from the boxes ``u`` knows."""
+        return bool(self._clear_prefix(u, pred.points)[-1])
+
+    def _moving_at(self, u: UAVState, others: list, start: np.ndarray, t_start: float) -> list:
+        """The timed boxes a fallback from ``start`` at ``t_start`` is checked against:
+        the moving obstacles ``u`` knows and ``others`` (other UAVs), without those
+        already containing the start."""
+        kept, _ = drop_containing(known_moving(u, self.scenario) + others, start, t_start, self.settings.clearance,
+                                  self.scenario.speed)
+        return [h.timed for h in kept]
+
+    def _search_held(self, u: UAVState, uavs: Sequence[UAVState], t: float, floor: float) -> Held | None:
+        """The latest branch point later than ``floor`` on ``u``'s flight ahead (at most
+        ``fallback_horizon_s``, in steps of the check period) with a clear flight to it and
+        a feasible fallback; ``Held(path=None)`` when the flight reaches the goal clear."""
+        st = self.settings
+        cfg = st.config
+        ts, pts, psis, arrived = self._flight_ahead(u, t, cfg.fallback_horizon_s)
+        ok = self._clear_prefix(u, pts)
+        if arrived and ok[-1]:
+            return Held(float(ts[-1]), None)
+        others = other_uavs(u, uavs, t, self.scenario, st)
+        every = max(1, int(round(cfg.check_period / cfg.dt)))
+        for i in range(((len(ts) - 1) // every) * every, 0, -every):
+            if ts[i] <= floor + 1e-9:
+                break
+            if not ok[i]:
+                continue
+            found = self.fallback_from(u, pts[i], float(psis[i]), float(ts[i]), self._moving_at(u, others, pts[i], float(ts[i])))
+            if found is not None:
+                return Held(float(ts[i]), found[0], found[1], pts[i].copy(), float(psis[i]), ts[: i + 1], pts[: i + 1])
+        return None
+
+    def _held_valid(self, u: UAVState, uavs: Sequence[UAVState], t: float) -> bool:
+        """Whether the held fallback is still reachable (the flight still gets to its start,
+        keeping the standoff) and feasible in what ``u`` knows now."""
+        h = u.held
+        if h is None or h.t_branch < t + 0.5 * self.settings.config.dt:
+            return False
+        ts, pts, psis, arrived = self._flight_ahead(u, t, h.t_branch - t)
+        if not self._clear_prefix(u, pts)[-1]:
+            return False
+        if h.path is None:
+            return arrived
+        if arrived or abs(ts[-1] - h.t_branch) > 1e-6 or not np.allclose(pts[-1], h.start, atol=1e-6):
+            return False
+        others = other_uavs(u, uavs, t, self.scenario, self.settings)
+        moving = self._moving_at(u, others, h.start, h.t_branch)
+        return self.fallback_from(u, h.start, h.heading, h.t_branch, moving, (h.kind,)) is not None
+
+    def hold(self, u: UAVState, uavs: Sequence[UAVState], t: float) -> list[Event]:
+        """Keep ``u`` holding a fallback feasible in what it knows (flyable missions; called at
+        every check and after every detection, after the reaction to conflicts).
+
+        The branch point is taken as late as possible on the flight ahead (at most
+        ``fallback_horizon_s``, in steps of the check period; the goal when the flight gets
+        there clear); when no point later than the held one has a feasible fallback, the
+        held one is kept while it stays valid, and committed (handed to the guidance at its
+        branch point) when the next check would come after it. When none is feasible (a
+        pop-up sensed too close), the UAV holds nothing until one is found again (counted,
+        event ``fallback``).
+        """
+        st = self.settings
+        if st.turn_radius is None or (u.pending and u.pending[-1].fallback):
+            return []
+        cp = st.config.check_period
+        floor = u.held.t_branch if u.held is not None else -math.inf
+        h = self._search_held(u, uavs, t, floor)
+        if h is None and self._held_valid(u, uavs, t):
+            h = u.held
+        elif h is None:
+            h = self._search_held(u, uavs, t, -math.inf)  # the held one is gone: any point ahead
+        u.held = h
+        if h is None:
+            u.no_fallback += 1
+            return [Event(t, u.idx, EventKind.FALLBACK, "no fallback feasible in what it knows on its flight ahead")]
+        if h.path is not None and h.t_branch <= t + cp + 1e-9:
+            return self._commit(u, t, h, "no fallback further ahead on its flight")
+        return []
+
+    def _commit(self, u: UAVState, t: float, h: Held, why: str, timing: dict | None = None) -> list[Event]:
+        """Hand the held fallback ``h`` to the guidance at its branch point."""
+        u.fallbacks += 1
+        u.fallback_kind = h.kind
+        u.pending = [p for p in u.pending if p.t_apply < h.t_branch - 1e-9]
+        from planners.flyable import flyable_path
+
+        flown = flyable_path(h.path, self.settings.turn_radius, h.heading).densify(ARC_TOL)
+        u.pending.append(Pending(h.t_branch, h.path, h.times, h.points, flown, fallback=True))
         u.flight_contact = None
-        self.plans.append({"uav": u.idx, "t": t, "kind": EventKind.FALLBACK.value, "path": path.copy(),
-                           "start": pred.tail[0].copy()})
-        side = "left" if np.cross(path[1] - path[0], path[2] - path[1])[2] > 0 else "right"
+        self.plans.append({"uav": u.idx, "t": t, "kind": EventKind.FALLBACK.value, "path": h.path.copy(),
+                           "start": h.start.copy()})
+        timing = timing or {"t_collide": math.nan, "t_maneuver": math.nan, "budget_s": math.nan}
         return [Event(t, u.idx, EventKind.FALLBACK,
-                      f"{why}: flies its fallback from {np.round(pred.tail[0], 1).tolist()} (loiter circle of "
-                      f"R = {self.settings.turn_radius:.1f} m on the {side}, feasible in what it knows) and keeps replanning",
+                      f"{why}: flies its fallback from {np.round(h.start, 1).tolist()} at t = {h.t_branch:.2f} s "
+                      f"({h.kind.label}, R = {self.settings.turn_radius:.1f} m, feasible in what it knows) and keeps replanning",
                       **timing)]
+
+    def _take_fallback(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction, moving: Sequence,
+                       why: str, timing: dict, kinds: Sequence[FallbackKind] = FALLBACK_KINDS) -> list[Event]:
+        """Hand ``u`` a fallback at the end of this planning if one is feasible there, else
+        the held one (if still valid); nothing if neither."""
+        found = self.fallback(u, pred, moving, kinds) if self._prefix_clear(u, pred) else None  # moving: the replan's
+        if found is not None:
+            h = Held(pred.t_apply, found[0], found[1], pred.tail[0].copy(), float(pred.follower.state[3]), pred.times,
+                     pred.points)
+        elif self._held_valid(u, uavs, t) and u.held.path is not None:
+            h = u.held
+        else:
+            return []
+        u.held = h
+        return self._commit(u, t, h, why, timing)
+
+    def continue_fallback(self, u: UAVState, uavs: Sequence[UAVState], t: float) -> np.ndarray:
+        """The next laps of a fallback whose laps are flown: the same kind from the current
+        state if feasible (a climbing helix goes on climbing), else a level loiter, else
+        the same laps again."""
+        pred = Prediction(t, np.vstack([u.pos, u.pos]), np.array([t]), u.pos[None].copy(), copy.deepcopy(u.follower))
+        moving = self._pose(u, uavs, t, pred)[1]
+        kinds = (u.fallback_kind,) + FALLBACK_KINDS if u.fallback_kind is not None else FALLBACK_KINDS
+        found = self.fallback(u, pred, moving, kinds)
+        if found is None:
+            return u.path
+        u.fallback_kind = found[1]
+        return found[0]
 
     def resume(self, u: UAVState, uavs: Sequence[UAVState], t: float) -> list[Event]:
         """From the fallback, try again to plan to the goal (budget ``resume_budget_s``,
@@ -440,15 +627,23 @@ class Planning:
                                initial=pred.tail if warm else None, attempts=attempts)
         self.planner_wall += s.wall_s
         res = s.result
-        clean = bool(res.feasible) and s.flight.margin > 0.0
+        # flown clear: a flyable mission's flight must keep the standoff (the distance its
+        # clearance was derived for), a polyline one must not touch
+        need = self.settings.good_flight if self.settings.turn_radius is not None else 0.0
+        clean = bool(res.feasible) and s.flight.margin > need
         if resuming and not clean:
             u.resume_failures += 1
-            # not a replan of a conflict: a ``fallback`` event (the summary's replans stay those of conflicts)
-            return [Event(t, u.idx, EventKind.FALLBACK, f"{cause}: no clear path yet ({res.status.value}); keeps its fallback",
-                          planner_s=s.wall_s, cost=res.cost, **timing)]
+            ev = [Event(t, u.idx, EventKind.FALLBACK, f"{cause}: no clear path yet ({res.status.value}); keeps its fallback",
+                        planner_s=s.wall_s, cost=res.cost, **timing)]
+            if u.resume_failures >= _CLIMB_AFTER and not getattr(u.fallback_kind, "climb", True):
+                # boxed in at this altitude: climb over what surrounds it while it replans
+                ev += self._take_fallback(u, uavs, t, pred, moving, f"{cause}: {u.resume_failures} attempts failed",
+                                          timing, _CLIMBING_FIRST)
+            # not a replan of a conflict: ``fallback`` events (the summary's replans stay those of conflicts)
+            return ev
         if not clean and not resuming:
             why = f"{cause}: no replan " + ("flown clear" if res.feasible else "feasible")
-            fb = self._take_fallback(u, t, pred, moving, why, timing)
+            fb = self._take_fallback(u, uavs, t, pred, moving, why, timing)
             if fb:
                 u.replans.append({"t": t, "budget_s": timing["budget_s"], "feasible": False, "cause": cause})
                 return [Event(t, u.idx, EventKind.REPLAN_FAILED, f"{why} ({res.status.value}, {res.evaluations} evaluations)",

@@ -64,6 +64,7 @@ class MissionSim:
         self.settings = MissionSettings.resolve(self.config, scenario)
         self.seed = int(seed)
         self.obstacles = WorldObstacles.of(scenario.world)
+        self._lower, self._upper = np.asarray(scenario.world.lower, float), np.asarray(scenario.world.upper, float)
         self.reset(seed=self.seed)
 
     # -- read-only views of the settings ---------------------------------------------------
@@ -161,6 +162,9 @@ class MissionSim:
             detected = self._sense(u, ev)
             if detected or check_all:
                 self._react(u, ev)
+                # flyable missions: the fallback is re-checked with what was sensed and the
+                # other UAVs' plans as they are now, along the flight the reaction left
+                ev += self.planning.hold(u, self.uavs, self.t)
         self._sim_wall += time.perf_counter() - w0 - (self.planning.planner_wall - pw0)
         self._update_status(ev)
         self._events += ev
@@ -186,6 +190,7 @@ class MissionSim:
             u.velocity = seg / dt
             if present.any():
                 u.min_clearance = min(u.min_clearance, float(point_box_distance(p1[k], boxes_now[present]).min()))
+            u.out_of_bounds = max(u.out_of_bounds, _outside(p1[k], self._lower, self._upper))
             if hits[k].any():
                 j = int(np.argmax(hits[k]))
                 u.status = UAVStatus.COLLIDED
@@ -193,7 +198,9 @@ class MissionSim:
                                 f"hit {_obstacle_name(self.obstacles.ids[j])} between t = {t0:.2f} s and {t1:.2f} s"))
                 continue
             if u.follower.done and u.on_fallback:
-                u.follower.set_path(u.path)  # the loiter ends where it starts: fly it again
+                # the laps are flown: the next ones from here (a climbing helix climbs on)
+                u.path = self.planning.continue_fallback(u, self.uavs, t1)
+                u.follower.set_path(u.path)
             elif u.follower.done:
                 u.status = UAVStatus.ARRIVED
                 u.arrival_t = t1
@@ -345,6 +352,13 @@ class MissionSim:
             "unavoidable_forced": sum(u.forced for u in self.uavs) if self.settings.turn_radius is not None else None,
             "unavoidable_defects": sum(u.defects for u in self.uavs) if self.settings.turn_radius is not None else None,
             "min_clearance_m": min((u.min_clearance for u in self.uavs), default=math.inf),
+            "out_of_bounds_m": max((u.out_of_bounds for u in self.uavs), default=0.0),
+            "clean": bool(all(u.status is UAVStatus.ARRIVED for u in self.uavs)
+                          and int(kinds.get(EventKind.COLLISION.value, 0)) == 0
+                          and int(kinds.get(EventKind.SEPARATION_LOSS.value, 0)) == 0
+                          and max((u.out_of_bounds for u in self.uavs), default=0.0) == 0.0),
+            "fallbacks": sum(u.fallbacks for u in self.uavs) if self.settings.turn_radius is not None else None,
+            "no_fallback": sum(u.no_fallback for u in self.uavs) if self.settings.turn_radius is not None else None,
             "min_separation_m": min((u.min_separation for u in self.uavs), default=math.inf),
             "planner_wall_s": self.planning.planner_wall,
             "sim_wall_s": self._sim_wall,
@@ -366,8 +380,15 @@ def _uav_summary(u: UAVState) -> dict:
         "conflicts": u.conflicts,
         "unavoidable": u.unavoidable,
         "min_clearance_m": u.min_clearance if math.isfinite(u.min_clearance) else None,
+        "out_of_bounds_m": u.out_of_bounds,
         "min_separation_m": u.min_separation if math.isfinite(u.min_separation) else None,
     }
+
+
+def _outside(p: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
+    """Distance (m) of ``p`` outside the box ``[lower, upper]`` (0 inside)."""
+    d = np.maximum(0.0, np.maximum(lower - p, p - upper))
+    return float(math.sqrt(float((d * d).sum())))
 
 
 def _obstacle_name(threat: Threat) -> str:

@@ -12,7 +12,7 @@ from guidance import PathFollower
 from .events import UAVStatus
 from .obstacles import Threat
 
-__all__ = ["Contact", "Conflict", "Pending", "UAVState"]
+__all__ = ["Contact", "Conflict", "Pending", "Held", "UAVState"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,6 +60,34 @@ class Pending:
     fallback: bool = False
 
 
+@dataclass(frozen=True, eq=False)
+class Held:
+    """The fallback a UAV of a flyable mission holds (re-checked at every check and detection).
+
+    Attributes
+    ----------
+    t_branch : float, s
+        When the UAV would leave its current flight for it (the flight until then is checked clear).
+    path : ndarray, shape (K, 3), optional
+        The fallback's waypoints (:func:`~experiments.mission.fallback.loiter_path`) from the
+        branch point; None when the UAV reaches its goal before ``t_branch`` (nothing to hold).
+    kind : FallbackKind, optional
+    start : ndarray, shape (3,)
+        The predicted position at ``t_branch`` (the hold is valid while the flight still gets there).
+    heading : float, rad
+    times, points : ndarray
+        The predicted flight until ``t_branch``.
+    """
+
+    t_branch: float
+    path: np.ndarray | None
+    kind: object = None
+    start: np.ndarray | None = None
+    heading: float = 0.0
+    times: np.ndarray | None = None
+    points: np.ndarray | None = None
+
+
 @dataclass(eq=False)
 class UAVState:
     """Mutable per-UAV state of a running mission."""
@@ -80,6 +108,7 @@ class UAVState:
     length: float = 0.0
     min_clearance: float = math.inf
     min_separation: float = math.inf
+    out_of_bounds: float = 0.0  # largest distance flown outside the world's bounds (m)
     n_plans: int = 0
     # where the guidance, flying the last adopted path, would touch a known obstacle
     # (a conflict until replanned), or None
@@ -98,6 +127,10 @@ class UAVState:
     # unavoidable situations of a flyable mission: forced ones, and defects
     forced: int = 0
     defects: int = 0
+    # the fallback held (flyable missions), the kind flown when on one, and how often none was found
+    held: Held | None = None
+    fallback_kind: object = None
+    no_fallback: int = 0
 
     def __post_init__(self) -> None:
         if self.path is None:

@@ -30,6 +30,9 @@ import numpy as np
 
 #: Summary keys measured on the wall clock (they differ from run to run).
 WALL_KEYS = ("wall_s", "planner_wall_s", "sim_wall_s")
+#: Measures added to the summary after the reference was recorded (computed from the
+#: trajectories, which the reference hashes bit for bit; the held fallback's counts are None in polyline missions).
+ADDED_MEASURES = ("out_of_bounds_m", "clean", "fallbacks", "no_fallback")
 RATE = 5000.0
 INITIAL_S = 10.0
 
@@ -53,7 +56,8 @@ def trajectory_hash(frame) -> str:
 
 def outcome(log) -> dict:
     """The deterministic part of a mission log: summary, events and trajectory hash."""
-    summary = {k: v for k, v in log.summary.items() if k not in WALL_KEYS}
+    summary = {k: v for k, v in log.summary.items() if k not in WALL_KEYS + ADDED_MEASURES}
+    summary["uavs"] = [{k: v for k, v in u.items() if k not in ADDED_MEASURES} for u in summary["uavs"]]
     events = log.events.drop(columns=["planner_s"])
     rows = [[_clean(v) for v in r] for r in events.itertuples(index=False, name=None)]
     return {"summary": _clean(summary), "events": rows, "trajectories_sha256": trajectory_hash(log.trajectories)}
