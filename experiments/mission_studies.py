@@ -1,0 +1,226 @@
+"""The mission studies of issue 11, run outside ``uavplan report`` into a store the report reads.
+
+``python -m experiments.mission_studies STUDY [--workers N] [--seeds A-B] [--out DIR]``
+runs one named study (:data:`STUDIES`) and writes ``DIR/STUDY.csv`` (one row per
+mission, :data:`COLUMNS`) and ``DIR/STUDY.json`` (the command line, git commit, date,
+wall time, and whether the study is complete), atomically through :mod:`experiments.io`
+after every mission (a study cut short leaves the missions done, ``complete: false``).
+``DIR`` defaults to ``results/mission/studies``. :func:`read_study` reads a study back.
+
+Every mission is the default flyable mission (``pso-paper-params``, initial budget
+10 s) of ``paper(seed)`` with the planner seeded by ``seed``; the scale study flies
+:func:`experiments.report_mission.scaled_scenario` for 60 simulated seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import datetime as _dt
+import multiprocessing
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+
+from .io import write_csv, write_json
+
+__all__ = ["Study", "STUDIES", "COLUMNS", "mission_row", "run_study", "read_study", "main"]
+
+#: The columns of a study's CSV (scale rows also fill ``n_uavs``, ``sim_s``, ``wall_per_sim_s``).
+COLUMNS = (
+    "study", "seed", "run", "clock", "rate", "n_uavs", "status", "clean", "collisions", "separation_losses",
+    "out_of_bounds_m", "min_clearance_m", "replans", "unavoidable", "unavoidable_forced", "unavoidable_defects",
+    "fallbacks", "no_fallback", "mean_length_m", "mean_arrival_s", "sim_s", "wall_s", "wall_per_sim_s",
+)
+
+
+@dataclass(frozen=True)
+class Study:
+    """A named study: what every mission of it is flown with.
+
+    Attributes
+    ----------
+    name : str
+    seeds : tuple of int
+        The scenario and planner seeds (for ``scale``: the sizes' scenario seed 0, one per size).
+    clock : str
+        ``"evaluations"``, ``"wall"`` or ``"cpu"``.
+    rate : float, optional
+        Evaluations per simulated second (the evaluation clock).
+    runs : int
+        Repetitions of each seed (the wall clock differs from run to run).
+    sizes : tuple of int
+        Numbers of UAVs (the scale study); empty for the paper's 5-UAV mission.
+    """
+
+    name: str
+    seeds: tuple[int, ...]
+    clock: str = "evaluations"
+    rate: float | None = 5000.0
+    runs: int = 1
+    sizes: tuple[int, ...] = ()
+
+
+#: The studies issue 11 asks for.
+STUDIES = {
+    s.name: s for s in (
+        Study("rate5000", tuple(range(100)), rate=5000.0),
+        Study("rate50000", tuple(range(100)), rate=50000.0),
+        Study("rate500000", tuple(range(20)), rate=500000.0),
+        Study("wall", (0,), clock="wall", rate=None, runs=5),
+        Study("cpu", tuple(range(20)), clock="cpu", rate=None),
+        Study("scale", (0,), sizes=(10, 20, 50, 100)),
+    )
+}
+
+
+def mission_row(task: tuple) -> dict:
+    """Fly one mission of a study (a picklable task ``(study name, seed, run, clock, rate,
+    n_uavs)``, ``n_uavs`` 0 for the paper's mission) and return its row (:data:`COLUMNS`)."""
+    from .mission import Clock, run_mission
+    from .report_mission import DEFAULT_INITIAL_S, scaled_scenario
+    from .scenarios import paper
+
+    name, seed, run, clock, rate, n_uavs = task
+    kw: dict = {"initial_budget_s": DEFAULT_INITIAL_S}
+    if clock == "evaluations":
+        kw["evaluation_rate"] = float(rate)
+    else:
+        kw["clock"] = Clock(clock)
+    sc = scaled_scenario(int(n_uavs), int(seed)) if n_uavs else paper(int(seed))
+    if n_uavs:
+        kw["time_limit"] = 60.0
+    log = run_mission(sc, seed=int(seed), **kw)
+    s = log.summary
+    arrived = [u for u in s["uavs"] if u["reached_goal"]]
+    ev = log.events
+    init = float(ev.loc[ev["kind"] == "plan", "planner_s"].sum())
+    return {
+        "study": name, "seed": int(seed), "run": int(run), "clock": clock, "rate": rate, "n_uavs": s["n_uavs"],
+        "status": s["status"], "clean": bool(s["clean"]), "collisions": s["collisions"],
+        "separation_losses": s["separation_losses"], "out_of_bounds_m": s["out_of_bounds_m"],
+        "min_clearance_m": s["min_clearance_m"], "replans": s["replans"], "unavoidable": s["unavoidable"],
+        "unavoidable_forced": s["unavoidable_forced"], "unavoidable_defects": s["unavoidable_defects"],
+        "fallbacks": s["fallbacks"], "no_fallback": s["no_fallback"],
+        "mean_length_m": float(np.mean([u["path_length_m"] for u in arrived])) if arrived else float("nan"),
+        "mean_arrival_s": float(np.mean([u["arrival_time_s"] for u in arrived])) if arrived else float("nan"),
+        "sim_s": s["sim_time_s"], "wall_s": s["wall_s"],
+        # the scale table's measure: simulation and planner wall time per simulated second, without the initial plans
+        "wall_per_sim_s": (s["sim_wall_s"] + s["planner_wall_s"] - init) / max(s["sim_time_s"], 1e-9),
+    }
+
+
+def _tasks(study: Study, seeds: Sequence[int] | None) -> list[tuple]:
+    chosen = study.seeds if seeds is None else tuple(seeds)
+    if study.sizes:
+        return [(study.name, s, 0, study.clock, study.rate, n) for n in study.sizes for s in chosen]
+    return [(study.name, s, r, study.clock, study.rate, 0) for s in chosen for r in range(study.runs)]
+
+
+def _commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+                             cwd=Path(__file__).resolve().parent)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True,
+                               cwd=Path(__file__).resolve().parent).stdout.strip()
+        return out.stdout.strip() + ("-dirty" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def run_study(study: Study, out_dir: Path, *, workers: int = 1, seeds: Sequence[int] | None = None,
+              argv: Sequence[str] = ()) -> pd.DataFrame:
+    """Run ``study`` (its missions in ``workers`` processes) and write its store files.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per mission (:data:`COLUMNS`), in the order of the tasks.
+    """
+    tasks = _tasks(study, seeds)
+    meta = {"study": study.name, "command": " ".join(["python -m experiments.mission_studies", *argv]),
+            "commit": _commit(), "started": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "workers": int(workers), "missions": len(tasks)}
+    rows: dict[int, dict] = {}
+    w0 = time.perf_counter()
+
+    def save(complete: bool) -> pd.DataFrame:
+        frame = pd.DataFrame([rows[k] for k in sorted(rows)], columns=list(COLUMNS))
+        write_csv(out_dir / f"{study.name}.csv", frame, index=False)
+        write_json(out_dir / f"{study.name}.json", {**meta, "complete": complete, "done": len(rows),
+                                                    "wall_s": time.perf_counter() - w0})
+        return frame
+
+    if workers == 1 or len(tasks) <= 1:
+        for k, task in enumerate(tasks):
+            rows[k] = mission_row(task)
+            save(False)
+    else:
+        ctx = multiprocessing.get_context("spawn")
+        with cf.ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx) as pool:
+            futures = {pool.submit(mission_row, task): k for k, task in enumerate(tasks)}
+            for fut in cf.as_completed(futures):
+                rows[futures[fut]] = fut.result()
+                save(False)
+    return save(True)
+
+
+def read_study(path: str | Path) -> tuple[pd.DataFrame, dict]:
+    """A study's rows and its sidecar (``path`` is the CSV)."""
+    import json
+
+    p = Path(path)
+    return pd.read_csv(p), json.loads(p.with_suffix(".json").read_text())
+
+
+def _seeds(text: str) -> list[int]:
+    try:
+        if "-" in text:
+            a, b = (int(x) for x in text.split("-", 1))
+            if a < 0 or b < a:
+                raise ValueError
+            return list(range(a, b + 1))
+        return [int(x) for x in text.split(",") if int(x) >= 0]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seeds as A-B or a,b,c (integers >= 0), got {text!r}") from None
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ap = argparse.ArgumentParser(prog="python -m experiments.mission_studies", description=__doc__.splitlines()[0])
+    ap.add_argument("study", choices=sorted(STUDIES))
+    ap.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    ap.add_argument("--seeds", type=_seeds, default=None, help="seeds instead of the study's own (A-B or a,b,c)")
+    ap.add_argument("--out", type=Path, default=Path("results/mission/studies"))
+    args = ap.parse_args(argv)
+    if args.workers < 1:
+        ap.error("--workers: must be >= 1")
+    args.out.mkdir(parents=True, exist_ok=True)
+    frame = run_study(STUDIES[args.study], args.out, workers=args.workers, seeds=args.seeds, argv=argv)
+    print(summarise(frame).to_string(index=False))
+    return 0
+
+
+def summarise(frame: pd.DataFrame) -> pd.DataFrame:
+    """One line per (study, n_uavs): missions, clean, collisions, separation losses, worst
+    out-of-bounds, minimum clearance, replans per mission, unavoidable (forced, defects),
+    fallbacks, missions without a fallback at some check, mean length and arrival, wall time."""
+    g = frame.groupby(["study", "n_uavs"], sort=False)
+    return g.agg(
+        missions=("seed", "size"), clean=("clean", "sum"), collisions=("collisions", "sum"),
+        separation_losses=("separation_losses", "sum"), out_of_bounds_m=("out_of_bounds_m", "max"),
+        min_clearance_m=("min_clearance_m", "min"), replans=("replans", "mean"), unavoidable=("unavoidable", "sum"),
+        forced=("unavoidable_forced", "sum"), defects=("unavoidable_defects", "sum"), fallbacks=("fallbacks", "sum"),
+        no_fallback=("no_fallback", "sum"), mean_length_m=("mean_length_m", "mean"),
+        mean_arrival_s=("mean_arrival_s", "mean"), wall_s=("wall_s", "sum"), wall_per_sim_s=("wall_per_sim_s", "mean"),
+    ).reset_index()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
