@@ -70,9 +70,12 @@ def run(args: argparse.Namespace) -> int:
 
     sc = _scenario(args)
     planner = RegistryPlanner(args.planner)
+    # a scenario.toml written by a mission records its mode: replayed, it flies the same (--polyline overrides)
+    mode = sc.mission
+    flyable = not args.polyline and (mode is None or mode.flyable)
     config = MissionConfig(evaluation_rate=args.evaluation_rate, initial_budget_s=args.initial_budget, dt=args.dt,
                            time_limit=args.time_limit, clock=None if args.clock is None else Clock(args.clock),
-                           flyable=not args.polyline)
+                           flyable=flyable, turn_radius=mode.turn_radius if flyable and mode is not None else None)
     out = ensure_out_dir(args.out)  # writable, before the mission flies
     log = run_mission(sc, planner, seed=args.seed, config=config)
     files = write_mission_files(out, log, frames=args.frames)

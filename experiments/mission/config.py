@@ -221,6 +221,9 @@ class MissionConfig:
         README). ``False`` keeps the polyline mission bit for bit.
     turn_radius_factor : float
         ``R`` = this times the minimum turn radius (default 1.2: R = 17.6 m at 12 m/s).
+    turn_radius : float, metres, optional
+        ``R`` itself instead (at least the minimum turn radius): what a replayed
+        ``scenario.toml`` gives (its ``[mission]`` table records the radius flown).
     standoff_m, sensing_margin_m : float, metres
         Terms of :func:`flyable_clearance`: the distance to keep from obstacles in
         flight and the error of a sensed box.
@@ -271,6 +274,7 @@ class MissionConfig:
     resume_budget_s: float = 2.0
     clock: Clock | None = None
     fallback_horizon_s: float = 20.0
+    turn_radius: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("dt", "initial_budget_s", "check_period"):
@@ -302,6 +306,8 @@ class MissionConfig:
             raise ValueError(f"fallback_laps: must be an integer >= 1, got {self.fallback_laps!r}")
         _positive("resume_budget_s", self.resume_budget_s)
         _positive("fallback_horizon_s", self.fallback_horizon_s)
+        if self.turn_radius is not None:
+            _positive("turn_radius", self.turn_radius)
         if not (0 < self.flyable_slope_deg <= 40):
             raise ValueError(f"flyable_slope_deg: must be in (0, 40], got {self.flyable_slope_deg!r}")
 
@@ -405,6 +411,11 @@ class MissionSettings:
         turn_radius, bound = None, 0.0
         if config.flyable:
             turn_radius = float(config.turn_radius_factor) * min_turn_radius(V)
+            if config.turn_radius is not None:
+                if float(config.turn_radius) < min_turn_radius(V):
+                    raise ValueError(f"turn_radius: {config.turn_radius!r} m is below the minimum turn radius "
+                                     f"{min_turn_radius(V):.2f} m at {V:g} m/s")
+                turn_radius = float(config.turn_radius)
             bound = tracking_bound(gains, params, turn_radius)
         clearance = config.clearance
         if clearance is None and turn_radius is not None:

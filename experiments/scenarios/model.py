@@ -16,7 +16,7 @@ from planners import Box, CostModel, MovingBox, Problem, World
 
 from ..geodetic import Origin
 
-__all__ = ["ScenarioError", "UAVSpec", "Knowledge", "Scenario", "with_uavs"]
+__all__ = ["ScenarioError", "UAVSpec", "MissionMode", "Knowledge", "Scenario", "with_uavs"]
 
 
 class ScenarioError(ValueError):
@@ -29,6 +29,23 @@ class UAVSpec:
 
     start: tuple[float, float, float]
     goal: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class MissionMode:
+    """How a mission flew the scenario (the ``[mission]`` table ``uavplan mission`` writes
+    into ``scenario.toml``, so that replaying the file flies the same mission).
+
+    Attributes
+    ----------
+    flyable : bool
+        Flyable paths (True) or the polyline mission (False).
+    turn_radius : float or None, metres
+        The planning and tracking turn radius of a flyable mission (None for polylines).
+    """
+
+    flyable: bool
+    turn_radius: float | None = None
 
 
 def _plural(n: int, word: str) -> str:
@@ -113,6 +130,8 @@ class Scenario:
         WGS-84 point of the world's ``(0, 0, 0)`` (x east, y north, z up), if given.
     source : str
         ``"paper (seed S)"``, the packaged scenario's name or the file path.
+    mission : MissionMode or None
+        How a mission flew it (``scenario.toml`` written by ``uavplan mission``), if recorded.
     """
 
     name: str
@@ -128,6 +147,7 @@ class Scenario:
     seed: int | None = None
     source: str = ""
     origin: Origin | None = None
+    mission: MissionMode | None = None
 
     def knowledge(self, at_time: float = 0.0, *, with_popups: bool = False) -> Knowledge:
         """What a plan made at ``at_time`` (s) knows of the obstacles.

@@ -14,7 +14,7 @@ from typing import Any, Iterable, Mapping
 from planners import MAX_WAYPOINTS, Box, CostModel, MovingBox, World
 
 from ..geodetic import parse_origin
-from .model import Scenario, ScenarioError, UAVSpec
+from .model import MissionMode, Scenario, ScenarioError, UAVSpec
 
 __all__ = ["from_dict", "TOP_KEYS", "DEFAULTS"]
 
@@ -37,6 +37,7 @@ TOP_KEYS: dict[str, type] = {
     "popup": list,
     "moving": list,
     "uav": list,
+    "mission": dict,
 }
 #: Defaults of the optional scalar keys (the paper's values).
 DEFAULTS: dict[str, float | int] = {
@@ -193,6 +194,27 @@ def _uavs(r: _Reader, raw: list, world: World, clearance: float) -> list[UAVSpec
     return uavs
 
 
+def _mission(r: _Reader, data: Mapping[str, Any]) -> MissionMode | None:
+    """The optional ``[mission]`` table: ``flyable`` (bool) and, when flyable, ``turn_radius`` (m, > 0)."""
+    if "mission" not in data:
+        return None
+    t = data["mission"]
+    if not isinstance(t, dict):
+        raise r.fail("mission", f"expected a table, got {t!r}")
+    unknown = sorted(set(t) - {"flyable", "turn_radius"})
+    if unknown:
+        raise r.fail(f"mission.{unknown[0]}", "unknown key (allowed: flyable, turn_radius)")
+    flyable = t.get("flyable")
+    if not isinstance(flyable, bool):
+        raise r.fail("mission.flyable", f"expected true or false, got {flyable!r}")
+    if not flyable:
+        if "turn_radius" in t:
+            raise r.fail("mission.turn_radius", "only a flyable mission has a turn radius")
+        return MissionMode(False)
+    radius = r.number(t["turn_radius"], "mission.turn_radius", positive=True) if "turn_radius" in t else None
+    return MissionMode(True, radius)
+
+
 def from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Scenario:
     """Validate a scenario given as a dictionary (the TOML structure).
 
@@ -236,4 +258,5 @@ def from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Scenario:
         origin = parse_origin(data["origin"], f"{source}: origin") if "origin" in data else None
     except ValueError as exc:
         raise ScenarioError(str(exc)) from None
-    return Scenario(name=name, world=world, uavs=tuple(uavs), source=source, origin=origin, **settings)
+    mission = _mission(r, data)
+    return Scenario(name=name, world=world, uavs=tuple(uavs), source=source, origin=origin, mission=mission, **settings)

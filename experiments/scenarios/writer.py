@@ -40,6 +40,10 @@ def to_toml(sc: Scenario) -> str:
         lines += ["", "[[popup]]", box(o), f"t = {_fmt(t)}"]
     for m in sc.world.moving:
         lines += ["", "[[moving]]", box(m.box), "velocity = [" + ", ".join(_fmt(c) for c in m.velocity) + "]", f"t = {_fmt(m.t0)}"]
+    if sc.mission is not None:
+        lines += ["", "[mission]", f"flyable = {'true' if sc.mission.flyable else 'false'}"]
+        if sc.mission.turn_radius is not None:
+            lines.append(f"turn_radius = {_fmt(sc.mission.turn_radius)}")
     for u in sc.uavs:
         lines += ["", "[[uav]]", "start = [" + ", ".join(_fmt(c) for c in u.start) + "]", "goal = [" + ", ".join(_fmt(c) for c in u.goal) + "]"]
     return "\n".join(lines) + "\n"

@@ -1,0 +1,180 @@
+"""Issue 11's contingency in flyable missions: every UAV always holds a fallback feasible
+in what it knows (re-checked at every check and after every detection), checked so that
+its flight keeps the standoff, chosen among several kinds; replans are adopted only when
+flown at least the standoff from the known obstacles; the summary's bounds measure; and a
+``scenario.toml`` that records the mission's mode."""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+
+import numpy as np
+import pytest
+
+from experiments.cli import main
+from experiments.mission import MissionConfig, MissionSettings, MissionSim, check_trajectories, run_mission
+from experiments.mission.fallback import FALLBACK_KINDS, loiter_path
+from experiments.mission.files import scenario_as_flown
+from experiments.mission.sim import _outside
+from experiments.scenarios import MissionMode, from_dict, load, paper, to_toml
+from planners.flyable import flyable_path
+
+RATE = 2000.0
+
+
+def scenario(uavs, popups=(), obstacles=(), bounds=((0, 1000), (0, 1000), (0, 600))):
+    return from_dict({"name": "test", "bounds": [list(b) for b in bounds],
+                      "uav": [{"start": list(s), "goal": list(g)} for s, g in uavs],
+                      "popup": [dict(p) for p in popups], "obstacle": [dict(o) for o in obstacles]}, "test")
+
+
+def sim_of(sc, **kw):
+    kw.setdefault("evaluation_rate", RATE)
+    kw.setdefault("initial_budget_s", 1.0)
+    return MissionSim(sc, "pso", seed=kw.pop("seed", 0), **kw)
+
+
+def test_the_fallback_clearance_keeps_the_standoff_and_is_wider_than_the_check_clearance():
+    sc = scenario([((50, 500, 100), (950, 500, 100))])
+    st = MissionSettings.resolve(MissionConfig(), sc)
+    assert st.fallback_clearance == pytest.approx(st.config.standoff_m + st.tracking_bound + sc.speed * st.config.dt)
+    # seed 38 flew a loiter checked with the check clearance (4.15 m) 4.71 m from a pop-up
+    assert st.check_clearance < st.config.standoff_m < st.fallback_clearance <= st.clearance
+
+
+def _corridor(gap):
+    """One UAV between two tall walls whose faces are ``gap`` metres beyond either loiter circle."""
+    side = 2 * 17.6 * 1.000001 + gap
+    walls = [{"box": [40, 500 + side, 0, 400, 500 + side + 60, 600]}, {"box": [40, 500 - side - 60, 0, 400, 500 - side, 600]}]
+    return scenario([((100, 500, 100), (950, 500, 100))], obstacles=walls)
+
+
+def test_no_fallback_is_taken_within_the_fallback_clearance_of_a_box():
+    # 6 m beside both circles: feasible with the old 4.15 m check clearance, not with 7.8 m
+    sim = sim_of(_corridor(6.0))
+    st, u = sim.settings, sim.uavs[0]
+    start = np.array([150.0, 500.0, 100.0])
+    assert st.check_clearance < 6.0 < st.fallback_clearance
+    assert sim.planning.fallback_from(u, start, 0.0, 0.0, []) is None
+    # 9 m beside them: a level loiter fits, the side farthest from the walls is not preferred over the order
+    wide = sim_of(_corridor(9.0))
+    found = wide.planning.fallback_from(wide.uavs[0], start, 0.0, 0.0, [])
+    assert found is not None and not found[1].climb
+
+
+def test_the_fallback_with_the_most_room_is_chosen():
+    # a wall 9 m beyond the left circle only: both sides fit, the right one keeps more room
+    side = 2 * 17.6 * 1.000001 + 9.0
+    sc = scenario([((100, 500, 100), (950, 500, 100))], obstacles=[{"box": [40, 500 + side, 0, 400, 500 + side + 60, 600]}])
+    sim = sim_of(sc)
+    path, kind = sim.planning.fallback_from(sim.uavs[0], np.array([150.0, 500.0, 100.0]), 0.0, 0.0, [])
+    assert kind.side == -1 and not kind.climb
+    assert np.all(path[:, 1] <= 500.0 + 1e-9)
+
+
+def test_a_climbing_fallback_is_a_helix_within_the_slope_limit():
+    R, slope = 17.6, 0.18
+    p = np.array([100.0, 200.0, 50.0])
+    path = loiter_path(p, 0.3, R, 1, 2, climb=slope)
+    g = flyable_path(path, R, 0.3, max_slope=0.364)
+    assert g.violation == 0.0
+    pts = g.densify(0.05)
+    rise = np.diff(pts[:, 2]) / np.maximum(np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1), 1e-12)
+    assert np.all(rise[np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1) > 1e-6] == pytest.approx(slope, rel=1e-3))  # chords of arcs: within 0.1 %
+    assert pts[-1, 2] == pytest.approx(50.0 + slope * 2 * 2 * math.pi * R, rel=1e-5)
+    assert {k.label for k in FALLBACK_KINDS} == {"loiter left", "loiter right", "climbing loiter left", "climbing loiter right"}
+
+
+def test_the_held_fallback_is_rechecked_when_a_popup_is_sensed():
+    # a pop-up across the UAV's route, sensed 100 m ahead: the fallback held before it
+    # (20 s ahead, beyond the pop-up) is dropped for one before it, feasible against it
+    wall = {"x": 520, "y": 500, "w": 40, "l": 300, "h": 600, "t": 0.5}
+    sc = scenario([((50, 500, 100), (950, 500, 100))], popups=[wall])
+    sim = sim_of(sc)
+    u = sim.uavs[0]
+    before = None
+    while not u.known_popups and sim.t < 60:
+        before = u.held
+        sim.step()
+    assert u.known_popups == {0} and before is not None and before.path is not None
+    assert before.start[0] > 500.0  # held beyond the pop-up before it was sensed
+    h = u.held
+    assert h is not None and h.path is not None and h.start[0] < 500.0 - sim.settings.fallback_clearance
+    # feasible in what it knows now: the pop-up included
+    assert sim.planning.fallback_from(u, h.start, h.heading, h.t_branch, [], (h.kind,)) is not None
+    box = sc.world.popups[0][1].as_array()
+    flown = flyable_path(h.path, sim.settings.turn_radius, h.heading).densify(0.5)
+    d = np.maximum(0.0, np.maximum(box[None, :3] - flown, flown - box[None, 3:]))
+    assert np.sqrt((d * d).sum(axis=1)).min() >= sim.settings.fallback_clearance - 1e-6
+
+
+def test_every_flying_uav_holds_a_fallback_at_every_check():
+    wall = {"x": 420, "y": 500, "w": 40, "l": 1000, "h": 600, "t": 8.0}
+    sc = scenario([((50, 500, 100), (950, 500, 100))], popups=[wall])
+    sim = sim_of(sc, time_limit=60.0)
+    held = 0
+    while not sim.finished:
+        sim.step()
+        u = sim.uavs[0]
+        if u.flying and not (u.pending and u.pending[-1].fallback):
+            assert u.held is not None, sim.t
+            held += 1
+    log = sim.log()
+    # the wall leaves no replan: the UAV loiters in front of it, the standoff kept
+    assert log.summary["collisions"] == 0 and log.summary["fallbacks"] >= 1 and log.summary["no_fallback"] == 0
+    assert log.summary["min_clearance_m"] >= sim.settings.config.standoff_m
+    assert check_trajectories(sc, log.trajectories).empty and held > 100
+
+
+def test_out_of_bounds_is_the_distance_outside_the_world_box():
+    lo, hi = np.zeros(3), np.array([10.0, 10.0, 10.0])
+    assert _outside(np.array([5.0, 5.0, 5.0]), lo, hi) == 0.0
+    assert _outside(np.array([13.0, -4.0, 5.0]), lo, hi) == pytest.approx(5.0)
+    log = run_mission(scenario([((50, 500, 100), (950, 500, 100))]), "pso", seed=0, evaluation_rate=RATE, initial_budget_s=1.0)
+    s = log.summary
+    assert s["out_of_bounds_m"] == 0.0 and s["clean"] is True and s["uavs"][0]["out_of_bounds_m"] == 0.0
+
+
+def test_scenario_toml_records_the_mission_mode_and_reads_it_back():
+    sc = scenario([((50, 500, 100), (950, 500, 100))])
+    flyable = from_dict(tomllib.loads(scenario_as_flown(sc, 8.29, 17.616)))
+    assert flyable.mission == MissionMode(True, 17.616) and flyable.clearance == 8.29
+    poly = from_dict(tomllib.loads(scenario_as_flown(sc, 14.68, None)))
+    assert poly.mission == MissionMode(False)
+    assert "mission" not in tomllib.loads(to_toml(sc))  # a scenario without a recorded mode writes none
+    with pytest.raises(ValueError, match="mission.turn_radius"):
+        from_dict({**tomllib.loads(to_toml(sc)), "mission": {"flyable": False, "turn_radius": 17.6}})
+
+
+@pytest.mark.parametrize("polyline", [True, False])
+def test_replaying_scenario_toml_flies_the_same_mission(tmp_path, polyline):
+    src = tmp_path / "s.toml"
+    src.write_text(to_toml(scenario([((50, 500, 100), (950, 500, 100))],
+                                     popups=[{"x": 400, "y": 500, "w": 60, "l": 80, "h": 450, "t": 10.0}])))
+    args = ["--evaluation-rate", "1000", "--initial-budget", "0.5", "--frames", "0"]
+    first, again = tmp_path / "first", tmp_path / "again"
+    assert main(["mission", "--scenario", str(src), *args, "--out", str(first)] + (["--polyline"] if polyline else [])) == 0
+    # replayed without --polyline: the file says how it was flown
+    assert main(["mission", "--scenario", str(first / "scenario.toml"), *args, "--out", str(again)]) == 0
+    a, b = (json.loads((d / "summary.json").read_text()) for d in (first, again))
+    assert a["turn_radius_m"] == b["turn_radius_m"] and (a["turn_radius_m"] is None) == polyline
+    assert a["clearance_m"] == b["clearance_m"]
+    assert (first / "trajectories.csv").read_bytes() == (again / "trajectories.csv").read_bytes()
+    assert load(again / "scenario.toml").mission == load(first / "scenario.toml").mission
+
+
+@pytest.mark.slow
+def test_seed_35_adopts_no_path_flown_closer_than_the_standoff():
+    # it adopted a resume path from its fallback whose flight check passed 4.4 m (4.36 m flown at 57.2 s)
+    log = run_mission(paper(35), seed=35, evaluation_rate=5000.0, initial_budget_s=10.0, time_limit=60.0)
+    assert log.summary["min_clearance_m"] >= 5.0 and log.summary["collisions"] == 0
+
+
+@pytest.mark.slow
+def test_seed_63_climbs_out_of_a_pocket_and_gets_home():
+    # a UAV loitering at 56 m among boxes of 136-409 m found no resume path for 330 s; it now climbs
+    log = run_mission(paper(63), seed=63, evaluation_rate=5000.0, initial_budget_s=10.0)
+    s = log.summary
+    assert s["status"] == "completed" and s["clean"] and s["min_clearance_m"] >= 5.0
