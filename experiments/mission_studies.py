@@ -57,6 +57,8 @@ class Study:
         Repetitions of each seed (the wall clock differs from run to run).
     sizes : tuple of int
         Numbers of UAVs (the scale study); empty for the paper's 5-UAV mission.
+    initial_budget_s : float, s
+        Budget of each initial plan (the report's 10 s).
     """
 
     name: str
@@ -65,6 +67,7 @@ class Study:
     rate: float | None = 5000.0
     runs: int = 1
     sizes: tuple[int, ...] = ()
+    initial_budget_s: float = 10.0
 
 
 #: The studies issue 11 asks for.
@@ -82,13 +85,13 @@ STUDIES = {
 
 def mission_row(task: tuple) -> dict:
     """Fly one mission of a study (a picklable task ``(study name, seed, run, clock, rate,
-    n_uavs)``, ``n_uavs`` 0 for the paper's mission) and return its row (:data:`COLUMNS`)."""
+    n_uavs, initial budget)``, ``n_uavs`` 0 for the paper's mission) and return its row (:data:`COLUMNS`)."""
     from .mission import Clock, run_mission
-    from .report_mission import DEFAULT_INITIAL_S, scaled_scenario
+    from .report_mission import scaled_scenario
     from .scenarios import paper
 
-    name, seed, run, clock, rate, n_uavs = task
-    kw: dict = {"initial_budget_s": DEFAULT_INITIAL_S}
+    name, seed, run, clock, rate, n_uavs, initial_s = task
+    kw: dict = {"initial_budget_s": float(initial_s)}
     if clock == "evaluations":
         kw["evaluation_rate"] = float(rate)
     else:
@@ -119,8 +122,8 @@ def mission_row(task: tuple) -> dict:
 def _tasks(study: Study, seeds: Sequence[int] | None) -> list[tuple]:
     chosen = study.seeds if seeds is None else tuple(seeds)
     if study.sizes:
-        return [(study.name, s, 0, study.clock, study.rate, n) for n in study.sizes for s in chosen]
-    return [(study.name, s, r, study.clock, study.rate, 0) for s in chosen for r in range(study.runs)]
+        return [(study.name, s, 0, study.clock, study.rate, n, study.initial_budget_s) for n in study.sizes for s in chosen]
+    return [(study.name, s, r, study.clock, study.rate, 0, study.initial_budget_s) for s in chosen for r in range(study.runs)]
 
 
 def _commit() -> str:

@@ -36,7 +36,7 @@ from .io import ensure_out_dir, save_figure, write_csv, write_json, write_text
 from .mission import INITIAL_BUDGET_S, MISSION_PLANNER
 from .scenarios import Scenario, UAVSpec, paper
 
-__all__ = ["write_mission_section", "scaled_scenario", "consistency_study", "scale_study", "DEFAULT_RATE"]
+__all__ = ["write_mission_section", "scaled_scenario", "consistency_study", "scale_study", "studies_section", "DEFAULT_RATE"]
 
 #: Evaluations per simulated second of budget for the reproducible clock. The PSO
 #: evaluates about 5e5 paths per second on one core of the reference machine, so 5000
@@ -140,7 +140,7 @@ def _consistency_rows(args: tuple) -> list[dict]:
                       initial_budget_s=initial_budget_s, clearance=clr, **_flyable(flyable))
     s = log.summary
     fallbacks = Counter(p["uav"] for p in log.plans if p["kind"] == EventKind.FALLBACK.value)  # fallbacks taken
-    ok = bool(s["all_reached_goal"] and s["collisions"] == 0 and s["separation_losses"] == 0)
+    ok = bool(s["clean"])  # every UAV home, no collision, no loss of separation, inside the bounds
     return [{
         "seed": int(seed), "uav": u["uav"], "status": u["status"], "reached_goal": u["reached_goal"],
         "arrival_time_s": u["arrival_time_s"], "path_length_m": u["path_length_m"], "replans": u["replans"],
@@ -148,7 +148,7 @@ def _consistency_rows(args: tuple) -> list[dict]:
         "min_separation_m": u["min_separation_m"], "mission_status": s["status"], "mission_ok": ok,
         "collisions": s["collisions"], "separation_losses": s["separation_losses"],
         "mission_replans": s["replans"], "wall_s": s["wall_s"], "fallbacks": int(fallbacks.get(u["uav"], 0)),
-        "clearance_m": s["clearance_m"],
+        "clearance_m": s["clearance_m"], "out_of_bounds_m": u["out_of_bounds_m"],
     } for u in s["uavs"]]
 
 
@@ -389,6 +389,7 @@ def write_mission_section(
     lines += _default_section(root, rel, planner, clr, quick=quick, wall_clock=wall_clock)
     lines += _consistency_section(root, rel, planner, clr, n_seeds, compare_planners, workers=workers, progress=progress)
     lines += _scale_section(root, rel, planner, clr, scale_sizes, quick=quick)
+    lines += studies_section(root / "studies")
     text = "\n".join(lines)
     write_text(root / "mission.md", text)
     return text
@@ -532,5 +533,39 @@ def _scale_section(root: Path, rel, planner: str, clr: float, scale_sizes: Seque
         _md_table(scale, ".2f"),
         "",
         f"![scale]({rel(root / 'scale.png')})",
+        "",
+    ]
+
+
+def studies_section(store: Path) -> list[str]:
+    """The issue-11 studies read from their store (``experiments.mission_studies``, run
+    outside the report): one line per study and size, with the command, commit and
+    wall time of each; nothing when the store is absent."""
+    from .mission_studies import read_study, summarise
+
+    store = Path(store)
+    paths = sorted(store.glob("*.csv")) if store.is_dir() else []
+    if not paths:
+        return []
+    rows, notes = [], []
+    for p in paths:
+        frame, meta = read_study(p)
+        rows.append(summarise(frame))
+        state = "complete" if meta.get("complete") else f"cut short after {meta.get('done')} of {meta.get('missions')} missions"
+        notes.append(f"- `{meta['study']}`: `{meta['command']}` at {meta['commit'][:10]}, {meta['started']}, "
+                     f"{meta['wall_s']:.0f} s of wall time on {meta['workers']} workers ({state})")
+    table = pd.concat(rows, ignore_index=True)
+    return [
+        "### Studies of the flyable mission (read from the store)",
+        "",
+        "Per study: missions, clean ones (every UAV home, no collision, no loss of separation, inside the bounds), "
+        "collisions, losses of separation, the largest distance outside the bounds, the minimum flown clearance, "
+        "replans per mission, unavoidable situations (forced, defects), fallbacks flown, checks without a fallback, "
+        "mean flown length and arrival of the UAVs that arrived, wall time (missions summed) and wall time per "
+        "simulated second (scale rows).",
+        "",
+        _md_table(table, ".2f"),
+        "",
+        *notes,
         "",
     ]

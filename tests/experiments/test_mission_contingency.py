@@ -178,3 +178,21 @@ def test_seed_63_climbs_out_of_a_pocket_and_gets_home():
     log = run_mission(paper(63), seed=63, evaluation_rate=5000.0, initial_budget_s=10.0)
     s = log.summary
     assert s["status"] == "completed" and s["clean"] and s["min_clearance_m"] >= 5.0
+
+
+def test_a_study_writes_its_rows_and_sidecar_and_the_report_reads_them(tmp_path):
+    from experiments.mission_studies import COLUMNS, Study, read_study, run_study, summarise
+    from experiments.report_mission import studies_section
+
+    study = Study("tiny", (1,), rate=500.0, initial_budget_s=0.5)
+    frame = run_study(study, tmp_path, argv=["tiny"])
+    back, meta = read_study(tmp_path / "tiny.csv")
+    assert list(back.columns) == list(COLUMNS) and len(back) == 1 and back["seed"].tolist() == [1]
+    assert meta["complete"] and meta["done"] == 1 and meta["command"].endswith("mission_studies tiny") and meta["commit"]
+    row = frame.iloc[0]
+    assert row["n_uavs"] == 5 and row["clean"] == (row["status"] == "completed" and row["collisions"] == 0
+                                                   and row["separation_losses"] == 0 and row["out_of_bounds_m"] == 0)
+    assert summarise(back)["missions"].tolist() == [1]
+    text = "\n".join(studies_section(tmp_path))
+    assert "`tiny`" in text and "complete" in text
+    assert studies_section(tmp_path / "absent") == []
