@@ -527,7 +527,7 @@ class Planning:
         h = self._search_held(u, uavs, t, floor)
         if h is None and self._held_valid(u, uavs, t):
             h = u.held
-        elif h is None:
+        elif h is None and floor > -math.inf:
             h = self._search_held(u, uavs, t, -math.inf)  # the held one is gone: any point ahead
         u.held = h
         if h is None:
