@@ -111,10 +111,15 @@ every obstacle by a whole turn radius. With ``flyable=True``:
 * conflicts are checked on the tracked geometry (arcs as chords within 0.25 m), and the
   time to maneuver counts ``2 R`` to turn away (the first turn of a replan starts from
   whatever heading the UAV has) and the plans' slope limit to climb;
-* contingency (:mod:`~experiments.mission.fallback`): the replan's budget is cut so
-  that the UAV has a feasible loiter circle at its end; a replan that finds no
-  feasible path (or one the guidance would fly into an obstacle) hands the UAV this
-  fallback (event ``fallback``) and it keeps replanning toward its goal from it;
+* contingency (:mod:`~experiments.mission.fallback`, ``Planning.hold``): every UAV
+  always holds a fallback (a loiter circle left or right, or a climbing helix) that is
+  feasible in what it knows, branching off its flight as late as possible; it is
+  re-checked at every check and after every detection and committed when no later one
+  exists. The replan's budget is cut so that the UAV has a feasible fallback at its end;
+  a replan that finds no feasible path, or one the guidance would fly closer than the
+  standoff to a known obstacle, or ``T_m <= 0``, hands the UAV its fallback (event
+  ``fallback``) and it keeps replanning toward its goal from it (climbing after two
+  failed attempts);
 * an unavoidable situation is *forced* when the obstacle was first sensed closer than
   ``2 R + clearance``, else a *defect*, with its reason (event detail; summary
   ``unavoidable_forced``, ``unavoidable_defects``).
