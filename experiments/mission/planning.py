@@ -424,13 +424,15 @@ class Planning:
         return min(cap, float(np.sqrt((d * d).sum(axis=2)).min()))
 
     # -- the held fallback ----------------------------------------------------------------------
-    def _flight_ahead(self, u: UAVState, t: float, lead: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+    def _flight_ahead(self, u: UAVState, t: float, lead: float, follower: PathFollower | None = None,
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
         """``u``'s flight for ``lead`` seconds from ``t`` (its current path, the pending ones as
-        they take effect), flown with a copy of its follower: times (n,), positions (n, 3),
-        headings (n,), and whether it reaches its goal first (the arrays then end there)."""
+        they take effect), flown with a copy of its follower (or ``follower``, consumed, with
+        no pending path): times (n,), positions (n, 3), headings (n,), and whether it reaches
+        its goal first (the arrays then end there)."""
         dt = self.settings.config.dt
-        f = copy.deepcopy(u.follower)
-        pend = list(u.pending)
+        f = copy.deepcopy(u.follower) if follower is None else follower
+        pend = list(u.pending) if follower is None else []
         n_steps = max(1, int(math.ceil(lead / dt - 1e-9)))
         ts, pts, psis = [t], [np.asarray(f.state, dtype=float)[:3].copy()], [float(f.state[3])]
         tk = t
@@ -468,19 +470,44 @@ class Planning:
                                   self.scenario.speed)
         return [h.timed for h in kept]
 
-    def _search_held(self, u: UAVState, uavs: Sequence[UAVState], t: float, floor: float) -> Held | None:
-        """The latest branch point later than ``floor`` on ``u``'s flight ahead (at most
-        ``fallback_horizon_s``, in steps of the check period) with a clear flight to it and
-        a feasible fallback; ``Held(path=None)`` when the flight reaches the goal clear."""
+    @property
+    def sensed_horizon_s(self) -> float:
+        """How far ahead (s) a fallback still lies inside the sensed region: a loiter
+        branching this far ahead stays within ``sensor_range - fallback_clearance`` of the
+        UAV, so no pop-up sensed later (farther than the sensor range) can close it."""
+        st, sc = self.settings, self.scenario
+        cp = st.config.check_period
+        room = sc.sensor_range - 2.0 * st.turn_radius - st.fallback_clearance
+        return max(cp, math.floor(room / sc.speed / cp + 1e-9) * cp)
+
+    def _search_held(self, u: UAVState, uavs: Sequence[UAVState], t: float, floor: float,
+                     follower: PathFollower | None = None) -> Held | None:
+        """The branch point later than ``floor`` on ``u``'s flight ahead (or ``follower``'s
+        from ``t``) with a clear flight to it and a feasible fallback: the latest within
+        :attr:`sensed_horizon_s`, else the latest within ``fallback_horizon_s`` (a stretch
+        with no room for one is flown through), in steps of the check period;
+        ``Held(path=None)`` when the flight reaches the goal clear within the first."""
         st = self.settings
         cfg = st.config
-        ts, pts, psis, arrived = self._flight_ahead(u, t, cfg.fallback_horizon_s)
+        near = self.sensed_horizon_s
+        ts, pts, psis, arrived = self._flight_ahead(u, t, max(cfg.fallback_horizon_s, near), follower)
         ok = self._clear_prefix(u, pts)
-        if arrived and ok[-1]:
+        if arrived and ok[-1] and ts[-1] <= t + near + 1e-9:
             return Held(float(ts[-1]), None)
         others = other_uavs(u, uavs, t, self.scenario, st)
         every = max(1, int(round(cfg.check_period / cfg.dt)))
-        for i in range(((len(ts) - 1) // every) * every, 0, -every):
+        last = ((len(ts) - 1) // every) * every
+        k_near = min(last, int(round(near / cfg.dt)) // every * every)
+        h = self._branch(u, others, ts, pts, psis, ok, range(k_near, 0, -every), floor)
+        if h is None and arrived and ok[-1]:
+            return Held(float(ts[-1]), None)  # the goal, reached clear, ends the flight
+        if h is None:
+            h = self._branch(u, others, ts, pts, psis, ok, range(last, k_near, -every), floor)
+        return h
+
+    def _branch(self, u: UAVState, others: list, ts, pts, psis, ok, indices, floor: float) -> Held | None:
+        """The first of ``indices`` (later than ``floor``, flight clear up to it) with a feasible fallback."""
+        for i in indices:
             if ts[i] <= floor + 1e-9:
                 break
             if not ok[i]:
@@ -631,6 +658,10 @@ class Planning:
         # clearance was derived for), a polyline one must not touch
         need = self.settings.good_flight if self.settings.turn_radius is not None else 0.0
         clean = bool(res.feasible) and s.flight.margin > need
+        if clean and self.settings.turn_radius is not None:
+            # a flyable UAV never takes a path on which it could not hold a fallback
+            f = follower_for(np.array(res.path, dtype=float))
+            clean = self._search_held(u, uavs, pred.t_apply, -math.inf, follower=f) is not None
         if resuming and not clean:
             u.resume_failures += 1
             ev = [Event(t, u.idx, EventKind.FALLBACK, f"{cause}: no clear path yet ({res.status.value}); keeps its fallback",
