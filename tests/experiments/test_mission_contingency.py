@@ -88,26 +88,46 @@ def test_a_climbing_fallback_is_a_helix_within_the_slope_limit():
 
 
 def test_the_held_fallback_is_rechecked_when_a_popup_is_sensed():
-    # a pop-up across the UAV's route, sensed 100 m ahead: the fallback held before it
-    # (20 s ahead, beyond the pop-up) is dropped for one before it, feasible against it
-    wall = {"x": 520, "y": 500, "w": 40, "l": 300, "h": 600, "t": 0.5}
-    sc = scenario([((50, 500, 100), (950, 500, 100))], popups=[wall])
+    # a pop-up appears (t = 10 s) in the middle of the loiter circle the UAV holds then:
+    # the fallback is re-checked at once and replaced by one feasible against it
+    route = [((50, 500, 100), (950, 500, 100))]
+    free = sim_of(scenario(route))
+    while free.t < 10.0 - 1e-9:
+        free.step()
+    held = free.uavs[0].held
+    st = free.settings
+    d = held.path[1] - held.path[0]
+    centre = held.start[:2] + held.kind.side * st.turn_radius * np.array([-d[1], d[0]]) / np.hypot(d[0], d[1])
+    box = {"box": [centre[0] - 12, centre[1] - 12, 0.0, centre[0] + 12, centre[1] + 12, 450.0], "t": 10.0}
+    sc = scenario(route, popups=[box])
     sim = sim_of(sc)
     u = sim.uavs[0]
     before = None
-    while not u.known_popups and sim.t < 60:
+    while not u.known_popups and sim.t < 30:
         before = u.held
         sim.step()
-    assert u.known_popups == {0} and before is not None and before.path is not None
-    assert before.start[0] > 500.0  # held beyond the pop-up before it was sensed
+    assert u.known_popups == {0} and before is not None and np.allclose(before.start, held.start)
+    b = sc.world.popups[0][1].as_array()
+
+    def room(h):
+        flown = flyable_path(h.path, st.turn_radius, h.heading).densify(0.5)
+        dd = np.maximum(0.0, np.maximum(b[None, :3] - flown, flown - b[None, 3:]))
+        return np.sqrt((dd * dd).sum(axis=1)).min()
+
+    assert room(before) < st.fallback_clearance  # closed by the pop-up
     h = u.held
-    assert h is not None and h.path is not None and h.start[0] < 500.0 - sim.settings.fallback_clearance
-    # feasible in what it knows now: the pop-up included
+    assert h is not None and h.path is not None and h is not before
+    assert room(h) >= st.fallback_clearance - 1e-6
     assert sim.planning.fallback_from(u, h.start, h.heading, h.t_branch, [], (h.kind,)) is not None
-    box = sc.world.popups[0][1].as_array()
-    flown = flyable_path(h.path, sim.settings.turn_radius, h.heading).densify(0.5)
-    d = np.maximum(0.0, np.maximum(box[None, :3] - flown, flown - box[None, 3:]))
-    assert np.sqrt((d * d).sum(axis=1)).min() >= sim.settings.fallback_clearance - 1e-6
+
+
+def test_the_fallback_is_held_inside_the_sensed_region_in_the_open():
+    sim = sim_of(scenario([((50, 500, 100), (950, 500, 100))]))
+    assert sim.planning.sensed_horizon_s == pytest.approx(4.5)  # (100 - 2 x 17.6 - 7.8) / 12 = 4.8 s, in 0.5 s steps
+    for _ in range(60):
+        sim.step()
+    h = sim.uavs[0].held
+    assert h.path is not None and h.t_branch - sim.t == pytest.approx(4.5, abs=0.51)
 
 
 def test_every_flying_uav_holds_a_fallback_at_every_check():
