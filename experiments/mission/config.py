@@ -221,6 +221,9 @@ class MissionConfig:
         README). ``False`` keeps the polyline mission bit for bit.
     turn_radius_factor : float
         ``R`` = this times the minimum turn radius (default 1.2: R = 17.6 m at 12 m/s).
+    turn_radius : float, metres, optional
+        ``R`` itself instead (at least the minimum turn radius): what a replayed
+        ``scenario.toml`` gives (its ``[mission]`` table records the radius flown).
     standoff_m, sensing_margin_m : float, metres
         Terms of :func:`flyable_clearance`: the distance to keep from obstacles in
         flight and the error of a sensed box.
@@ -231,6 +234,11 @@ class MissionConfig:
         flown again while no replan succeeds).
     resume_budget_s : float, s
         Budget of each attempt to plan to the goal from the fallback (one at a time).
+    fallback_horizon_s : float, s
+        How far ahead on its flight a UAV of a flyable mission looks for the branch point of
+        the fallback it holds (:meth:`~experiments.mission.planning.Planning.hold`): the
+        latest point with a feasible fallback is held, so that a stretch without room for
+        one (a narrow passage shorter than this) is flown through rather than loitered before.
 
     Raises
     ------
@@ -265,6 +273,8 @@ class MissionConfig:
     fallback_laps: int = 4
     resume_budget_s: float = 2.0
     clock: Clock | None = None
+    fallback_horizon_s: float = 20.0
+    turn_radius: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("dt", "initial_budget_s", "check_period"):
@@ -295,6 +305,9 @@ class MissionConfig:
         if isinstance(self.fallback_laps, bool) or not isinstance(self.fallback_laps, int) or self.fallback_laps < 1:
             raise ValueError(f"fallback_laps: must be an integer >= 1, got {self.fallback_laps!r}")
         _positive("resume_budget_s", self.resume_budget_s)
+        _positive("fallback_horizon_s", self.fallback_horizon_s)
+        if self.turn_radius is not None:
+            _positive("turn_radius", self.turn_radius)
         if not (0 < self.flyable_slope_deg <= 40):
             raise ValueError(f"flyable_slope_deg: must be in (0, 40], got {self.flyable_slope_deg!r}")
 
@@ -351,6 +364,15 @@ class MissionSettings:
         return self.config.check_fraction * self.clearance
 
     @property
+    def fallback_clearance(self) -> float:
+        """The clearance a fallback is checked with (flyable missions): ``standoff + tracking
+        bound + V dt`` (the planning clearance without the sensing margin: a fallback is
+        checked against boxes already sensed), at most the planning clearance. Flown by the
+        tracker, it keeps the standoff from every obstacle it was checked against."""
+        own = float(self.config.standoff_m) + self.tracking_bound + float(self.params.V) * float(self.config.dt)
+        return min(self.clearance, own)
+
+    @property
     def good_flight(self) -> float:
         """How far (m) a checked flight must stay from the known obstacles to be good:
         half the clearance for polylines; the standoff for a flyable mission (its flights
@@ -389,6 +411,11 @@ class MissionSettings:
         turn_radius, bound = None, 0.0
         if config.flyable:
             turn_radius = float(config.turn_radius_factor) * min_turn_radius(V)
+            if config.turn_radius is not None:
+                if float(config.turn_radius) < min_turn_radius(V):
+                    raise ValueError(f"turn_radius: {config.turn_radius!r} m is below the minimum turn radius "
+                                     f"{min_turn_radius(V):.2f} m at {V:g} m/s")
+                turn_radius = float(config.turn_radius)
             bound = tracking_bound(gains, params, turn_radius)
         clearance = config.clearance
         if clearance is None and turn_radius is not None:
