@@ -336,9 +336,11 @@ def write_mission_section(
         A short version for tests (under ~15 s): 1 seed, a 5-UAV scale point, no
         wall-clock run, a short animation.
     n_seeds : int, optional
-        Seeds of the consistency study (default 50, quick 1).
+        Seeds of the consistency study (default 20, quick 1; seeds 0-99 are the stored
+        ``rate5000`` study of :mod:`experiments.mission_studies`, read by :func:`studies_section`).
     scale_sizes : sequence of int, optional
-        UAV counts of the scale table (default 5, 10, 20, 50; quick 5).
+        UAV counts of the scale table (default 5, 10, 20; quick 5; 10-100 UAVs are the
+        stored ``scale`` study).
     wall_clock : bool, optional
         Also fly the default mission on the wall clock (each replan gets T_m real
         seconds; about a minute); default: not quick.
@@ -358,10 +360,10 @@ def write_mission_section(
     """
     out_dir = Path(out_dir)
     root = ensure_out_dir(out_dir / "mission")
-    n_seeds = (1 if quick else 50) if n_seeds is None else int(n_seeds)
+    n_seeds = (1 if quick else 20) if n_seeds is None else int(n_seeds)
     if n_seeds < 1:
         raise ValueError(f"n_seeds: must be >= 1, got {n_seeds}")
-    scale_sizes = ((5,) if quick else (5, 10, 20, 50)) if scale_sizes is None else tuple(scale_sizes)
+    scale_sizes = ((5,) if quick else (5, 10, 20)) if scale_sizes is None else tuple(scale_sizes)
     wall_clock = (not quick) if wall_clock is None else bool(wall_clock)
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
     compare_planners = (() if quick else ("pso", "pso-paper")) if compare_planners is None else tuple(compare_planners)
