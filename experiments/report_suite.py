@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 __all__ = [
-    "PLANNERS", "BUDGETS", "SEEDS", "SWEEPS", "sweep_argv", "load_suite", "family_table", "target_table",
+    "PLANNERS", "BUDGETS", "SEEDS", "SWEEPS", "SWEEP_SEEDS", "SWEEP_DIR", "sweep_argv", "load_suite", "family_table", "target_table",
     "hardness_table", "suite_markdown", "write_suite_figures", "write_suite_section", "main",
 ]
 
@@ -51,7 +51,14 @@ SWEEPS = {
     "flown": ["--planners", "pso,pso+nlp", "--turn-radius", "auto"],
     "flown-auto": ["--planners", "pso,pso+nlp", "--turn-radius", "auto", "--param", "pso:n_waypoints=auto",
                    "--param", "pso+nlp:n_waypoints=auto"],
+    "rival": ["--planners", "ompl:InformedRRTstar"],
 }
+#: Sweep name -> seeds per (problem, planner, budget), where not :data:`SEEDS`: the targets
+#: are medians over 5 seeds of the candidates and of OMPL's rival.
+SWEEP_SEEDS = {"auto": 5, "rival": 5}
+#: Sweep name -> the store (directory) it adds to, where not its own: the rival's seeds 3-4
+#: join its seeds 0-2 of the polyline sweep.
+SWEEP_DIR = {"rival": "polyline"}
 #: Row labels of the sweeps beside the planner name.
 VARIANT = {"polyline": "", "auto": " (waypoints: auto)", "flown": " (as flown)", "flown-auto": " (as flown, waypoints: auto)"}
 #: The candidates of the targets (the default planner and the hybrid, choosing their waypoints).
@@ -63,9 +70,15 @@ _FLOWN_TAG = re.compile(r"-R[0-9.]+$")
 
 
 def sweep_argv(name: str, out: str | Path, *, workers: int = 1) -> list[str]:
-    """The ``uavplan compare`` argument list of sweep ``name`` writing into ``out/name``."""
-    return ["compare", "--scenarios", "suite", "--budgets", ",".join(f"{b:g}" for b in BUDGETS), "--seeds", str(SEEDS),
-            *SWEEPS[name], "--workers", str(workers), "--progress", "off", "--out", str(Path(out) / name)]
+    """The ``uavplan compare`` argument list of sweep ``name`` writing into its store under ``out``."""
+    return ["compare", "--scenarios", "suite", "--budgets", ",".join(f"{b:g}" for b in BUDGETS),
+            "--seeds", str(SWEEP_SEEDS.get(name, SEEDS)), *SWEEPS[name], "--workers", str(workers), "--progress", "off",
+            "--out", str(Path(out) / SWEEP_DIR.get(name, name))]
+
+
+def _stores() -> list[str]:
+    """The store directories of the sweeps, in order."""
+    return list(dict.fromkeys(SWEEP_DIR.get(n, n) for n in SWEEPS))
 
 
 def _family(scenario: str) -> str:
@@ -83,7 +96,7 @@ def load_suite(root: str | Path) -> pd.DataFrame | None:
     from .store import ResultsStore
 
     frames = []
-    for name in SWEEPS:
+    for name in _stores():
         path = Path(root) / name / "store.sqlite"
         if path.exists():
             with ResultsStore(path) as store:
@@ -188,16 +201,19 @@ def _sweep_lines(root: Path) -> list[str]:
     from .store import ResultsStore
 
     lines = []
-    for name in SWEEPS:
+    for name in _stores():
         path = root / name / "store.sqlite"
         if not path.exists():
-            lines.append(f"- `{name}`: not run (`uavplan {' '.join(sweep_argv(name, root))}`)")
+            cmds = [f"`uavplan {' '.join(sweep_argv(n, root))}`" for n in SWEEPS if SWEEP_DIR.get(n, n) == name]
+            lines.append(f"- `{name}`: not run ({'; '.join(cmds)})")
             continue
         with ResultsStore(path) as store:
-            sw = store.sweeps().iloc[-1]
+            sw = store.sweeps()
             n = store.count()
-        lines.append(f"- `{name}`: {n} runs, `{sw['command']}` (commit `{str(sw['git_commit'])[:10]}`, "
-                     f"{sw['machine']}, {sw['cores']} cores, {sw['workers']} workers, finished {sw['finished_at']})")
+        last = sw.iloc[-1]
+        cmds = "; ".join(f"`{c}`" for c in dict.fromkeys(sw["command"]))
+        lines.append(f"- `{name}`: {n} runs, {cmds} (last: commit `{str(last['git_commit'])[:10]}`, {last['machine']}, "
+                     f"{last['cores']} cores, {last['workers']} workers, finished {last['finished_at']})")
     return lines
 
 
@@ -207,7 +223,8 @@ def suite_markdown(root: str | Path) -> str:
     df = load_suite(root)
     head = ["Every problem family of `experiments/scenarios/families.py` (`--scenarios suite`; the instances, "
             "their generators and the format are in `experiments/scenarios/README.md`), wall-clock budgets "
-            f"{', '.join(f'{b:g}' for b in BUDGETS)} s, {SEEDS} seeds per (problem, planner, budget), one run for "
+            f"{', '.join(f'{b:g}' for b in BUDGETS)} s, {SEEDS} seeds per (problem, planner, budget) (5 for the planners "
+            "of the targets: the auto sweep and `ompl:InformedRRTstar`), one run for "
             "deterministic planners. Each cell: median ratio of the cost to the best known cost of the problem "
             "(stored reference run, or a better run of these sweeps; a run without a feasible path counts as inf), "
             "and the share of feasible runs. Rows *(as flown...)* plan the rounded path (`--turn-radius auto`, "

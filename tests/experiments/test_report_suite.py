@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from experiments.cli import main
-from experiments.report_suite import SWEEPS, family_table, load_suite, suite_markdown, sweep_argv, target_table
+from experiments.report_suite import SWEEP_DIR, SWEEPS, family_table, load_suite, suite_markdown, sweep_argv, target_table
 
 
 def _sweep(out, name, *extra):
@@ -37,12 +37,13 @@ def _has_ompl() -> bool:
 def test_sweep_commands_are_compare_commands():
     for name in SWEEPS:
         argv = sweep_argv(name, "DIR")
-        assert argv[0] == "compare" and argv[-1].endswith(name) and "--scenarios" in argv
+        assert argv[0] == "compare" and argv[-1].endswith(SWEEP_DIR.get(name, name)) and "--scenarios" in argv
+    assert sweep_argv("rival", "DIR")[sweep_argv("rival", "DIR").index("--seeds") + 1] == "5"
 
 
 def test_tables_from_the_stores(suite_dir):
     df = load_suite(suite_dir)
-    assert set(df["sweep"]) == set(SWEEPS) and set(df["family"]) == {"walls"}
+    assert set(df["sweep"]) == set(SWEEPS) - set(SWEEP_DIR) and set(df["family"]) == {"walls"}
     # flown problems are rated against the polyline best known of the same problem
     flown = df[df["sweep"] == "flown"]
     assert flown["problem"].str.contains("-R").all() and (flown["base"] == "walls-i0-u0").all()
@@ -68,9 +69,10 @@ def test_tables_from_the_stores(suite_dir):
 def test_markdown_says_what_ran_and_what_did_not(suite_dir, tmp_path):
     md = suite_markdown(suite_dir)
     assert "### Hardness" in md and "### At 2 s" in md and "### Targets" in md
-    assert "not run" not in md and md.count(" runs, `") == len(SWEEPS)
+    stores = len(set(SWEEP_DIR.get(n, n) for n in SWEEPS))
+    assert "not run" not in md and md.count(" runs, `") == stores
     empty = suite_markdown(tmp_path / "nothing")
-    assert "No suite store" in empty and empty.count("not run") == len(SWEEPS)
+    assert "No suite store" in empty and empty.count("not run") == stores
 
 
 def test_ratio_infinite_for_runs_without_a_feasible_path(suite_dir):
