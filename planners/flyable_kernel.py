@@ -746,6 +746,17 @@ def _sweeps_over(row, t1, t2, xlo, xhi, ylo, yhi, zlo, zhi):  # pragma: no cover
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _pieces_once(n, P, g, r, psi0, ws, st, gp, ncv):  # pragma: no cover - compiled
+    """The pieces of station interval ``g`` built into ``gp`` unless already (``n >= 0``),
+    their chords marked not yet built; the piece count."""
+    if n < 0:
+        n = _emit(P, g, r, psi0, ws, st, gp)
+        for q in range(n):
+            ncv[q] = -1
+    return n
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _query_interval(grid, scratch, e, gx0, gx1, gy0, gy1, gz0, gz1, P, g, ws, st):  # pragma: no cover - compiled
     """Candidates of station interval ``g`` (coarse box ``g*``) for boxes grown by ``e`` in
     x and y (and the rounding slack): its pieces lie in the hull of its two waypoints and
@@ -788,10 +799,7 @@ def _near_boxes(grid, scratch, bT, e, gx0, gx1, gy0, gy1, gz0, gz1, P, g, r, psi
             Z1[j] >= gz0)
         if not f:
             continue
-        if n < 0:
-            n = _emit(P, g, r, psi0, ws, st, gp)
-            for q in range(n):
-                ncv[q] = -1
+        n = _pieces_once(n, P, g, r, psi0, ws, st, gp, ncv)
         w = _box_pieces(gp, n, X0[j], Y0[j], Z0[j], X1[j], Y1[j], Z1[j], e, cv, ncv, r, d_r, cs_r, sn_r)
         if w != 0.0:
             hit_j[nh] = j
@@ -815,10 +823,7 @@ def _near_timed(grid, scratch, tb, tbg, ta, tz, gx0, gx1, gy0, gy1, gz0, gz1, P,
         t2 = min(tz, row[11])
         if t1 > t2 or not _sweeps_over(row, t1, t2, gx0, gx1, gy0, gy1, gz0, gz1):
             continue
-        if n < 0:
-            n = _emit(P, g, r, psi0, ws, st, gp)
-            for q in range(n):
-                ncv[q] = -1
+        n = _pieces_once(n, P, g, r, psi0, ws, st, gp, ncv)
         w = _timed_box_pieces(gp, n, tb[j], row, t_start, speed, cv, ncv, r, d_r, cs_r, sn_r)
         if w != 0.0:
             hit_j[nh] = j
@@ -882,10 +887,7 @@ def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp,
             f = (X1[j] + e >= gx0) & (Y0[j] - e <= gy1) & (Y1[j] + e >= gy0) & (Z0[j] <= gz1) & (Z1[j] >= gz0)
             if not f or _off_strip(gc, g, X0[j], Y0[j], X1[j], Y1[j], e):
                 continue
-            if n < 0:
-                n = _emit(P, g, r, psi0, ws, st, gp)
-                for q in range(n):
-                    ncv[q] = -1
+            n = _pieces_once(n, P, g, r, psi0, ws, st, gp, ncv)
             v += _box_pieces(gp, n, X0[j], Y0[j], Z0[j], X1[j], Y1[j], Z1[j], e, cv, ncv, r, d_r, cs_r, sn_r)
         if mt > 0:
             ta = t_start + ws[_S, g] / speed
@@ -902,10 +904,7 @@ def _collide(P, r, psi0, ws, st, gc, bT, e, lo, hi, tb, tbg, t_start, speed, gp,
                 t2 = min(tz, row[11])
                 if t1 > t2 or not _sweeps_over(row, t1, t2, gx0, gx1, gy0, gy1, gz0, gz1):
                     continue
-                if n < 0:
-                    n = _emit(P, g, r, psi0, ws, st, gp)
-                    for q in range(n):
-                        ncv[q] = -1
+                n = _pieces_once(n, P, g, r, psi0, ws, st, gp, ncv)
                 v += _timed_box_pieces(gp, n, tb[j], row, t_start, speed, cv, ncv, r, d_r, cs_r, sn_r)
         if n != 0:
             any_piece = True
