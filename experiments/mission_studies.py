@@ -1,20 +1,24 @@
 """The mission studies of issue 11, run outside ``uavplan report`` into a store the report reads.
 
-``python -m experiments.mission_studies STUDY [--workers N] [--seeds A-B] [--out DIR]``
+``python -m experiments.mission_studies STUDY [--workers N] [--seeds A-B] [--planners P,Q]
+[--resume] [--out DIR]``
 runs one named study (:data:`STUDIES`) and writes ``DIR/STUDY.csv`` (one row per
 mission, :data:`COLUMNS`) and ``DIR/STUDY.json`` (the command line, git commit, date,
 wall time, and whether the study is complete), atomically through :mod:`experiments.io`
 after every mission (a study cut short leaves the missions done, ``complete: false``).
 ``DIR`` defaults to ``results/mission/studies``. :func:`read_study` reads a study back.
 
-Every mission is the default flyable mission (``pso-paper-params``, initial budget
-10 s) of ``paper(seed)`` with the planner seeded by ``seed``; the scale study flies
+Every mission is the default flyable mission (initial budget 10 s) of ``paper(seed)``
+with the planner seeded by ``seed``, flown with the mission's planner
+(:data:`experiments.mission.config.MISSION_PLANNER`) or, in the ``planners`` study,
+with each of several; the scale study flies
 :func:`experiments.report_mission.scaled_scenario` for 60 simulated seconds.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import concurrent.futures as cf
 import datetime as _dt
 import multiprocessing
@@ -29,12 +33,13 @@ import numpy as np
 import pandas as pd
 
 from .io import write_csv, write_json
+from .mission.config import MISSION_PLANNER
 
 __all__ = ["Study", "STUDIES", "COLUMNS", "mission_row", "run_study", "read_study", "main"]
 
 #: The columns of a study's CSV (scale rows also fill ``n_uavs``, ``sim_s``, ``wall_per_sim_s``).
 COLUMNS = (
-    "study", "seed", "run", "clock", "rate", "n_uavs", "status", "clean", "collisions", "separation_losses",
+    "study", "planner", "seed", "run", "clock", "rate", "n_uavs", "status", "clean", "collisions", "separation_losses",
     "out_of_bounds_m", "min_clearance_m", "replans", "unavoidable", "unavoidable_forced", "unavoidable_defects",
     "fallbacks", "no_fallback", "mean_length_m", "mean_arrival_s", "sim_s", "wall_s", "wall_per_sim_s",
 )
@@ -59,6 +64,8 @@ class Study:
         Numbers of UAVs (the scale study); empty for the paper's 5-UAV mission.
     initial_budget_s : float, s
         Budget of each initial plan (the report's 10 s).
+    planners : tuple of str
+        The planners each seed is flown with (default: the mission's own).
     """
 
     name: str
@@ -68,6 +75,7 @@ class Study:
     runs: int = 1
     sizes: tuple[int, ...] = ()
     initial_budget_s: float = 10.0
+    planners: tuple[str, ...] = (MISSION_PLANNER,)
 
 
 #: The studies issue 11 asks for.
@@ -79,18 +87,19 @@ STUDIES = {
         Study("wall", (0,), clock="wall", rate=None, runs=5),
         Study("cpu", tuple(range(20)), clock="cpu", rate=None),
         Study("scale", (0,), sizes=(10, 20, 50, 100)),
+        Study("planners", tuple(range(20)), planners=(MISSION_PLANNER, "pso", "pso+nlp", "pso-paper")),
     )
 }
 
 
 def mission_row(task: tuple) -> dict:
-    """Fly one mission of a study (a picklable task ``(study name, seed, run, clock, rate,
-    n_uavs, initial budget)``, ``n_uavs`` 0 for the paper's mission) and return its row (:data:`COLUMNS`)."""
+    """Fly one mission of a study (a picklable task ``(study name, planner, seed, run, clock,
+    rate, n_uavs, initial budget)``, ``n_uavs`` 0 for the paper's mission) and return its row (:data:`COLUMNS`)."""
     from .mission import Clock, run_mission
     from .report_mission import scaled_scenario
     from .scenarios import paper
 
-    name, seed, run, clock, rate, n_uavs, initial_s = task
+    name, planner, seed, run, clock, rate, n_uavs, initial_s = task
     kw: dict = {"initial_budget_s": float(initial_s)}
     if clock == "evaluations":
         kw["evaluation_rate"] = float(rate)
@@ -99,13 +108,13 @@ def mission_row(task: tuple) -> dict:
     sc = scaled_scenario(int(n_uavs), int(seed)) if n_uavs else paper(int(seed))
     if n_uavs:
         kw["time_limit"] = 60.0
-    log = run_mission(sc, seed=int(seed), **kw)
+    log = run_mission(sc, planner, seed=int(seed), **kw)
     s = log.summary
     arrived = [u for u in s["uavs"] if u["reached_goal"]]
     ev = log.events
     init = float(ev.loc[ev["kind"] == "plan", "planner_s"].sum())
     return {
-        "study": name, "seed": int(seed), "run": int(run), "clock": clock, "rate": rate, "n_uavs": s["n_uavs"],
+        "study": name, "planner": planner, "seed": int(seed), "run": int(run), "clock": clock, "rate": rate, "n_uavs": s["n_uavs"],
         "status": s["status"], "clean": bool(s["clean"]), "collisions": s["collisions"],
         "separation_losses": s["separation_losses"], "out_of_bounds_m": s["out_of_bounds_m"],
         "min_clearance_m": s["min_clearance_m"], "replans": s["replans"], "unavoidable": s["unavoidable"],
@@ -121,9 +130,10 @@ def mission_row(task: tuple) -> dict:
 
 def _tasks(study: Study, seeds: Sequence[int] | None) -> list[tuple]:
     chosen = study.seeds if seeds is None else tuple(seeds)
-    if study.sizes:
-        return [(study.name, s, 0, study.clock, study.rate, n, study.initial_budget_s) for n in study.sizes for s in chosen]
-    return [(study.name, s, r, study.clock, study.rate, 0, study.initial_budget_s) for s in chosen for r in range(study.runs)]
+    sizes = study.sizes or (0,)
+    runs = range(1 if study.sizes else study.runs)
+    return [(study.name, p, s, r, study.clock, study.rate, n, study.initial_budget_s)
+            for p in study.planners for n in sizes for s in chosen for r in runs]
 
 
 def _commit() -> str:
@@ -137,9 +147,38 @@ def _commit() -> str:
         return "unknown"
 
 
+def _key(planner: str, seed: int, run: int, n_uavs: int) -> tuple:
+    return (str(planner), int(seed), int(run), int(n_uavs))
+
+
+def _stored_rows(out_dir: Path, study: Study, tasks: list[tuple]) -> dict[int, dict]:
+    """The rows of ``study``'s store in ``out_dir`` that answer ``tasks`` (by planner,
+    seed, run and size, flown with the same clock and rate), by task index."""
+    path = Path(out_dir) / f"{study.name}.csv"
+    if not path.is_file():
+        return {}
+    frame, _ = read_study(path)
+    if list(frame.columns) != list(COLUMNS):
+        return {}
+    stored = {}
+    for r in frame.to_dict("records"):
+        n = 0 if int(r["n_uavs"]) == 5 and not study.sizes else int(r["n_uavs"])
+        stored[_key(r["planner"], r["seed"], r["run"], n)] = r
+    out = {}
+    for k, (_, planner, seed, run, clock, rate, n_uavs, _) in enumerate(tasks):
+        r = stored.get(_key(planner, seed, run, n_uavs))
+        if r is not None and r["clock"] == clock and (rate is None or float(r["rate"]) == float(rate)):
+            out[k] = r
+    return out
+
+
 def run_study(study: Study, out_dir: Path, *, workers: int = 1, seeds: Sequence[int] | None = None,
-              argv: Sequence[str] = ()) -> pd.DataFrame:
+              argv: Sequence[str] = (), resume: bool = False) -> pd.DataFrame:
     """Run ``study`` (its missions in ``workers`` processes) and write its store files.
+
+    With ``resume``, the missions already in the store (same planner, seed, run, size,
+    clock and rate) are kept and only the others are flown; the sidecar then records
+    how many were reused and the commit of the store they came from.
 
     Returns
     -------
@@ -151,6 +190,14 @@ def run_study(study: Study, out_dir: Path, *, workers: int = 1, seeds: Sequence[
             "commit": _commit(), "started": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
             "workers": int(workers), "missions": len(tasks)}
     rows: dict[int, dict] = {}
+    if resume:
+        rows = _stored_rows(out_dir, study, tasks)
+        side = Path(out_dir) / f"{study.name}.json"
+        if rows and side.is_file():
+            import json
+
+            meta["reused"] = {"missions": len(rows), "from_commit": json.loads(side.read_text()).get("commit", "unknown")}
+    todo = [(k, t) for k, t in enumerate(tasks) if k not in rows]
     w0 = time.perf_counter()
 
     def save(complete: bool) -> pd.DataFrame:
@@ -160,14 +207,14 @@ def run_study(study: Study, out_dir: Path, *, workers: int = 1, seeds: Sequence[
                                                     "wall_s": time.perf_counter() - w0})
         return frame
 
-    if workers == 1 or len(tasks) <= 1:
-        for k, task in enumerate(tasks):
+    if workers == 1 or len(todo) <= 1:
+        for k, task in todo:
             rows[k] = mission_row(task)
             save(False)
     else:
         ctx = multiprocessing.get_context("spawn")
-        with cf.ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx) as pool:
-            futures = {pool.submit(mission_row, task): k for k, task in enumerate(tasks)}
+        with cf.ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx) as pool:
+            futures = {pool.submit(mission_row, task): k for k, task in todo}
             for fut in cf.as_completed(futures):
                 rows[futures[fut]] = fut.result()
                 save(False)
@@ -200,21 +247,35 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("study", choices=sorted(STUDIES))
     ap.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     ap.add_argument("--seeds", type=_seeds, default=None, help="seeds instead of the study's own (A-B or a,b,c)")
+    ap.add_argument("--planners", default=None, help="comma-separated planners instead of the study's own")
     ap.add_argument("--out", type=Path, default=Path("results/mission/studies"))
+    ap.add_argument("--resume", action="store_true",
+                    help="keep the missions already in the store (same planner, seed, run, size, clock, rate)")
     args = ap.parse_args(argv)
     if args.workers < 1:
         ap.error("--workers: must be >= 1")
+    study = STUDIES[args.study]
+    if args.planners is not None:
+        from planners.registry import available
+
+        names = tuple(p.strip() for p in args.planners.split(",") if p.strip())
+        unknown = [p for p in names if p not in available()]
+        if not names or unknown:
+            ap.error(f"--planners: unknown planner(s) {unknown or args.planners!r}; known: {', '.join(available())}")
+        study = dataclasses.replace(study, planners=names)
     args.out.mkdir(parents=True, exist_ok=True)
-    frame = run_study(STUDIES[args.study], args.out, workers=args.workers, seeds=args.seeds, argv=argv)
+    frame = run_study(study, args.out, workers=args.workers, seeds=args.seeds, argv=argv, resume=args.resume)
     print(summarise(frame).to_string(index=False))
     return 0
 
 
 def summarise(frame: pd.DataFrame) -> pd.DataFrame:
-    """One line per (study, n_uavs): missions, clean, collisions, separation losses, worst
+    """One line per (study, planner, n_uavs): missions, clean, collisions, separation losses, worst
     out-of-bounds, minimum clearance, replans per mission, unavoidable (forced, defects),
     fallbacks, missions without a fallback at some check, mean length and arrival, wall time."""
-    g = frame.groupby(["study", "n_uavs"], sort=False)
+    if "planner" not in frame:  # a store written before studies named their planner
+        frame = frame.assign(planner=MISSION_PLANNER)
+    g = frame.groupby(["study", "planner", "n_uavs"], sort=False)
     return g.agg(
         missions=("seed", "size"), clean=("clean", "sum"), collisions=("collisions", "sum"),
         separation_losses=("separation_losses", "sum"), out_of_bounds_m=("out_of_bounds_m", "max"),

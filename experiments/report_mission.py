@@ -348,8 +348,9 @@ def write_mission_section(
     workers : int, optional
         Worker processes of the consistency studies (default: the machine's cores).
     compare_planners : sequence of str, optional
-        Planners whose consistency over the same seeds is tabulated next to
-        ``planner``'s (default ``pso`` and ``pso-paper``; quick: none).
+        Planners whose consistency over the same seeds is flown and tabulated next to
+        ``planner``'s (default none: the planner table is the stored ``planners`` study
+        of :mod:`experiments.mission_studies`, read by :func:`studies_section`).
     progress : bool, optional
         Progress bars (default: when standard error is a terminal).
 
@@ -366,7 +367,7 @@ def write_mission_section(
     scale_sizes = ((5,) if quick else (5, 10, 20)) if scale_sizes is None else tuple(scale_sizes)
     wall_clock = (not quick) if wall_clock is None else bool(wall_clock)
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
-    compare_planners = (() if quick else ("pso", "pso-paper")) if compare_planners is None else tuple(compare_planners)
+    compare_planners = () if compare_planners is None else tuple(compare_planners)
     compare_planners = tuple(p for p in compare_planners if p != planner)
     if progress is None:
         progress = sys.stderr.isatty()
@@ -382,10 +383,10 @@ def write_mission_section(
         "+ V dt + 0.5 m sensing margin; a loiter circle of radius R is the fallback. Reproducible clock: "
         f"{DEFAULT_RATE:g} evaluations per simulated second of budget, initial plans {DEFAULT_INITIAL_S:g} s at the "
         "base (the paper: 60 s). Replans get T_m (capped at sensor range / V = 8.3 s); a plan's flight-check "
-        "retries share its budget. The planner `pso-paper-params` is the paper's PSO parameters (Omega = 20, "
-        "c1 = c2 = 0.5, lambda = 0.5, omega = 0.95) on the default PSO's structured swarm and restarts, with "
-        "Deb's feasibility rules. UAVs are named `uav0`, `uav1`, ... in figures, event details and the console "
-        "(`uav` = 0, 1, ... in the CSV files).",
+        "retries share its budget. The planner `pso+nlp` is the default PSO refined by the CasADi NLP, chosen "
+        "from the planner table of the stored `planners` study below (the same 20 seeds flown with `pso+nlp`, "
+        "`pso`, `pso-paper-params` and `pso-paper`). UAVs are named `uav0`, `uav1`, ... in figures, event "
+        "details and the console (`uav` = 0, 1, ... in the CSV files).",
         "",
     ]
     lines += _default_section(root, rel, planner, clr, quick=quick, wall_clock=wall_clock)

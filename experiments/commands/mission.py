@@ -13,6 +13,7 @@ import math
 import time
 
 from ..io import ensure_out_dir
+from ..mission.config import MISSION_PLANNER
 from .common import budget_seconds, nonneg_int, pos_float, pos_int, scenario_help
 
 __all__ = ["add_parser", "run"]
@@ -30,8 +31,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     )
     p.add_argument("--scenario", default="paper", help=scenario_help())
     p.add_argument("--seed", type=nonneg_int, default=0, help="scenario and planner seed (default: 0)")
-    p.add_argument("--planner", default="pso-paper-params",
-                   help="planner name (default: pso-paper-params, the paper's PSO parameters)")
+    p.add_argument("--planner", default=MISSION_PLANNER,
+                   help=f"planner name (default: {MISSION_PLANNER}, chosen from the mission's planner table)")
     p.add_argument(
         "--evaluation-rate", type=pos_float, default=None, metavar="R",
         help="reproducible clock: a replan gets R * T_m evaluations and an initial plan R * initial-budget "

@@ -216,3 +216,20 @@ def test_a_study_writes_its_rows_and_sidecar_and_the_report_reads_them(tmp_path)
     text = "\n".join(studies_section(tmp_path))
     assert "`tiny`" in text and "complete" in text
     assert studies_section(tmp_path / "absent") == []
+
+
+def test_a_resumed_study_keeps_its_stored_missions_and_flies_the_rest(tmp_path):
+    import json
+
+    from experiments.mission_studies import Study, run_study, summarise
+
+    study = Study("tiny", (1,), rate=500.0, initial_budget_s=0.5, planners=("pso",))
+    first = run_study(study, tmp_path, argv=["tiny"])
+    grown = Study("tiny", (1,), rate=500.0, initial_budget_s=0.5, planners=("pso", "pso-paper-params"))
+    both = run_study(grown, tmp_path, argv=["tiny", "--resume"], resume=True)
+    meta = json.loads((tmp_path / "tiny.json").read_text())
+    assert meta["reused"]["missions"] == 1 and meta["done"] == 2 and meta["complete"]
+    assert both["planner"].tolist() == ["pso", "pso-paper-params"]
+    assert both.iloc[0].drop("wall_s").equals(first.iloc[0].drop("wall_s"))  # the stored row, not a new flight
+    assert both.iloc[0]["wall_s"] == first.iloc[0]["wall_s"]
+    assert summarise(both)["planner"].tolist() == ["pso", "pso-paper-params"]
