@@ -77,6 +77,10 @@ class Study:
     initial_budget_s: float = 10.0
     planners: tuple[str, ...] = (MISSION_PLANNER,)
 
+    def __post_init__(self) -> None:
+        if not self.planners or len(set(self.planners)) != len(self.planners):
+            raise ValueError(f"planners: expected distinct planner names, got {self.planners!r}")
+
 
 #: The studies issue 11 asks for.
 STUDIES = {
@@ -87,7 +91,7 @@ STUDIES = {
         Study("wall", (0,), clock="wall", rate=None, runs=5),
         Study("cpu", tuple(range(20)), clock="cpu", rate=None),
         Study("scale", (0,), sizes=(10, 20, 50, 100)),
-        Study("planners", tuple(range(20)), planners=(MISSION_PLANNER, "pso", "pso+nlp", "pso-paper")),
+        Study("planners", tuple(range(20)), planners=("pso+nlp", "pso", "pso-paper-params", "pso-paper")),
     )
 }
 

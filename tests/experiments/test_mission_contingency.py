@@ -188,14 +188,14 @@ def test_replaying_scenario_toml_flies_the_same_mission(tmp_path, polyline):
 @pytest.mark.slow
 def test_seed_35_adopts_no_path_flown_closer_than_the_standoff():
     # it adopted a resume path from its fallback whose flight check passed 4.4 m (4.36 m flown at 57.2 s)
-    log = run_mission(paper(35), seed=35, evaluation_rate=5000.0, initial_budget_s=10.0, time_limit=60.0)
+    log = run_mission(paper(35), "pso-paper-params", seed=35, evaluation_rate=5000.0, initial_budget_s=10.0, time_limit=60.0)
     assert log.summary["min_clearance_m"] >= 5.0 and log.summary["collisions"] == 0
 
 
 @pytest.mark.slow
 def test_seed_63_climbs_out_of_a_pocket_and_gets_home():
     # a UAV loitering at 56 m among boxes of 136-409 m found no resume path for 330 s; it now climbs
-    log = run_mission(paper(63), seed=63, evaluation_rate=5000.0, initial_budget_s=10.0)
+    log = run_mission(paper(63), "pso-paper-params", seed=63, evaluation_rate=5000.0, initial_budget_s=10.0)
     s = log.summary
     assert s["status"] == "completed" and s["clean"] and s["min_clearance_m"] >= 5.0
 
@@ -233,3 +233,11 @@ def test_a_resumed_study_keeps_its_stored_missions_and_flies_the_rest(tmp_path):
     assert both.iloc[0].drop("wall_s").equals(first.iloc[0].drop("wall_s"))  # the stored row, not a new flight
     assert both.iloc[0]["wall_s"] == first.iloc[0]["wall_s"]
     assert summarise(both)["planner"].tolist() == ["pso", "pso-paper-params"]
+
+
+def test_a_study_names_each_planner_once():
+    from experiments.mission_studies import STUDIES, Study
+
+    with pytest.raises(ValueError, match="distinct"):
+        Study("twice", (0,), planners=("pso", "pso"))
+    assert len(set(STUDIES["planners"].planners)) == 4
