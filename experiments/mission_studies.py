@@ -35,7 +35,7 @@ import pandas as pd
 from .io import write_csv, write_json
 from .mission.config import MISSION_PLANNER
 
-__all__ = ["Study", "STUDIES", "COLUMNS", "mission_row", "run_study", "read_study", "main"]
+__all__ = ["Study", "STUDIES", "COLUMNS", "LEGACY_PLANNER", "mission_row", "run_study", "read_study", "summarise", "main"]
 
 #: The columns of a study's CSV (scale rows also fill ``n_uavs``, ``sim_s``, ``wall_per_sim_s``).
 COLUMNS = (
@@ -85,7 +85,7 @@ class Study:
 #: The studies issue 11 asks for.
 STUDIES = {
     s.name: s for s in (
-        Study("rate5000", tuple(range(100)), rate=5000.0),
+        Study("rate5000", tuple(range(100)), rate=5000.0, planners=(MISSION_PLANNER, "pso+nlp")),
         Study("rate50000", tuple(range(100)), rate=50000.0),
         Study("rate500000", tuple(range(20)), rate=500000.0),
         Study("wall", (0,), clock="wall", rate=None, runs=5),
@@ -225,12 +225,21 @@ def run_study(study: Study, out_dir: Path, *, workers: int = 1, seeds: Sequence[
     return save(True)
 
 
+#: The planner of the stores written before studies named their planner (the mission's
+#: default then, the only planner those studies flew).
+LEGACY_PLANNER = "pso-paper-params"
+
+
 def read_study(path: str | Path) -> tuple[pd.DataFrame, dict]:
-    """A study's rows and its sidecar (``path`` is the CSV)."""
+    """A study's rows (:data:`COLUMNS`) and its sidecar (``path`` is the CSV); a store
+    without the ``planner`` column gets :data:`LEGACY_PLANNER`."""
     import json
 
     p = Path(path)
-    return pd.read_csv(p), json.loads(p.with_suffix(".json").read_text())
+    frame = pd.read_csv(p)
+    if "planner" not in frame:
+        frame.insert(1, "planner", LEGACY_PLANNER)
+    return frame, json.loads(p.with_suffix(".json").read_text())
 
 
 def _seeds(text: str) -> list[int]:
@@ -277,8 +286,6 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
     """One line per (study, planner, n_uavs): missions, clean, collisions, separation losses, worst
     out-of-bounds, minimum clearance, replans per mission, unavoidable (forced, defects),
     fallbacks, missions without a fallback at some check, mean length and arrival, wall time."""
-    if "planner" not in frame:  # a store written before studies named their planner
-        frame = frame.assign(planner=MISSION_PLANNER)
     g = frame.groupby(["study", "planner", "n_uavs"], sort=False)
     return g.agg(
         missions=("seed", "size"), clean=("clean", "sum"), collisions=("collisions", "sum"),

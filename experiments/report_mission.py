@@ -383,10 +383,13 @@ def write_mission_section(
         "+ V dt + 0.5 m sensing margin; a loiter circle of radius R is the fallback. Reproducible clock: "
         f"{DEFAULT_RATE:g} evaluations per simulated second of budget, initial plans {DEFAULT_INITIAL_S:g} s at the "
         "base (the paper: 60 s). Replans get T_m (capped at sensor range / V = 8.3 s); a plan's flight-check "
-        "retries share its budget. The planner `pso+nlp` is the default PSO refined by the CasADi NLP, chosen "
-        "from the planner table of the stored `planners` study below (the same 20 seeds flown with `pso+nlp`, "
-        "`pso`, `pso-paper-params` and `pso-paper`). UAVs are named `uav0`, `uav1`, ... in figures, event "
-        "details and the console (`uav` = 0, 1, ... in the CSV files).",
+        f"retries share its budget. The planner `{planner}` (`pso-paper-params` is the paper's PSO parameters, "
+        "Omega = 20, c1 = c2 = 0.5, lambda = 0.5, omega = 0.95, on the default PSO's structured swarm and restarts, "
+        "with Deb's feasibility rules) is the mission's default"
+        ": the planner of the safest missions in the stored `planners` study (seeds 0-19 flown with `pso+nlp`, `pso`, "
+        "`pso-paper-params` and `pso-paper`) and the `rate5000` study (seeds 0-99 with it and `pso+nlp`), in the "
+        "table of studies below. UAVs are named `uav0`, `uav1`, ... in figures, event details and the console "
+        "(`uav` = 0, 1, ... in the CSV files).",
         "",
     ]
     lines += _default_section(root, rel, planner, clr, quick=quick, wall_clock=wall_clock)

@@ -41,11 +41,12 @@ TURN_RADIUS_FACTOR = 1.2
 #: most ``tan(20 deg)``.
 FLYABLE_MAX_SLOPE_DEG = 20.0
 
-#: The mission's default planner: the default PSO refined by the CasADi NLP
-#: (``pso+nlp``), the planner of the best paths in the benchmark suite, and on the
-#: flyable mission's planner table (the ``planners`` study of
-#: :mod:`experiments.mission_studies`) also the safest of the four compared.
-MISSION_PLANNER = "pso+nlp"
+#: The mission's default planner: the paper's PSO parameters (Omega = 20, c1 = c2 =
+#: 0.5, lambda = 0.5, omega = 0.95) on the default PSO's machinery with Deb's
+#: feasibility rules (:meth:`planners.pso.PSOConfig.paper_params`). Chosen from the
+#: stored studies of :mod:`experiments.mission_studies` (``planners``, ``rate5000``):
+#: the planner of the safest missions; the README gives the comparison.
+MISSION_PLANNER = "pso-paper-params"
 #: Default budget of an initial plan at the base, simulated seconds (the paper: 60 s;
 #: under the evaluation clock at 5000 per second this is 50000 evaluations).
 INITIAL_BUDGET_S = 10.0
