@@ -558,6 +558,8 @@ def studies_section(store: Path) -> list[str]:
         frame, meta = read_study(p)
         rows.append(summarise(frame))
         state = "complete" if meta.get("complete") else f"cut short after {meta.get('done')} of {meta.get('missions')} missions"
+        if meta.get("reused"):
+            state += f"; {meta['reused']['missions']} missions kept from the store at {meta['reused']['from_commit'][:10]}"
         notes.append(f"- `{meta['study']}`: `{meta['command']}` at {meta['commit'][:10]}, {meta['started']}, "
                      f"{meta['wall_s']:.0f} s of wall time on {meta['workers']} workers ({state})")
     table = pd.concat(rows, ignore_index=True)

@@ -223,9 +223,10 @@ def test_a_resumed_study_keeps_its_stored_missions_and_flies_the_rest(tmp_path):
 
     from experiments.mission_studies import Study, run_study, summarise
 
-    study = Study("tiny", (1,), rate=500.0, initial_budget_s=0.5, planners=("pso",))
+    # two UAVs for 60 s (a scale-like study): the cheapest missions that replan
+    study = Study("tiny", (1,), rate=500.0, initial_budget_s=0.5, planners=("pso",), sizes=(2,))
     first = run_study(study, tmp_path, argv=["tiny"])
-    grown = Study("tiny", (1,), rate=500.0, initial_budget_s=0.5, planners=("pso", "pso-paper-params"))
+    grown = Study("tiny", (1,), rate=500.0, initial_budget_s=0.5, planners=("pso", "pso-paper-params"), sizes=(2,))
     both = run_study(grown, tmp_path, argv=["tiny", "--resume"], resume=True)
     meta = json.loads((tmp_path / "tiny.json").read_text())
     assert meta["reused"]["missions"] == 1 and meta["done"] == 2 and meta["complete"]
