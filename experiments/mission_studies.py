@@ -155,19 +155,13 @@ def _key(planner: str, seed: int, run: int, n_uavs: int) -> tuple:
     return (str(planner), int(seed), int(run), int(n_uavs))
 
 
-def _stored_rows(out_dir: Path, study: Study, tasks: list[tuple]) -> dict[int, dict]:
-    """The rows of ``study``'s store in ``out_dir`` that answer ``tasks`` (by planner,
-    seed, run and size, flown with the same clock and rate), by task index."""
-    path = Path(out_dir) / f"{study.name}.csv"
-    if not path.is_file():
-        return {}
-    frame, _ = read_study(path)
+def _stored_rows(frame: pd.DataFrame, study: Study, tasks: list[tuple]) -> dict[int, dict]:
+    """The rows of a stored ``frame`` of ``study`` that answer ``tasks`` (by planner, seed,
+    run and size, flown with the same clock and rate), by task index."""
     if list(frame.columns) != list(COLUMNS):
         return {}
-    stored = {}
-    for r in frame.to_dict("records"):
-        n = 0 if int(r["n_uavs"]) == 5 and not study.sizes else int(r["n_uavs"])
-        stored[_key(r["planner"], r["seed"], r["run"], n)] = r
+    stored = {_key(r["planner"], r["seed"], r["run"], r["n_uavs"] if study.sizes else 0): r
+              for r in frame.to_dict("records")}
     out = {}
     for k, (_, planner, seed, run, clock, rate, n_uavs, _) in enumerate(tasks):
         r = stored.get(_key(planner, seed, run, n_uavs))
@@ -194,13 +188,12 @@ def run_study(study: Study, out_dir: Path, *, workers: int = 1, seeds: Sequence[
             "commit": _commit(), "started": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
             "workers": int(workers), "missions": len(tasks)}
     rows: dict[int, dict] = {}
-    if resume:
-        rows = _stored_rows(out_dir, study, tasks)
-        side = Path(out_dir) / f"{study.name}.json"
-        if rows and side.is_file():
-            import json
-
-            meta["reused"] = {"missions": len(rows), "from_commit": json.loads(side.read_text()).get("commit", "unknown")}
+    store = Path(out_dir) / f"{study.name}.csv"
+    if resume and store.is_file():
+        frame, stored_meta = read_study(store)
+        rows = _stored_rows(frame, study, tasks)
+        if rows:
+            meta["reused"] = {"missions": len(rows), "from_commit": stored_meta.get("commit", "unknown")}
     todo = [(k, t) for k, t in enumerate(tasks) if k not in rows]
     w0 = time.perf_counter()
 
