@@ -66,6 +66,8 @@ class Study:
         Budget of each initial plan (the report's 10 s).
     planners : tuple of str
         The planners each seed is flown with (default: the mission's own).
+    give_way : bool
+        Fly with ``MissionConfig(give_way=True)`` (the studies named ``...-give-way``).
     """
 
     name: str
@@ -76,6 +78,7 @@ class Study:
     sizes: tuple[int, ...] = ()
     initial_budget_s: float = 10.0
     planners: tuple[str, ...] = (MISSION_PLANNER,)
+    give_way: bool = False
 
     def __post_init__(self) -> None:
         if not self.planners or len(set(self.planners)) != len(self.planners):
@@ -92,19 +95,22 @@ STUDIES = {
         Study("cpu", tuple(range(20)), clock="cpu", rate=None),
         Study("scale", (0,), sizes=(10, 20, 50, 100)),
         Study("planners", tuple(range(20)), planners=("pso+nlp", "pso", "pso-paper-params", "pso-paper")),
+        Study("rate5000-give-way", tuple(range(100)), rate=5000.0, planners=(MISSION_PLANNER, "pso+nlp"), give_way=True),
+        Study("rate50000-give-way", tuple(range(100)), rate=50000.0, give_way=True),
+        Study("scale-give-way", (0,), sizes=(10, 20, 50, 100), give_way=True),
     )
 }
 
 
 def mission_row(task: tuple) -> dict:
     """Fly one mission of a study (a picklable task ``(study name, planner, seed, run, clock,
-    rate, n_uavs, initial budget)``, ``n_uavs`` 0 for the paper's mission) and return its row (:data:`COLUMNS`)."""
+    rate, n_uavs, initial budget, give_way)``, ``n_uavs`` 0 for the paper's mission) and return its row (:data:`COLUMNS`)."""
     from .mission import Clock, run_mission
     from .report_mission import scaled_scenario
     from .scenarios import paper
 
-    name, planner, seed, run, clock, rate, n_uavs, initial_s = task
-    kw: dict = {"initial_budget_s": float(initial_s)}
+    name, planner, seed, run, clock, rate, n_uavs, initial_s, give_way = task
+    kw: dict = {"initial_budget_s": float(initial_s), "give_way": bool(give_way)}
     if clock == "evaluations":
         kw["evaluation_rate"] = float(rate)
     else:
@@ -136,7 +142,7 @@ def _tasks(study: Study, seeds: Sequence[int] | None) -> list[tuple]:
     chosen = study.seeds if seeds is None else tuple(seeds)
     sizes = study.sizes or (0,)
     runs = range(1 if study.sizes else study.runs)
-    return [(study.name, p, s, r, study.clock, study.rate, n, study.initial_budget_s)
+    return [(study.name, p, s, r, study.clock, study.rate, n, study.initial_budget_s, study.give_way)
             for p in study.planners for n in sizes for s in chosen for r in runs]
 
 
@@ -163,7 +169,7 @@ def _stored_rows(frame: pd.DataFrame, study: Study, tasks: list[tuple]) -> dict[
     stored = {_key(r["planner"], r["seed"], r["run"], r["n_uavs"] if study.sizes else 0): r
               for r in frame.to_dict("records")}
     out = {}
-    for k, (_, planner, seed, run, clock, rate, n_uavs, _) in enumerate(tasks):
+    for k, (_, planner, seed, run, clock, rate, n_uavs, *_) in enumerate(tasks):
         r = stored.get(_key(planner, seed, run, n_uavs))
         if r is not None and r["clock"] == clock and (rate is None or float(r["rate"]) == float(rate)):
             out[k] = r

@@ -46,6 +46,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="the polyline mission (plans with sharp corners, the pursuit+LOS law, a whole turn radius of "
                    "clearance, 14.7 m) instead of the default flyable one (turn radius 1.2 x the minimum, a first turn "
                    "from the heading, the tracker, a clearance from the tracking bound, 8.3 m, a loiter fallback)")
+    p.add_argument("--give-way", action="store_true",
+                   help="flyable missions: when other UAVs' plans (not the obstacles) take the room for a fallback "
+                   "within the sensed horizon ahead, fly the held fallback and let them pass (MissionConfig.give_way; "
+                   "off by default)")
     p.add_argument("--initial-budget", type=budget_seconds, default=10.0,
                    help="budget of each initial plan at the base in seconds (paper: 60; default: 10)")
     p.add_argument("--dt", type=pos_float, default=0.1, help="simulation step in seconds (default: 0.1)")
@@ -74,9 +78,13 @@ def run(args: argparse.Namespace) -> int:
     # a scenario.toml written by a mission records its mode: replayed, it flies the same (--polyline overrides)
     mode = sc.mission
     flyable = not args.polyline and (mode is None or mode.flyable)
+    if args.give_way and not flyable:
+        raise ValueError("--give-way: only the flyable mission holds fallbacks (not with --polyline or a polyline scenario.toml)")
+    give_way = flyable and (args.give_way or (mode is not None and mode.give_way))
     config = MissionConfig(evaluation_rate=args.evaluation_rate, initial_budget_s=args.initial_budget, dt=args.dt,
                            time_limit=args.time_limit, clock=None if args.clock is None else Clock(args.clock),
-                           flyable=flyable, turn_radius=mode.turn_radius if flyable and mode is not None else None)
+                           flyable=flyable, turn_radius=mode.turn_radius if flyable and mode is not None else None,
+                           give_way=give_way)
     out = ensure_out_dir(args.out)  # writable, before the mission flies
     log = run_mission(sc, planner, seed=args.seed, config=config)
     files = write_mission_files(out, log, frames=args.frames)

@@ -241,6 +241,13 @@ class MissionConfig:
         the fallback it holds (:meth:`~experiments.mission.planning.Planning.hold`): the
         latest point with a feasible fallback is held, so that a stretch without room for
         one (a narrow passage shorter than this) is flown through rather than loitered before.
+    give_way : bool
+        Flyable missions: when the obstacles leave room for a fallback on the flight ahead
+        within the sensed horizon but other UAVs' plans take it (a UAV flying alongside),
+        fly the held fallback and let them pass instead of flying on to a fallback beyond
+        the sensed region, which a pop-up sensed later may close
+        (:meth:`~experiments.mission.planning.Planning.hold`). Off by default: the
+        default mission stays that of the stored studies (see the README).
 
     Raises
     ------
@@ -277,6 +284,7 @@ class MissionConfig:
     clock: Clock | None = None
     fallback_horizon_s: float = 20.0
     turn_radius: float | None = None
+    give_way: bool = False
 
     def __post_init__(self) -> None:
         for name in ("dt", "initial_budget_s", "check_period"):
@@ -295,8 +303,11 @@ class MissionConfig:
                 raise ValueError(f"clock: expected a Clock, got {self.clock!r}")
             if (self.clock is Clock.EVALUATIONS) != (r is not None):
                 raise ValueError("clock: the evaluation clock needs an evaluation_rate, and only it takes one")
-        if not isinstance(self.flyable, bool):
-            raise ValueError(f"flyable: must be True or False, got {self.flyable!r}")
+        for name in ("flyable", "give_way"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name}: must be True or False, got {getattr(self, name)!r}")
+        if self.give_way and not self.flyable:
+            raise ValueError("give_way: only a flyable mission holds fallbacks to give way with")
         if not (isinstance(self.turn_radius_factor, (int, float)) and self.turn_radius_factor >= 1.0):
             raise ValueError(f"turn_radius_factor: must be >= 1 (R below the minimum turn radius is not flyable), "
                              f"got {self.turn_radius_factor!r}")

@@ -34,16 +34,16 @@ def events_table(events: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def scenario_as_flown(scenario: Scenario, clearance: float, turn_radius: float | None = None) -> str:
+def scenario_as_flown(scenario: Scenario, clearance: float, turn_radius: float | None = None, give_way: bool = False) -> str:
     """``scenario.toml`` text with the clearance the mission flew (``summary["clearance_m"]``)
-    and its mode (a ``[mission]`` table: ``flyable`` and the ``turn_radius`` R flown,
-    ``summary["turn_radius_m"]``, None for the polyline mission).
+    and its mode (a ``[mission]`` table: ``flyable``, the ``turn_radius`` R flown,
+    ``summary["turn_radius_m"]``, None for the polyline mission, and ``give_way``).
 
     Read back, the scenario gives the mission the same clearance and mode again. If a start or
     goal lies within that clearance of an obstacle the reader would refuse the file;
     then the scenario's own clearance is kept and a comment gives the flown one.
     """
-    mode = MissionMode(turn_radius is not None, None if turn_radius is None else float(turn_radius))
+    mode = MissionMode(turn_radius is not None, None if turn_radius is None else float(turn_radius), bool(give_way))
     scenario = replace(scenario, mission=mode)
     text = to_toml(replace(scenario, clearance=float(clearance)))
     try:
@@ -74,7 +74,8 @@ def write_mission_files(out: Path, log: MissionLog, *, frames: int = 60) -> list
     from .plots import mission_animation, mission_figure, replan_figure
 
     out = Path(out)
-    write_text(out / "scenario.toml", scenario_as_flown(log.scenario, log.summary["clearance_m"], log.summary["turn_radius_m"]))
+    write_text(out / "scenario.toml", scenario_as_flown(log.scenario, log.summary["clearance_m"], log.summary["turn_radius_m"],
+                                                       log.summary.get("give_way", False)))
     write_csv(out / "trajectories.csv", log.trajectories)
     write_csv(out / "events.csv", events_table(log.events))
     write_json(out / "summary.json", log.summary)

@@ -544,7 +544,9 @@ class Planning:
         held one is kept while it stays valid, and committed (handed to the guidance at its
         branch point) when the next check would come after it. When none is feasible (a
         pop-up sensed too close), the UAV holds nothing until one is found again (counted,
-        event ``fallback``).
+        event ``fallback``). With ``give_way``, a held fallback within the sensed horizon is
+        kept (and committed) rather than one beyond it when other UAVs' plans, not the
+        obstacles, take the room in between (:meth:`_gives_way`).
         """
         st = self.settings
         if st.turn_radius is None or (u.pending and u.pending[-1].fallback):
@@ -552,7 +554,10 @@ class Planning:
         cp = st.config.check_period
         floor = u.held.t_branch if u.held is not None else -math.inf
         h = self._search_held(u, uavs, t, floor)
-        if h is None and self._held_valid(u, uavs, t):
+        why = "no fallback further ahead on its flight"
+        if h is not None and self._gives_way(u, uavs, t, h, floor):
+            h, why = u.held, "other UAVs' plans take the room for a fallback on its flight ahead: gives way"
+        elif h is None and self._held_valid(u, uavs, t):
             h = u.held
         elif h is None and floor > -math.inf:
             h = self._search_held(u, uavs, t, -math.inf)  # the held one is gone: any point ahead
@@ -561,8 +566,25 @@ class Planning:
             u.no_fallback += 1
             return [Event(t, u.idx, EventKind.FALLBACK, "no fallback feasible in what it knows on its flight ahead")]
         if h.path is not None and h.t_branch <= t + cp + 1e-9:
-            return self._commit(u, t, h, "no fallback further ahead on its flight")
+            return self._commit(u, t, h, why)
         return []
+
+    def _gives_way(self, u: UAVState, uavs: Sequence[UAVState], t: float, found: Held, floor: float) -> bool:
+        """Whether ``u`` keeps its held fallback rather than ``found`` (``give_way``): ``found``
+        branches beyond the sensed horizon, the held one within it and still valid, and
+        without the other UAVs' plans a fallback later than the held one would be feasible
+        within the horizon (the room is taken by UAVs, which pass, not by obstacles)."""
+        near = t + self.sensed_horizon_s + 1e-9
+        h = u.held
+        if not self.settings.config.give_way or found.path is None or found.t_branch <= near:
+            return False
+        if h is None or h.path is None or h.t_branch > near or not self._held_valid(u, uavs, t):
+            return False
+        cfg = self.settings.config
+        ts, pts, psis, _ = self._flight_ahead(u, t, self.sensed_horizon_s)
+        every = max(1, int(round(cfg.check_period / cfg.dt)))
+        last = ((len(ts) - 1) // every) * every
+        return self._branch(u, [], ts, pts, psis, self._clear_prefix(u, pts), range(last, 0, -every), floor) is not None
 
     def _commit(self, u: UAVState, t: float, h: Held, why: str, timing: dict | None = None) -> list[Event]:
         """Hand the held fallback ``h`` to the guidance at its branch point."""

@@ -337,6 +337,7 @@ class MissionSim:
             "dt": float(cfg.dt),
             "clearance_m": self.clearance,
             "turn_radius_m": self.settings.turn_radius,
+            "give_way": self.config.give_way,
             "separation_m": sc.separation,
             "sensor_range_m": sc.sensor_range,
             "comm_range_m": sc.comm_range,

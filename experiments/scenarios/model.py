@@ -42,10 +42,13 @@ class MissionMode:
         Flyable paths (True) or the polyline mission (False).
     turn_radius : float or None, metres
         The planning and tracking turn radius of a flyable mission (None for polylines).
+    give_way : bool
+        Whether the flyable mission gave way to other UAVs (``MissionConfig.give_way``).
     """
 
     flyable: bool
     turn_radius: float | None = None
+    give_way: bool = False
 
 
 def _plural(n: int, word: str) -> str:

@@ -195,24 +195,29 @@ def _uavs(r: _Reader, raw: list, world: World, clearance: float) -> list[UAVSpec
 
 
 def _mission(r: _Reader, data: Mapping[str, Any]) -> MissionMode | None:
-    """The optional ``[mission]`` table: ``flyable`` (bool) and, when flyable, ``turn_radius`` (m, > 0)."""
+    """The optional ``[mission]`` table: ``flyable`` (bool) and, when flyable, ``turn_radius``
+    (m, > 0) and ``give_way`` (bool)."""
     if "mission" not in data:
         return None
     t = data["mission"]
     if not isinstance(t, dict):
         raise r.fail("mission", f"expected a table, got {t!r}")
-    unknown = sorted(set(t) - {"flyable", "turn_radius"})
+    unknown = sorted(set(t) - {"flyable", "turn_radius", "give_way"})
     if unknown:
-        raise r.fail(f"mission.{unknown[0]}", "unknown key (allowed: flyable, turn_radius)")
+        raise r.fail(f"mission.{unknown[0]}", "unknown key (allowed: flyable, turn_radius, give_way)")
     flyable = t.get("flyable")
     if not isinstance(flyable, bool):
         raise r.fail("mission.flyable", f"expected true or false, got {flyable!r}")
     if not flyable:
-        if "turn_radius" in t:
-            raise r.fail("mission.turn_radius", "only a flyable mission has a turn radius")
+        for key in ("turn_radius", "give_way"):
+            if key in t:
+                raise r.fail(f"mission.{key}", f"only a flyable mission has {key}")
         return MissionMode(False)
     radius = r.number(t["turn_radius"], "mission.turn_radius", positive=True) if "turn_radius" in t else None
-    return MissionMode(True, radius)
+    give_way = t.get("give_way", False)
+    if not isinstance(give_way, bool):
+        raise r.fail("mission.give_way", f"expected true or false, got {give_way!r}")
+    return MissionMode(True, radius, give_way)
 
 
 def from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Scenario:
