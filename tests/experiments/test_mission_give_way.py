@@ -1,0 +1,75 @@
+"""``MissionConfig(give_way=True)``: a UAV whose only room for a fallback on the flight
+ahead is taken by another UAV's plan (not by the obstacles) flies its held fallback and
+lets it pass, instead of flying on to a fallback beyond the sensed region."""
+
+from __future__ import annotations
+
+import tomllib
+
+import pytest
+
+from experiments.mission import MissionConfig, run_mission
+from experiments.mission.files import scenario_as_flown
+from experiments.scenarios import ScenarioError, from_dict
+
+RATE = 2000.0
+GIVES_WAY = "gives way"
+
+
+def _beside_a_wall(second_wall: bool = False):
+    """uav1 flies east 40 m beside uav0 (which has priority) with a 170 m wall on its other
+    side, tall to the top of the bounds: beside the wall neither loiter circle of uav1 fits,
+    its left one only because of uav0's plan. ``second_wall``: a wall instead of uav0."""
+    walls = [{"box": [250, 0, 0, 420, 35, 300]}]
+    uavs = [{"start": [50, 100, 60], "goal": [950, 100, 60]}, {"start": [50, 60, 60], "goal": [950, 60, 60]}]
+    if second_wall:
+        walls.append({"box": [250, 85, 0, 420, 400, 300]})
+        uavs = uavs[1:]
+    return from_dict({"name": "beside-a-wall", "bounds": [[0, 1000], [0, 400], [0, 300]], "uav": uavs,
+                      "obstacle": walls}, "test")
+
+
+def _fly(sc, give_way: bool):
+    return run_mission(sc, "pso", seed=0, evaluation_rate=RATE, initial_budget_s=1.0, give_way=give_way)
+
+
+def _gave_way(log, uav: int) -> bool:
+    ev = log.events
+    return bool(((ev["uav"] == uav) & (ev["kind"] == "fallback") & ev["detail"].str.contains(GIVES_WAY)).any())
+
+
+@pytest.mark.slow
+def test_a_uav_gives_way_to_the_uav_that_takes_its_room_and_gets_home():
+    sc = _beside_a_wall()
+    log = _fly(sc, give_way=True)
+    s = log.summary
+    assert _gave_way(log, 1) and not _gave_way(log, 0)
+    assert s["clean"] and s["collisions"] == 0 and s["min_separation_m"] >= sc.separation
+    assert s["give_way"] is True
+    # off (the default) the same mission flies on beside uav0
+    assert not _gave_way(_fly(sc, give_way=False), 1)
+
+
+@pytest.mark.slow
+def test_no_uav_gives_way_to_obstacles():
+    log = _fly(_beside_a_wall(second_wall=True), give_way=True)
+    assert not _gave_way(log, 0)
+
+
+def test_give_way_needs_the_flyable_mission_and_a_bool():
+    with pytest.raises(ValueError, match="give_way"):
+        MissionConfig(give_way=True, flyable=False)
+    with pytest.raises(ValueError, match="give_way"):
+        MissionConfig(give_way=1)
+
+
+def test_scenario_toml_records_give_way_and_reads_it_back():
+    sc = _beside_a_wall()
+    text = scenario_as_flown(sc, 8.3, 17.6, give_way=True)
+    assert tomllib.loads(text)["mission"] == {"flyable": True, "turn_radius": 17.6, "give_way": True}
+    assert from_dict(tomllib.loads(text), "scenario.toml").mission.give_way is True
+    assert "give_way" not in scenario_as_flown(sc, 8.3, 17.6)  # the default writes what it wrote before
+    data = tomllib.loads(text)
+    for bad in ({"flyable": False, "give_way": True}, {"flyable": True, "give_way": "yes"}):
+        with pytest.raises(ScenarioError, match="give_way"):
+            from_dict({**data, "mission": bad}, "scenario.toml")
