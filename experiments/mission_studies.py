@@ -11,8 +11,10 @@ after every mission (a study cut short leaves the missions done, ``complete: fal
 Every mission is the default flyable mission (initial budget 10 s) of ``paper(seed)``
 with the planner seeded by ``seed``, flown with the mission's planner
 (:data:`experiments.mission.config.MISSION_PLANNER`) or, in the ``planners`` study,
-with each of several; the scale study flies
-:func:`experiments.report_mission.scaled_scenario` for 60 simulated seconds.
+with each of several; the scale studies fly
+:func:`experiments.report_mission.scaled_scenario` for 60 simulated seconds. A study with
+``switches`` turns those :class:`~experiments.mission.MissionConfig` fields on (the
+``-candidate`` studies: every switch, the candidate next default mission).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ import pandas as pd
 
 from .io import write_csv, write_json
 from .mission.config import MISSION_PLANNER
+from .scenarios import MISSION_SWITCHES
 
 __all__ = ["Study", "STUDIES", "COLUMNS", "LEGACY_PLANNER", "mission_row", "run_study", "read_study", "summarise", "main"]
 
@@ -66,8 +69,9 @@ class Study:
         Budget of each initial plan (the report's 10 s).
     planners : tuple of str
         The planners each seed is flown with (default: the mission's own).
-    give_way : bool
-        Fly with ``MissionConfig(give_way=True)`` (the studies named ``...-give-way``).
+    switches : tuple of str
+        Boolean :class:`~experiments.mission.MissionConfig` fields set to True in every
+        mission (:data:`SWITCHES`, off in the default mission).
     """
 
     name: str
@@ -78,11 +82,20 @@ class Study:
     sizes: tuple[int, ...] = ()
     initial_budget_s: float = 10.0
     planners: tuple[str, ...] = (MISSION_PLANNER,)
-    give_way: bool = False
+    switches: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.planners or len(set(self.planners)) != len(self.planners):
             raise ValueError(f"planners: expected distinct planner names, got {self.planners!r}")
+        unknown = sorted(set(self.switches) - set(SWITCHES))
+        if unknown:
+            raise ValueError(f"switches: unknown {unknown}; known: {', '.join(SWITCHES)}")
+
+
+#: The switches a study may set: boolean MissionConfig fields, off in the default mission.
+SWITCHES = MISSION_SWITCHES
+#: The candidate next default mission: every switch on.
+CANDIDATE = SWITCHES
 
 
 #: The studies issue 11 asks for.
@@ -95,22 +108,23 @@ STUDIES = {
         Study("cpu", tuple(range(20)), clock="cpu", rate=None),
         Study("scale", (0,), sizes=(10, 20, 50, 100)),
         Study("planners", tuple(range(20)), planners=("pso+nlp", "pso", "pso-paper-params", "pso-paper")),
-        Study("rate5000-give-way", tuple(range(100)), rate=5000.0, planners=(MISSION_PLANNER, "pso+nlp"), give_way=True),
-        Study("rate50000-give-way", tuple(range(100)), rate=50000.0, give_way=True),
-        Study("scale-give-way", (0,), sizes=(10, 20, 50, 100), give_way=True),
+        Study("rate50000-give-way", tuple(range(100)), rate=50000.0, switches=("give_way",)),
+        Study("rate5000-candidate", tuple(range(100)), rate=5000.0, planners=(MISSION_PLANNER, "pso+nlp"), switches=CANDIDATE),
+        Study("rate50000-candidate", tuple(range(100)), rate=50000.0, switches=CANDIDATE),
+        Study("scale-candidate", (0,), sizes=(10, 20, 50, 100), switches=CANDIDATE),
     )
 }
 
 
 def mission_row(task: tuple) -> dict:
     """Fly one mission of a study (a picklable task ``(study name, planner, seed, run, clock,
-    rate, n_uavs, initial budget, give_way)``, ``n_uavs`` 0 for the paper's mission) and return its row (:data:`COLUMNS`)."""
+    rate, n_uavs, initial budget, switches)``, ``n_uavs`` 0 for the paper's mission) and return its row (:data:`COLUMNS`)."""
     from .mission import Clock, run_mission
     from .report_mission import scaled_scenario
     from .scenarios import paper
 
-    name, planner, seed, run, clock, rate, n_uavs, initial_s, give_way = task
-    kw: dict = {"initial_budget_s": float(initial_s), "give_way": bool(give_way)}
+    name, planner, seed, run, clock, rate, n_uavs, initial_s, switches = task
+    kw: dict = {"initial_budget_s": float(initial_s), **{k: True for k in switches}}
     if clock == "evaluations":
         kw["evaluation_rate"] = float(rate)
     else:
@@ -142,7 +156,7 @@ def _tasks(study: Study, seeds: Sequence[int] | None) -> list[tuple]:
     chosen = study.seeds if seeds is None else tuple(seeds)
     sizes = study.sizes or (0,)
     runs = range(1 if study.sizes else study.runs)
-    return [(study.name, p, s, r, study.clock, study.rate, n, study.initial_budget_s, study.give_way)
+    return [(study.name, p, s, r, study.clock, study.rate, n, study.initial_budget_s, study.switches)
             for p in study.planners for n in sizes for s in chosen for r in runs]
 
 
@@ -192,7 +206,7 @@ def run_study(study: Study, out_dir: Path, *, workers: int = 1, seeds: Sequence[
     tasks = _tasks(study, seeds)
     meta = {"study": study.name, "command": " ".join(["python -m experiments.mission_studies", *argv]),
             "commit": _commit(), "started": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-            "workers": int(workers), "missions": len(tasks)}
+            "workers": int(workers), "missions": len(tasks), "switches": list(study.switches)}
     rows: dict[int, dict] = {}
     store = Path(out_dir) / f"{study.name}.csv"
     if resume and store.is_file():

@@ -14,6 +14,7 @@ import time
 
 from ..io import ensure_out_dir
 from ..mission.config import MISSION_PLANNER
+from ..scenarios import MISSION_SWITCHES
 from .common import budget_seconds, nonneg_int, pos_float, pos_int, scenario_help
 
 __all__ = ["add_parser", "run"]
@@ -50,6 +51,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="flyable missions: when other UAVs' plans (not the obstacles) take the room for a fallback "
                    "within the sensed horizon ahead, fly the held fallback and let them pass (MissionConfig.give_way; "
                    "off by default)")
+    p.add_argument("--base-flown-tubes", action="store_true",
+                   help="flyable missions: at the base, plan around the other UAVs' plans as flown (first turn "
+                   "included) instead of their waypoint polylines (MissionConfig.base_flown_tubes; off by default)")
     p.add_argument("--initial-budget", type=budget_seconds, default=10.0,
                    help="budget of each initial plan at the base in seconds (paper: 60; default: 10)")
     p.add_argument("--dt", type=pos_float, default=0.1, help="simulation step in seconds (default: 0.1)")
@@ -78,13 +82,16 @@ def run(args: argparse.Namespace) -> int:
     # a scenario.toml written by a mission records its mode: replayed, it flies the same (--polyline overrides)
     mode = sc.mission
     flyable = not args.polyline and (mode is None or mode.flyable)
-    if args.give_way and not flyable:
-        raise ValueError("--give-way: only the flyable mission holds fallbacks (not with --polyline or a polyline scenario.toml)")
-    give_way = flyable and (args.give_way or (mode is not None and mode.give_way))
+    switches = {}
+    for key in MISSION_SWITCHES:
+        if getattr(args, key) and not flyable:
+            raise ValueError(f"--{key.replace('_', '-')}: only for the flyable mission "
+                             "(not with --polyline or a polyline scenario.toml)")
+        switches[key] = flyable and (getattr(args, key) or (mode is not None and getattr(mode, key)))
     config = MissionConfig(evaluation_rate=args.evaluation_rate, initial_budget_s=args.initial_budget, dt=args.dt,
                            time_limit=args.time_limit, clock=None if args.clock is None else Clock(args.clock),
                            flyable=flyable, turn_radius=mode.turn_radius if flyable and mode is not None else None,
-                           give_way=give_way)
+                           **switches)
     out = ensure_out_dir(args.out)  # writable, before the mission flies
     log = run_mission(sc, planner, seed=args.seed, config=config)
     files = write_mission_files(out, log, frames=args.frames)

@@ -248,6 +248,12 @@ class MissionConfig:
         the sensed region, which a pop-up sensed later may close
         (:meth:`~experiments.mission.planning.Planning.hold`). Off by default: the
         default mission stays that of the stored studies (see the README).
+    base_flown_tubes : bool
+        Flyable missions: at the base, a UAV plans around the tubes of the higher-priority
+        UAVs' plans as flown (the flown geometry, the first turn from the heading at the
+        base included, as every check in flight sees them: :func:`~experiments.mission.conflicts.shared_plan`)
+        instead of their waypoint polylines, whose corners and first turn the flight leaves
+        by up to several metres and whose timing differs. Off by default (see ``give_way``).
 
     Raises
     ------
@@ -285,6 +291,7 @@ class MissionConfig:
     fallback_horizon_s: float = 20.0
     turn_radius: float | None = None
     give_way: bool = False
+    base_flown_tubes: bool = False
 
     def __post_init__(self) -> None:
         for name in ("dt", "initial_budget_s", "check_period"):
@@ -303,11 +310,12 @@ class MissionConfig:
                 raise ValueError(f"clock: expected a Clock, got {self.clock!r}")
             if (self.clock is Clock.EVALUATIONS) != (r is not None):
                 raise ValueError("clock: the evaluation clock needs an evaluation_rate, and only it takes one")
-        for name in ("flyable", "give_way"):
+        for name in ("flyable", "give_way", "base_flown_tubes"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}: must be True or False, got {getattr(self, name)!r}")
-        if self.give_way and not self.flyable:
-            raise ValueError("give_way: only a flyable mission holds fallbacks to give way with")
+        for name in ("give_way", "base_flown_tubes"):
+            if getattr(self, name) and not self.flyable:
+                raise ValueError(f"{name}: only for the flyable mission")
         if not (isinstance(self.turn_radius_factor, (int, float)) and self.turn_radius_factor >= 1.0):
             raise ValueError(f"turn_radius_factor: must be >= 1 (R below the minimum turn radius is not flyable), "
                              f"got {self.turn_radius_factor!r}")

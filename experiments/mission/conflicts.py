@@ -85,11 +85,15 @@ def _cube(c: np.ndarray, h: float) -> Box:
     return Box(c[0] - h, c[1] - h, c[2] - h, c[0] + h, c[1] + h, c[2] + h)
 
 
-def _at_base(u: UAVState, o: UAVState, sc: "Scenario", departure_s: float) -> list[Hazard]:
+def _at_base(u: UAVState, o: UAVState, sc: "Scenario", settings: "MissionSettings") -> list[Hazard]:
     if np.linalg.norm(o.start - u.start) > sc.comm_range:
         return []
+    departure_s = settings.config.departure_s
     if o.idx < u.idx and o.n_plans > 0:
-        return hazards(Threat(ThreatKind.UAV_PLAN, o.idx), path_tube(o.path, sc.speed, 0.0, sc.separation))
+        # base_flown_tubes: the plan as the in-flight checks see it (its flown geometry, the
+        # first turn from the heading at the base included); else its waypoint polyline
+        plan = shared_plan(o, 0.0, settings.maneuver_radius) if settings.config.base_flown_tubes else o.path
+        return hazards(Threat(ThreatKind.UAV_PLAN, o.idx), path_tube(plan, sc.speed, 0.0, sc.separation))
     if o.idx > u.idx and departure_s > 0:
         # not planned yet: keep clear of its departure (straight toward its goal for
         # departure_s), which it could not get out of otherwise
@@ -115,7 +119,7 @@ def other_uavs(
         if o is u or not o.flying:
             continue
         if initial:
-            out += _at_base(u, o, sc, cfg.departure_s)
+            out += _at_base(u, o, sc, settings)
             continue
         dist = float(np.linalg.norm(o.pos - u.pos))
         if dist <= sc.comm_range:

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from ..io import save_figure, write_csv, write_json, write_text
-from ..scenarios import MissionMode, Scenario, ScenarioError, from_dict, to_toml
+from ..scenarios import MISSION_SWITCHES, MissionMode, Scenario, ScenarioError, from_dict, to_toml
 from .events import MissionLog
 
 __all__ = ["TIME_DECIMALS", "events_table", "scenario_as_flown", "write_mission_files", "N_REPLAN_FIGURES"]
@@ -34,16 +34,18 @@ def events_table(events: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def scenario_as_flown(scenario: Scenario, clearance: float, turn_radius: float | None = None, give_way: bool = False) -> str:
+def scenario_as_flown(scenario: Scenario, clearance: float, turn_radius: float | None = None, **switches: bool) -> str:
     """``scenario.toml`` text with the clearance the mission flew (``summary["clearance_m"]``)
     and its mode (a ``[mission]`` table: ``flyable``, the ``turn_radius`` R flown,
-    ``summary["turn_radius_m"]``, None for the polyline mission, and ``give_way``).
+    ``summary["turn_radius_m"]``, None for the polyline mission, and the switches set,
+    ``summary[name]`` for ``name`` in :data:`experiments.scenarios.MISSION_SWITCHES`).
 
     Read back, the scenario gives the mission the same clearance and mode again. If a start or
     goal lies within that clearance of an obstacle the reader would refuse the file;
     then the scenario's own clearance is kept and a comment gives the flown one.
     """
-    mode = MissionMode(turn_radius is not None, None if turn_radius is None else float(turn_radius), bool(give_way))
+    mode = MissionMode(turn_radius is not None, None if turn_radius is None else float(turn_radius),
+                       **{k: bool(v) for k, v in switches.items()})
     scenario = replace(scenario, mission=mode)
     text = to_toml(replace(scenario, clearance=float(clearance)))
     try:
@@ -75,7 +77,7 @@ def write_mission_files(out: Path, log: MissionLog, *, frames: int = 60) -> list
 
     out = Path(out)
     write_text(out / "scenario.toml", scenario_as_flown(log.scenario, log.summary["clearance_m"], log.summary["turn_radius_m"],
-                                                       log.summary.get("give_way", False)))
+                                                       **{k: log.summary.get(k, False) for k in MISSION_SWITCHES}))
     write_csv(out / "trajectories.csv", log.trajectories)
     write_csv(out / "events.csv", events_table(log.events))
     write_json(out / "summary.json", log.summary)

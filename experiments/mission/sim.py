@@ -338,6 +338,7 @@ class MissionSim:
             "clearance_m": self.clearance,
             "turn_radius_m": self.settings.turn_radius,
             "give_way": self.config.give_way,
+            "base_flown_tubes": self.config.base_flown_tubes,
             "separation_m": sc.separation,
             "sensor_range_m": sc.sensor_range,
             "comm_range_m": sc.comm_range,

@@ -31,6 +31,11 @@ class UAVSpec:
     goal: tuple[float, float, float]
 
 
+#: The switches of a flyable mission in ``[mission]`` (the ``MissionMode`` and
+#: ``MissionConfig`` fields of those names, off by default).
+MISSION_SWITCHES = ("give_way", "base_flown_tubes")
+
+
 @dataclass(frozen=True)
 class MissionMode:
     """How a mission flew the scenario (the ``[mission]`` table ``uavplan mission`` writes
@@ -44,11 +49,15 @@ class MissionMode:
         The planning and tracking turn radius of a flyable mission (None for polylines).
     give_way : bool
         Whether the flyable mission gave way to other UAVs (``MissionConfig.give_way``).
+    base_flown_tubes : bool
+        Whether its UAVs planned at the base around the flown tubes of the others
+        (``MissionConfig.base_flown_tubes``).
     """
 
     flyable: bool
     turn_radius: float | None = None
     give_way: bool = False
+    base_flown_tubes: bool = False
 
 
 def _plural(n: int, word: str) -> str:

@@ -14,7 +14,7 @@ from typing import Any, Iterable, Mapping
 from planners import MAX_WAYPOINTS, Box, CostModel, MovingBox, World
 
 from ..geodetic import parse_origin
-from .model import MissionMode, Scenario, ScenarioError, UAVSpec
+from .model import MISSION_SWITCHES, MissionMode, Scenario, ScenarioError, UAVSpec
 
 __all__ = ["from_dict", "TOP_KEYS", "DEFAULTS"]
 
@@ -196,28 +196,28 @@ def _uavs(r: _Reader, raw: list, world: World, clearance: float) -> list[UAVSpec
 
 def _mission(r: _Reader, data: Mapping[str, Any]) -> MissionMode | None:
     """The optional ``[mission]`` table: ``flyable`` (bool) and, when flyable, ``turn_radius``
-    (m, > 0) and ``give_way`` (bool)."""
+    (m, > 0) and the switches :data:`MISSION_SWITCHES` (bool)."""
     if "mission" not in data:
         return None
     t = data["mission"]
     if not isinstance(t, dict):
         raise r.fail("mission", f"expected a table, got {t!r}")
-    unknown = sorted(set(t) - {"flyable", "turn_radius", "give_way"})
+    unknown = sorted(set(t) - {"flyable", "turn_radius", *MISSION_SWITCHES})
     if unknown:
-        raise r.fail(f"mission.{unknown[0]}", "unknown key (allowed: flyable, turn_radius, give_way)")
+        raise r.fail(f"mission.{unknown[0]}", "unknown key (allowed: flyable, turn_radius, " + ", ".join(MISSION_SWITCHES) + ")")
     flyable = t.get("flyable")
     if not isinstance(flyable, bool):
         raise r.fail("mission.flyable", f"expected true or false, got {flyable!r}")
     if not flyable:
-        for key in ("turn_radius", "give_way"):
+        for key in ("turn_radius", *MISSION_SWITCHES):
             if key in t:
                 raise r.fail(f"mission.{key}", f"only a flyable mission has {key}")
         return MissionMode(False)
     radius = r.number(t["turn_radius"], "mission.turn_radius", positive=True) if "turn_radius" in t else None
-    give_way = t.get("give_way", False)
-    if not isinstance(give_way, bool):
-        raise r.fail("mission.give_way", f"expected true or false, got {give_way!r}")
-    return MissionMode(True, radius, give_way)
+    for key in MISSION_SWITCHES:
+        if not isinstance(t.get(key, False), bool):
+            raise r.fail(f"mission.{key}", f"expected true or false, got {t[key]!r}")
+    return MissionMode(True, radius, **{k: t.get(k, False) for k in MISSION_SWITCHES})
 
 
 def from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Scenario:

@@ -73,3 +73,18 @@ def test_scenario_toml_records_give_way_and_reads_it_back():
     for bad in ({"flyable": False, "give_way": True}, {"flyable": True, "give_way": "yes"}):
         with pytest.raises(ScenarioError, match="give_way"):
             from_dict({**data, "mission": bad}, "scenario.toml")
+
+
+@pytest.mark.parametrize("flown", [False, True])
+def test_base_flown_tubes_plans_at_the_base_around_the_plan_the_flight_checks_see(flown):
+    from experiments.mission import MissionSim
+    from experiments.mission.conflicts import other_uavs
+
+    sim = MissionSim(_beside_a_wall(), "pso", seed=0, evaluation_rate=RATE, initial_budget_s=0.2, base_flown_tubes=flown)
+    u = sim.uavs[1]
+
+    def boxes(initial):
+        return [h.timed.box.as_array().round(6).tolist() for h in other_uavs(u, sim.uavs, 0.0, sim.scenario, sim.settings, initial=initial)]
+
+    # at t = 0 the in-flight checks see uav0's flown plan; with the switch the base plan saw the same tube
+    assert (boxes(True) == boxes(False)) is flown
