@@ -75,6 +75,8 @@ _UAV_NAME = re.compile(r"UAV (\d+)")
 #: Summary fields added later (the classification of unavoidable situations and the turn radius, None in the
 #: polyline mission).
 _LATER_SUMMARY = ("unavoidable_forced", "unavoidable_defects", "turn_radius_m")
+#: The mission switches recorded in the summary later (False: off, as every mission then flew).
+_LATER_SWITCHES = ("give_way", "base_flown_tubes")
 
 
 def as_now(ref: dict) -> dict:
@@ -82,7 +84,7 @@ def as_now(ref: dict) -> dict:
     col = 3  # EVENT_COLUMNS without planner_s: t, uav, kind, detail, ...
     events = [[*r[:col], _UAV_NAME.sub(r"uav\1", r[col]), *r[col + 1:]] for r in ref["events"]]
     # later summary fields: the classification of unavoidable situations (flyable missions only)
-    summary = {**ref["summary"], **{k: None for k in _LATER_SUMMARY}}
+    summary = {**ref["summary"], **{k: None for k in _LATER_SUMMARY}, **{k: False for k in _LATER_SWITCHES}}
     return {**ref, "events": events, "summary": summary}
 
 
@@ -90,7 +92,7 @@ def digest(out: dict) -> dict:
     """The committed per-seed digest of an outcome."""
     out = normalise(out)
     # the digest was recorded before the later summary fields (see as_now): left out of its hash
-    sm = {k: v for k, v in out["summary"].items() if k not in _LATER_SUMMARY}
+    sm = {k: v for k, v in out["summary"].items() if k not in _LATER_SUMMARY + _LATER_SWITCHES}
 
     def sha(x) -> str:
         return hashlib.sha256(json.dumps(x, sort_keys=True).encode()).hexdigest()
