@@ -71,7 +71,7 @@ class Study:
         The planners each seed is flown with (default: the mission's own).
     switches : tuple of str
         Boolean :class:`~experiments.mission.MissionConfig` fields set to True in every
-        mission (:data:`SWITCHES`, off in the default mission).
+        mission (:data:`experiments.scenarios.MISSION_SWITCHES`, off in the default mission).
     """
 
     name: str
@@ -87,15 +87,13 @@ class Study:
     def __post_init__(self) -> None:
         if not self.planners or len(set(self.planners)) != len(self.planners):
             raise ValueError(f"planners: expected distinct planner names, got {self.planners!r}")
-        unknown = sorted(set(self.switches) - set(SWITCHES))
+        unknown = sorted(set(self.switches) - set(MISSION_SWITCHES))
         if unknown:
-            raise ValueError(f"switches: unknown {unknown}; known: {', '.join(SWITCHES)}")
+            raise ValueError(f"switches: unknown {unknown}; known: {', '.join(MISSION_SWITCHES)}")
 
 
-#: The switches a study may set: boolean MissionConfig fields, off in the default mission.
-SWITCHES = MISSION_SWITCHES
-#: The candidate next default mission: every switch on.
-CANDIDATE = SWITCHES
+#: The switches of the candidate next default mission: every one.
+CANDIDATE = MISSION_SWITCHES
 
 
 #: The studies issue 11 asks for.

@@ -14,6 +14,8 @@ from guidance import Gains, UAVParams, deviation_margin
 from planners import Planner, available, make
 from planners.flyable import min_turn_radius
 
+from ..scenarios.model import MISSION_SWITCHES
+
 if TYPE_CHECKING:
     from ..scenarios import Scenario
 
@@ -310,10 +312,10 @@ class MissionConfig:
                 raise ValueError(f"clock: expected a Clock, got {self.clock!r}")
             if (self.clock is Clock.EVALUATIONS) != (r is not None):
                 raise ValueError("clock: the evaluation clock needs an evaluation_rate, and only it takes one")
-        for name in ("flyable", "give_way", "base_flown_tubes"):
+        for name in ("flyable", *MISSION_SWITCHES):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}: must be True or False, got {getattr(self, name)!r}")
-        for name in ("give_way", "base_flown_tubes"):
+        for name in MISSION_SWITCHES:
             if getattr(self, name) and not self.flyable:
                 raise ValueError(f"{name}: only for the flyable mission")
         if not (isinstance(self.turn_radius_factor, (int, float)) and self.turn_radius_factor >= 1.0):

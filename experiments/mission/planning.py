@@ -471,6 +471,12 @@ class Planning:
         return [h.timed for h in kept]
 
     @property
+    def _check_steps(self) -> int:
+        """Simulation steps in a check period: the spacing of the branch points tried on a flight."""
+        cfg = self.settings.config
+        return max(1, int(round(cfg.check_period / cfg.dt)))
+
+    @property
     def sensed_horizon_s(self) -> float:
         """How far ahead (s) a fallback still lies inside the sensed region: a loiter
         branching this far ahead stays within ``sensor_range - fallback_clearance`` of the
@@ -495,7 +501,7 @@ class Planning:
         if arrived and ok[-1] and ts[-1] <= t + near + 1e-9:
             return Held(float(ts[-1]), None)
         others = other_uavs(u, uavs, t, self.scenario, st)
-        every = max(1, int(round(cfg.check_period / cfg.dt)))
+        every = self._check_steps
         last = ((len(ts) - 1) // every) * every
         k_near = min(last, int(round(near / cfg.dt)) // every * every)
         h = self._branch(u, others, ts, pts, psis, ok, range(k_near, 0, -every), floor)
@@ -580,9 +586,8 @@ class Planning:
             return False
         if h is None or h.path is None or h.t_branch > near or not self._held_valid(u, uavs, t):
             return False
-        cfg = self.settings.config
         ts, pts, psis, _ = self._flight_ahead(u, t, self.sensed_horizon_s)
-        every = max(1, int(round(cfg.check_period / cfg.dt)))
+        every = self._check_steps
         last = ((len(ts) - 1) // every) * every
         return self._branch(u, [], ts, pts, psis, self._clear_prefix(u, pts), range(last, 0, -every), floor) is not None
 

@@ -17,7 +17,7 @@ import pandas as pd
 
 from planners.timed import boxes_at, timed_contacts
 
-from ..scenarios import Scenario
+from ..scenarios import MISSION_SWITCHES, Scenario
 from .config import MISSION_PLANNER, MissionConfig, MissionSettings, PlannerFactory, RegistryPlanner
 from .conflicts import find_conflict
 from .events import EVENT_COLUMNS, TRAJECTORY_COLUMNS, Event, EventKind, MissionLog, MissionStatus, UAVStatus, uav_name
@@ -337,8 +337,7 @@ class MissionSim:
             "dt": float(cfg.dt),
             "clearance_m": self.clearance,
             "turn_radius_m": self.settings.turn_radius,
-            "give_way": self.config.give_way,
-            "base_flown_tubes": self.config.base_flown_tubes,
+            **{k: getattr(self.config, k) for k in MISSION_SWITCHES},
             "separation_m": sc.separation,
             "sensor_range_m": sc.sensor_range,
             "comm_range_m": sc.comm_range,
