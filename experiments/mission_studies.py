@@ -38,7 +38,8 @@ from .io import write_csv, write_json
 from .mission.config import MISSION_PLANNER
 from .scenarios import MISSION_SWITCHES
 
-__all__ = ["Study", "STUDIES", "COLUMNS", "LEGACY_PLANNER", "mission_row", "run_study", "read_study", "summarise", "main"]
+__all__ = ["Study", "STUDIES", "COLUMNS", "LEGACY_PLANNER", "mission_row", "fly_task", "task_row", "study_tasks", "git_commit", "run_study",
+           "read_study", "summarise", "main"]
 
 #: The columns of a study's CSV (scale rows also fill ``n_uavs``, ``sim_s``, ``wall_per_sim_s``).
 COLUMNS = (
@@ -117,6 +118,11 @@ STUDIES = {
 def mission_row(task: tuple) -> dict:
     """Fly one mission of a study (a picklable task ``(study name, planner, seed, run, clock,
     rate, n_uavs, initial budget, switches)``, ``n_uavs`` 0 for the paper's mission) and return its row (:data:`COLUMNS`)."""
+    return task_row(task, fly_task(task))
+
+
+def fly_task(task: tuple):
+    """The :class:`~experiments.mission.MissionLog` of one mission of a study (``task`` as in :func:`mission_row`)."""
     from .mission import Clock, run_mission
     from .report_mission import scaled_scenario
     from .scenarios import paper
@@ -130,7 +136,12 @@ def mission_row(task: tuple) -> dict:
     sc = scaled_scenario(int(n_uavs), int(seed)) if n_uavs else paper(int(seed))
     if n_uavs:
         kw["time_limit"] = 60.0
-    log = run_mission(sc, planner, seed=int(seed), **kw)
+    return run_mission(sc, planner, seed=int(seed), **kw)
+
+
+def task_row(task: tuple, log) -> dict:
+    """The study row (:data:`COLUMNS`) of ``task``'s mission ``log``."""
+    name, planner, seed, run, clock, rate, *_ = task
     s = log.summary
     arrived = [u for u in s["uavs"] if u["reached_goal"]]
     ev = log.events
@@ -150,7 +161,8 @@ def mission_row(task: tuple) -> dict:
     }
 
 
-def _tasks(study: Study, seeds: Sequence[int] | None) -> list[tuple]:
+def study_tasks(study: Study, seeds: Sequence[int] | None = None) -> list[tuple]:
+    """The picklable tasks of ``study`` (:func:`mission_row`), for its seeds or ``seeds``."""
     chosen = study.seeds if seeds is None else tuple(seeds)
     sizes = study.sizes or (0,)
     runs = range(1 if study.sizes else study.runs)
@@ -158,7 +170,7 @@ def _tasks(study: Study, seeds: Sequence[int] | None) -> list[tuple]:
             for p in study.planners for n in sizes for s in chosen for r in runs]
 
 
-def _commit() -> str:
+def git_commit() -> str:
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
                              cwd=Path(__file__).resolve().parent)
@@ -201,9 +213,9 @@ def run_study(study: Study, out_dir: Path, *, workers: int = 1, seeds: Sequence[
     pandas.DataFrame
         One row per mission (:data:`COLUMNS`), in the order of the tasks.
     """
-    tasks = _tasks(study, seeds)
+    tasks = study_tasks(study, seeds)
     meta = {"study": study.name, "command": " ".join(["python -m experiments.mission_studies", *argv]),
-            "commit": _commit(), "started": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "commit": git_commit(), "started": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
             "workers": int(workers), "missions": len(tasks), "switches": list(study.switches)}
     rows: dict[int, dict] = {}
     store = Path(out_dir) / f"{study.name}.csv"

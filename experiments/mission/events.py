@@ -21,9 +21,13 @@ __all__ = [
     "TRAJECTORY_COLUMNS",
     "EVENT_COLUMNS",
     "EVENT_KINDS",
+    "TIME_DECIMALS",
     "uav_name",
 ]
 
+#: Times in ``events.csv`` are rounded to 1e-6 s (the simulation's clock accumulates
+#: ``dt``: 9.099999999999984 is written 9.1); the simulation itself is not rounded.
+TIME_DECIMALS = 6
 #: Columns of ``trajectories.csv`` (contract).
 TRAJECTORY_COLUMNS = ("t", "uav", "x", "y", "z", "psi", "theta", "phi", "eta")
 #: Columns of ``events.csv`` (contract).
@@ -131,6 +135,10 @@ class MissionLog:
         Every path planned: ``{"uav", "t", "kind", "path" (K, 3)}`` (for figures).
     scenario : Scenario
         The scenario flown.
+    unavoidable : tuple of Unavoidable
+        Every unavoidable situation of a flyable mission with the facts that explain it
+        (:mod:`experiments.mission.unavoidable`), in the order counted; empty for the
+        polyline mission.
     """
 
     trajectories: pd.DataFrame
@@ -138,3 +146,4 @@ class MissionLog:
     summary: dict
     plans: list
     scenario: "Scenario"
+    unavoidable: tuple = ()

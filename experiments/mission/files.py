@@ -1,6 +1,7 @@
 """The files of a mission run (contract): ``scenario.toml``, ``trajectories.csv``,
-``events.csv``, ``summary.json``, the figures, ``plans.csv`` (every planned path) and, with the ``viz``
-extra, ``mission.html``, written the same way by
+``events.csv``, ``summary.json``, the figures, ``plans.csv`` (every planned path), for a flyable
+mission ``unavoidable.csv`` (its unavoidable situations, explained: :mod:`.unavoidable`) and, with
+the ``viz`` extra, ``mission.html``, written the same way by
 ``uavplan mission`` and the report."""
 
 from __future__ import annotations
@@ -14,13 +15,11 @@ import pandas as pd
 
 from ..io import save_figure, write_csv, write_json, write_text
 from ..scenarios import MISSION_SWITCHES, MissionMode, Scenario, ScenarioError, from_dict, to_toml
-from .events import MissionLog
+from .events import TIME_DECIMALS, MissionLog
+from .unavoidable import episodes
 
 __all__ = ["TIME_DECIMALS", "events_table", "scenario_as_flown", "write_mission_files", "N_REPLAN_FIGURES"]
 
-#: Times in ``events.csv`` are rounded to 1e-6 s (the simulation's clock accumulates
-#: ``dt``: 9.099999999999984 is written 9.1); the simulation itself is not rounded.
-TIME_DECIMALS = 6
 #: Replans drawn as ``replan_K.png``.
 N_REPLAN_FIGURES = 3
 _TIME_COLUMNS = ("t", "t_collide", "t_maneuver", "budget_s", "planner_s")
@@ -92,6 +91,9 @@ def write_mission_files(out: Path, log: MissionLog, *, frames: int = 60) -> list
         names.append("mission.gif")
     write_csv(out / "plans.csv", plans_frame(log.plans))  # every planned path: `uavplan export` reads the initial ones
     names.append("plans.csv")
+    if log.summary.get("turn_radius_m") is not None:  # flyable missions classify their unavoidable situations
+        write_csv(out / "unavoidable.csv", episodes(log.unavoidable, log.trajectories, log.scenario), index=False)
+        names.append("unavoidable.csv")
     title = f"{log.scenario.name}: {log.summary['status']}"
     if mission_html(log.scenario.world, log.trajectories, log.events, out / "mission.html", plans=log.plans, title=title):
         names += ["mission.html", "plotly.min.js"]

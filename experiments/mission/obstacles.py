@@ -133,15 +133,16 @@ class WorldObstacles:
         return list(out.items())
 
 
-def drop_containing(items: Sequence[Hazard], point: np.ndarray, t: float, margin: float, speed: float) -> tuple[list[Hazard], int]:
+def drop_containing(items: Sequence[Hazard], point: np.ndarray, t: float, margin: float, speed: float,
+                    ) -> tuple[list[Hazard], list[Hazard]]:
     """The hazards whose boxes (grown by ``margin``) do not already contain ``point`` at
-    time ``t``, and how many did: no path can avoid those, so planning ignores them."""
-    keep, dropped = [], 0
+    time ``t``, and those that did: no path can avoid those, so planning ignores them."""
+    keep, dropped = [], []
     seg = np.vstack([point, point])[None]
     for it in items:
         rows = timed_box_array([it.timed], margin)
         if rows.shape[0] and timed_violations(seg, rows, speed=speed, t_start=t)[0] > 0:
-            dropped += 1
+            dropped.append(it)
         else:
             keep.append(it)
     return keep, dropped

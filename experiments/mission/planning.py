@@ -27,7 +27,8 @@ from .flight import Flight, better_candidate, better_flight, fly, flight_contact
 from .fallback import FALLBACK_KINDS, FallbackKind, loiter_path
 from .geometry import ARC_TOL, dedupe
 from .obstacles import Threat, drop_containing, known_world, shrunk
-from .state import Held, Pending, UAVState
+from .state import Held, Pending, PlanBasis, UAVState
+from .unavoidable import Unavoidable, mechanism_of
 
 if TYPE_CHECKING:
     from ..scenarios import Scenario
@@ -211,6 +212,7 @@ class Planning:
         u.flight_contact = flight_contact(s.flight, 0.0)
         u.path = np.array(s.result.path, dtype=float)
         u.follower = follower_for(u.path)
+        u.basis = PlanBasis(0.0, float(s.problem.clearance))
         self.plans.append({"uav": u.idx, "t": 0.0, "kind": EventKind.PLAN.value, "path": u.path.copy()})
         detail = (f"initial plan at the base ({s.result.status.value}, {s.result.evaluations} evaluations, "
                   f"{len(others)} timed boxes of other UAVs){s.note}{note}")
@@ -282,7 +284,11 @@ class Planning:
             if self.settings.turn_radius is not None:
                 detail += "; " + self._classify(u, threat)
             events.append(Event(t, u.idx, EventKind.UNAVOIDABLE, detail, t_collide=t_collide, t_maneuver=t_maneuver))
-        if unavoidable and self.settings.turn_radius is not None and self._held_valid(u, uavs, t) and u.held.path is not None:
+        flies_held = (unavoidable and self.settings.turn_radius is not None and self._held_valid(u, uavs, t)
+                      and u.held.path is not None)
+        if unavoidable and self.settings.turn_radius is not None:
+            u.unavoidable_log.append(self._unavoidable(u, uavs, t, threat, t_collide, t_maneuver, flies_held))
+        if flies_held:
             # a flyable UAV always holds a fallback: it flies it rather than a best-effort path
             timing = {"t_collide": t_collide, "t_maneuver": t_maneuver, "budget_s": 0.0}
             events[-1] = replace(events[-1], detail=events[-1].detail.replace("best-effort replan", "flies its held fallback"))
@@ -298,11 +304,16 @@ class Planning:
             return events
         return events + self._replan_from(u, uavs, t, pred, cause, unavoidable, timing)
 
+    @property
+    def _turn_away_m(self) -> float:
+        """The distance a UAV needs to turn away from an obstacle: ``2 R + clearance``."""
+        return 2.0 * self.settings.maneuver_radius + self.settings.clearance
+
     def _classify(self, u: UAVState, threat: Threat) -> str:
         """An unavoidable situation of a flyable mission: *forced* when the obstacle was
         first sensed closer than the UAV needs to turn away (``2 R + clearance``), else
         a *defect* (counted, with its reason). Returns the text for the event."""
-        need = 2.0 * self.settings.maneuver_radius + self.settings.clearance
+        need = self._turn_away_m
         seen = u.first_seen.get(threat)
         if seen is not None and seen < need:
             u.forced += 1
@@ -316,11 +327,26 @@ class Planning:
             why = "the guidance's flight of the adopted path would touch a known obstacle"
         return f"defect: {why}"
 
-    def _pose(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction) -> tuple[float | None, list, int, int]:
+    def _unavoidable(self, u: UAVState, uavs: Sequence[UAVState], t: float, threat: Threat, t_collide: float,
+                     t_maneuver: float, flies_fallback: bool) -> Unavoidable:
+        """The record of an unavoidable situation: the facts that explain it (:mod:`.unavoidable`)."""
+        seen = u.first_seen.get(threat)
+        basis = u.basis
+        other = next((o for o in uavs if o.idx == threat.index), None) if threat.is_uav else None
+        other_t = other.basis.t if other is not None and other.basis is not None else math.nan
+        plan_t = basis.t if basis is not None else math.nan
+        clearance = basis.clearance if basis is not None else math.nan
+        mech = mechanism_of(threat, forced=seen is not None and seen < self._turn_away_m, seen=seen is not None,
+                            ignored=basis is not None and threat in basis.ignored, plan_t=plan_t, other_plan_t=other_t,
+                            reduced=basis is not None and not basis.fallback and basis.clearance < self.settings.clearance - 1e-9)
+        return Unavoidable(t, u.idx, threat, t_collide, t_maneuver, mech, flies_fallback,
+                           math.nan if seen is None else float(seen), plan_t, clearance, other_t)
+
+    def _pose(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction) -> tuple[float | None, list, list, int]:
         """The replan's moving boxes and clearance: the full clearance, or a narrower one
         (then none) when the maneuver point is within it of an obstacle.
 
-        Returns (clearance or None if even 0 fails, moving boxes, boxes dropped, free waypoints)."""
+        Returns (clearance or None if even 0 fails, moving boxes, the hazards dropped, free waypoints)."""
         sc, st = self.scenario, self.settings
         cfg = st.config
         start = pred.tail[0]
@@ -462,13 +488,13 @@ class Planning:
         """Whether the predicted flight until ``pred`` keeps the standoff from the boxes ``u`` knows."""
         return bool(self._clear_prefix(u, pred.points)[-1])
 
-    def _moving_at(self, u: UAVState, others: list, start: np.ndarray, t_start: float) -> list:
+    def _moving_at(self, u: UAVState, others: list, start: np.ndarray, t_start: float) -> tuple[list, frozenset]:
         """The timed boxes a fallback from ``start`` at ``t_start`` is checked against:
         the moving obstacles ``u`` knows and ``others`` (other UAVs), without those
-        already containing the start."""
-        kept, _ = drop_containing(known_moving(u, self.scenario) + others, start, t_start, self.settings.clearance,
-                                  self.scenario.speed)
-        return [h.timed for h in kept]
+        already containing the start; and the threats of those dropped."""
+        kept, dropped = drop_containing(known_moving(u, self.scenario) + others, start, t_start, self.settings.clearance,
+                                        self.scenario.speed)
+        return [h.timed for h in kept], frozenset(h.threat for h in dropped)
 
     @property
     def _check_steps(self) -> int:
@@ -518,9 +544,11 @@ class Planning:
                 break
             if not ok[i]:
                 continue
-            found = self.fallback_from(u, pts[i], float(psis[i]), float(ts[i]), self._moving_at(u, others, pts[i], float(ts[i])))
+            moving, ignored = self._moving_at(u, others, pts[i], float(ts[i]))
+            found = self.fallback_from(u, pts[i], float(psis[i]), float(ts[i]), moving)
             if found is not None:
-                return Held(float(ts[i]), found[0], found[1], pts[i].copy(), float(psis[i]), ts[: i + 1], pts[: i + 1])
+                return Held(float(ts[i]), found[0], found[1], pts[i].copy(), float(psis[i]), ts[: i + 1], pts[: i + 1],
+                            ignored)
         return None
 
     def _held_valid(self, u: UAVState, uavs: Sequence[UAVState], t: float) -> bool:
@@ -537,7 +565,7 @@ class Planning:
         if arrived or abs(ts[-1] - h.t_branch) > 1e-6 or not np.allclose(pts[-1], h.start, atol=1e-6):
             return False
         others = other_uavs(u, uavs, t, self.scenario, self.settings)
-        moving = self._moving_at(u, others, h.start, h.t_branch)
+        moving = self._moving_at(u, others, h.start, h.t_branch)[0]
         return self.fallback_from(u, h.start, h.heading, h.t_branch, moving, (h.kind,)) is not None
 
     def hold(self, u: UAVState, uavs: Sequence[UAVState], t: float) -> list[Event]:
@@ -595,6 +623,7 @@ class Planning:
         """Hand the held fallback ``h`` to the guidance at its branch point."""
         u.fallbacks += 1
         u.fallback_kind = h.kind
+        u.basis = PlanBasis(t, self.settings.fallback_clearance, h.ignored, fallback=True)
         u.pending = [p for p in u.pending if p.t_apply < h.t_branch - 1e-9]
         from planners.flyable import flyable_path
 
@@ -610,13 +639,15 @@ class Planning:
                       **timing)]
 
     def _take_fallback(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction, moving: Sequence,
-                       why: str, timing: dict, kinds: Sequence[FallbackKind] = FALLBACK_KINDS) -> list[Event]:
+                       ignored: frozenset, why: str, timing: dict, kinds: Sequence[FallbackKind] = FALLBACK_KINDS,
+                       ) -> list[Event]:
         """Hand ``u`` a fallback at the end of this planning if one is feasible there, else
-        the held one (if still valid); nothing if neither."""
+        the held one (if still valid); nothing if neither. ``moving`` and ``ignored``: the
+        replan's timed boxes and the threats it dropped."""
         found = self.fallback(u, pred, moving, kinds) if self._prefix_clear(u, pred) else None  # moving: the replan's
         if found is not None:
             h = Held(pred.t_apply, found[0], found[1], pred.tail[0].copy(), float(pred.follower.state[3]), pred.times,
-                     pred.points)
+                     pred.points, ignored)
         elif self._held_valid(u, uavs, t) and u.held.path is not None:
             h = u.held
         else:
@@ -654,6 +685,7 @@ class Planning:
                      unavoidable: bool, timing: dict, *, resuming: bool = False) -> list[Event]:
         start = pred.tail[0]
         clr0, moving, dropped, n = self._pose(u, uavs, t, pred)
+        ignored = frozenset(h.threat for h in dropped)
         if clr0 is None and resuming:
             return []
         if clr0 is None:
@@ -695,13 +727,13 @@ class Planning:
                         planner_s=s.wall_s, cost=res.cost, **timing)]
             if u.resume_failures >= _CLIMB_AFTER and not getattr(u.fallback_kind, "climb", True):
                 # boxed in at this altitude: climb over what surrounds it while it replans
-                ev += self._take_fallback(u, uavs, t, pred, moving, f"{cause}: {u.resume_failures} attempts failed",
+                ev += self._take_fallback(u, uavs, t, pred, moving, ignored, f"{cause}: {u.resume_failures} attempts failed",
                                           timing, _CLIMBING_FIRST)
             # not a replan of a conflict: ``fallback`` events (the summary's replans stay those of conflicts)
             return ev
         if not clean and not resuming:
             why = f"{cause}: no replan " + ("flown clear" if res.feasible else "feasible")
-            fb = self._take_fallback(u, uavs, t, pred, moving, why, timing)
+            fb = self._take_fallback(u, uavs, t, pred, moving, ignored, why, timing)
             if fb:
                 u.replans.append({"t": t, "budget_s": timing["budget_s"], "feasible": False, "cause": cause})
                 return [Event(t, u.idx, EventKind.REPLAN_FAILED, f"{why} ({res.status.value}, {res.evaluations} evaluations)",
@@ -714,7 +746,7 @@ class Planning:
         detail = (f"{cause}; new path from {np.round(start, 1).tolist()} with {s.problem.n_waypoints} free waypoints, "
                   f"{res.status.value}, {res.evaluations} evaluations")
         if dropped:
-            detail += f"; {dropped} moving boxes already containing the maneuver point ignored"
+            detail += f"; {len(dropped)} moving boxes already containing the maneuver point ignored"
         if clr0 < self.settings.clearance:
             detail += f"; the maneuver point is within the clearance of an obstacle, planned with {clr0:.1f} m"
         if adopt:
@@ -722,6 +754,7 @@ class Planning:
             # a later pending path was planned from a state this one changes: superseded
             u.pending = [p for p in u.pending if p.t_apply < pred.t_apply - 1e-9]
             flown = s.problem.flown(new)
+            u.basis = PlanBasis(t, float(s.problem.clearance), ignored)
             u.pending.append(Pending(pred.t_apply, new, pred.times, pred.points,
                                      None if flown is None else flown.densify(ARC_TOL)))
             self.plans.append({"uav": u.idx, "t": t, "kind": kind.value, "path": new.copy(), "start": start.copy()})

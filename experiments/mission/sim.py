@@ -320,7 +320,8 @@ class MissionSim:
         """The mission so far as a :class:`MissionLog`."""
         traj = pd.DataFrame(self._rows, columns=list(TRAJECTORY_COLUMNS))
         events = pd.DataFrame([e.as_row() for e in self._events], columns=list(EVENT_COLUMNS))
-        return MissionLog(traj, events, self._summary(events), list(self.planning.plans), self.scenario)
+        records = sorted((r for u in self.uavs for r in u.unavoidable_log), key=lambda r: (r.t, r.uav))
+        return MissionLog(traj, events, self._summary(events), list(self.planning.plans), self.scenario, tuple(records))
 
     def _summary(self, events: pd.DataFrame) -> dict:
         sc, cfg = self.scenario, self.config

@@ -12,7 +12,7 @@ from guidance import PathFollower
 from .events import UAVStatus
 from .obstacles import Threat
 
-__all__ = ["Contact", "Conflict", "Pending", "Held", "UAVState"]
+__all__ = ["Contact", "Conflict", "Pending", "Held", "PlanBasis", "UAVState"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,6 +60,30 @@ class Pending:
     fallback: bool = False
 
 
+@dataclass(frozen=True)
+class PlanBasis:
+    """What the path a UAV flies (or will fly) was planned against: the facts that
+    explain an unavoidable situation (:mod:`experiments.mission.unavoidable`).
+
+    Attributes
+    ----------
+    t : float, s
+        When it was planned (0 at the base).
+    clearance : float, m
+        The clearance it kept.
+    ignored : frozenset of Threat
+        The other UAVs and moving obstacles whose tubes (grown by the clearance) already
+        contained its maneuver point: no path can leave them, so it was planned without them.
+    fallback : bool
+        Whether it is a fallback (checked with the fallback clearance).
+    """
+
+    t: float
+    clearance: float
+    ignored: frozenset = frozenset()
+    fallback: bool = False
+
+
 @dataclass(frozen=True, eq=False)
 class Held:
     """The fallback a UAV of a flyable mission holds (re-checked at every check and detection).
@@ -77,6 +101,8 @@ class Held:
     heading : float, rad
     times, points : ndarray
         The predicted flight until ``t_branch``.
+    ignored : frozenset of Threat
+        The timed boxes its check dropped as already containing the branch point.
     """
 
     t_branch: float
@@ -86,6 +112,7 @@ class Held:
     heading: float = 0.0
     times: np.ndarray | None = None
     points: np.ndarray | None = None
+    ignored: frozenset = frozenset()
 
 
 @dataclass(eq=False)
@@ -131,6 +158,9 @@ class UAVState:
     held: Held | None = None
     fallback_kind: object = None
     no_fallback: int = 0
+    # what the path it flies was planned against, and its unavoidable situations (flyable missions)
+    basis: PlanBasis | None = None
+    unavoidable_log: list = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if self.path is None:

@@ -1,0 +1,141 @@
+"""Every unavoidable situation of a mission study, explained.
+
+``python -m experiments.mission_explain STUDY [--workers N] [--out DIR]`` reads the store
+``DIR/STUDY.csv`` of :mod:`experiments.mission_studies`, flies again each of its missions
+with an unavoidable situation, checks that it ends exactly as stored (status, replans,
+unavoidable situations, clearance, lengths: the store is of this code), and writes
+``DIR/STUDY-unavoidable.csv``: one row per episode (:func:`experiments.mission.unavoidable.episodes`:
+its mechanism, the facts behind it, and the distance to the threat actually flown),
+with ``planner, seed, run, n_uavs`` first, and a sidecar ``.json`` (command, commit, date).
+Only studies on the evaluation clock can be flown again exactly; a wall- or CPU-clock
+mission explains its own situations in its ``unavoidable.csv`` (``uavplan mission``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import datetime as _dt
+import math
+import multiprocessing
+import sys
+import time
+from pathlib import Path
+from typing import Sequence
+
+import pandas as pd
+
+from .io import write_csv, write_json
+from .mission.unavoidable import EPISODE_COLUMNS, episodes
+from .mission_studies import STUDIES, Study, fly_task, git_commit, read_study, study_tasks, task_row
+
+__all__ = ["explain_task", "explain_study", "REPRODUCED", "KEY_COLUMNS", "StoreMismatch", "main"]
+
+#: The store columns a mission flown again must reproduce exactly (everything but timings).
+REPRODUCED = ("status", "clean", "collisions", "separation_losses", "out_of_bounds_m", "min_clearance_m", "replans",
+              "unavoidable", "unavoidable_defects", "fallbacks", "no_fallback", "mean_length_m", "mean_arrival_s")
+#: The columns that name a mission in ``STUDY-unavoidable.csv``.
+KEY_COLUMNS = ("planner", "seed", "run", "n_uavs")
+
+
+class StoreMismatch(RuntimeError):
+    """A mission flown again did not end as its store says (the store is of other code)."""
+
+
+def explain_task(task: tuple) -> tuple[dict, pd.DataFrame]:
+    """Fly one study mission (``task`` as in :func:`experiments.mission_studies.mission_row`):
+    its study row and its episodes of unavoidable situations."""
+    log = fly_task(task)
+    return task_row(task, log), episodes(log.unavoidable, log.trajectories, log.scenario)
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, float) or isinstance(b, float):
+        fa, fb = float(a), float(b)
+        return fa == fb or (math.isnan(fa) and math.isnan(fb))
+    return a == b
+
+
+def _with_unavoidable(study: Study, frame: pd.DataFrame) -> list[tuple[tuple, dict]]:
+    """The tasks of ``study`` whose stored row has an unavoidable situation, with that row."""
+    stored = {(r["planner"], int(r["seed"]), int(r["run"]), int(r["n_uavs"]) if study.sizes else 0): r
+              for r in frame.to_dict("records")}
+    out = []
+    for task in study_tasks(study):
+        r = stored.get((task[1], int(task[2]), int(task[3]), int(task[6])))
+        if r is not None and int(r["unavoidable"]) > 0:
+            out.append((task, r))
+    return out
+
+
+def explain_study(study: Study, out_dir: Path, *, workers: int = 1, argv: Sequence[str] = ()) -> pd.DataFrame:
+    """Explain the unavoidable situations of ``study``'s store in ``out_dir`` and write
+    ``STUDY-unavoidable.csv`` (and ``.json``) there.
+
+    Raises
+    ------
+    ValueError
+        The study is not on the evaluation clock, or has no store.
+    StoreMismatch
+        A mission flown again did not end as stored.
+    """
+    if study.clock != "evaluations":
+        raise ValueError(f"study {study.name!r} is on the {study.clock} clock: its missions cannot be flown again "
+                         "exactly (each wall- or CPU-clock mission writes its own unavoidable.csv)")
+    store = Path(out_dir) / f"{study.name}.csv"
+    if not store.is_file():
+        raise ValueError(f"no store {store}: run python -m experiments.mission_studies {study.name} first")
+    frame, stored_meta = read_study(store)
+    todo = _with_unavoidable(study, frame)
+    w0 = time.perf_counter()
+    results = _fly_all([t for t, _ in todo], workers)
+    parts = []
+    for (task, stored), (row, ep) in zip(todo, results):
+        diff = [c for c in REPRODUCED if not _same(row[c], stored[c])]
+        if diff:
+            raise StoreMismatch(f"{study.name}: {task[1]} seed {task[2]} (n_uavs {task[6]}) does not end as stored in "
+                                f"{', '.join(f'{c} ({row[c]!r} != {stored[c]!r})' for c in diff)}: rerun the study")
+        keys = dict(zip(KEY_COLUMNS, (task[1], int(task[2]), int(task[3]), int(row["n_uavs"]))))
+        parts.append(ep.assign(**keys)[list(KEY_COLUMNS) + list(EPISODE_COLUMNS)])
+    out = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=list(KEY_COLUMNS) + list(EPISODE_COLUMNS))
+    write_csv(Path(out_dir) / f"{study.name}-unavoidable.csv", out)
+    write_json(Path(out_dir) / f"{study.name}-unavoidable.json", {
+        "study": study.name, "command": " ".join(["python -m experiments.mission_explain", *argv]), "commit": git_commit(),
+        "store_commit": stored_meta.get("commit", "unknown"),
+        "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"), "missions": len(todo),
+        "episodes": len(out), "situations": int(out["situations"].sum()) if len(out) else 0,
+        "wall_s": time.perf_counter() - w0})
+    return out
+
+
+def _fly_all(tasks: list[tuple], workers: int) -> list[tuple[dict, pd.DataFrame]]:
+    if workers == 1 or len(tasks) <= 1:
+        return [explain_task(t) for t in tasks]
+    ctx = multiprocessing.get_context("spawn")
+    with cf.ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx) as pool:
+        return list(pool.map(explain_task, tasks))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ap = argparse.ArgumentParser(prog="python -m experiments.mission_explain", description=__doc__.splitlines()[0])
+    ap.add_argument("study", choices=sorted(STUDIES))
+    ap.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    ap.add_argument("--out", type=Path, default=Path("results/mission/studies"), help="the store directory")
+    args = ap.parse_args(argv)
+    if args.workers < 1:
+        ap.error("--workers: must be >= 1")
+    try:
+        out = explain_study(STUDIES[args.study], args.out, workers=args.workers, argv=argv)
+    except (ValueError, StoreMismatch) as exc:
+        ap.exit(2, f"python -m experiments.mission_explain: error: {exc}\n")
+    if len(out):
+        print(out.groupby(["planner", "mechanism"]).agg(episodes=("uav", "size"), situations=("situations", "sum"),
+                                                         kept=("kept", "sum")).reset_index().to_string(index=False))
+    else:
+        print(f"{args.study}: no unavoidable situation")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
