@@ -45,10 +45,11 @@ angle within 40 deg), and the state with :func:`guidance.kernel.rk4`.
 
 Accuracy
 --------
-The bound measured on the corner set of :func:`guidance.tuning.flyable_corner_set`
-(worst distance from the planned geometry <= 2 m, see :mod:`guidance.tuning`) holds
-for this kinematic model only: no wind, no roll or load-factor lag (the bank jumps
-at the tangent points), a fixed step with the input held over it.
+The bound on the corner set of :func:`guidance.tuning.flyable_corner_set` (worst
+distance from the planned geometry <= 2 m, the bound the tests check, see
+:mod:`guidance.tuning`; the worst distance itself is measured in the README, section
+"Guidance") holds for this kinematic model only: no wind, no roll or load-factor lag
+(the bank jumps at the tangent points), a fixed step with the input held over it.
 """
 
 from __future__ import annotations

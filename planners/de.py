@@ -27,24 +27,16 @@ objective call per generation (scipy's own ``constraints=`` would call the model
 second time). Either way the *incumbent* is the best feasible path (kept by
 :class:`~planners.base.Run`), so a penalty never makes the result infeasible.
 
-Measured on the 20 paper problems (``experiments.scenarios.paper(seed).problem(uav)``,
-seeds 0-3, UAVs 0-4, planner seed = scenario seed, 40 members, evaluation budgets so
-the numbers are reproducible); every configuration found 20/20 feasible paths, the
-table gives the median Eq. 1 cost:
-
-=============  =======  =======  =======  =======  =======  ===========
-budget (eval)  deb      w = 100  w = 10   w = 1    w = 0.3  w = 0.1
-=============  =======  =======  =======  =======  =======  ===========
-2000           1125.1   1116.8   1082.9   1056.1   1051.7   1095.4
-10000          1053.6   1073.9   1062.6   1043.5   1029.3   1086.3
-30000          1052.9   1061.7   1052.7   1043.4   1028.7   1066.6
-=============  =======  =======  =======  =======  =======  ===========
-
-Deb's rules stall (the population collapses onto the first feasible corridor: the
-same median at 10000 and 30000), a small penalty lets the population cut corners
-through obstacles and slide along their faces, and too small a penalty (0.03, 0.1)
-lets it settle inside them. ``penalty = 0.3`` is the default; the structured initial
-population beat a uniform one (deb: median 1125.1 vs 1578.5 at 2000 evaluations).
+On the 20 paper problems (``experiments.scenarios.paper(seed).problem(uav)``, seeds
+0-3, UAVs 0-4, planner seed = scenario seed, 40 members, evaluation budgets so the
+numbers are reproducible) every configuration finds feasible paths, and Deb's rules and
+the penalty weights ``w`` = 100, 10, 1, 0.3 and 0.1 differ in median Eq. 1 cost at
+2000, 10000 and 30000 evaluations (the table is measured in the README, section "The
+reference planners"). Deb's rules stall (the population collapses onto the first
+feasible corridor: the median no longer falls with more evaluations), a small penalty
+lets the population cut corners through obstacles and slide along their faces, and too
+small a penalty (0.03, 0.1) lets it settle inside them. ``penalty = 0.3`` is the
+default; the structured initial population beat a uniform one.
 
 Restarts
 --------
@@ -53,14 +45,13 @@ restarted with a fresh population that keeps the best path found, so the planner
 stays anytime: more budget never gives a worse result for the same seed, because a
 longer run replays the shorter one and only adds generations. A restart keeps the
 best member, so it intensifies rather than explores: on the 20 paper problems the
-median stays at 1028.7 from 30000 to 100000 evaluations (3 and 15 restarts); also
+median stays the same from 30000 to 100000 evaluations despite the restarts; also
 restarting after 50 or 150 generations without improvement changed nothing.
 
 Throughput: scipy's per-generation Python overhead (trial acceptance is a Python
-loop over the members) limits DE to about 50000 evaluations per second here, against
-about 400000 for the PSO, which it nevertheless beats on these problems (median
-Eq. 1 cost 1038.8 vs 1074.2 at 0.1 s, 1028.7 vs 1043.5 at 2 s; see
-:mod:`planners.ompl_adapter` for the whole measured table).
+loop over the members) makes DE evaluate far fewer paths per second than the PSO; its
+median Eq. 1 cost beside the PSO's at 0.1, 0.5 and 2 s is measured in
+``results/REPORT.md``, section "Anytime quality".
 """
 
 from __future__ import annotations

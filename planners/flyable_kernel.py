@@ -42,14 +42,14 @@ Speed
 -----
 Everything below :func:`_evaluate` (which allocates the work arrays once per batch) is
 compiled with ``_nrt=False``: no reference counting of array arguments and views, which
-took a quarter of the time (an atomic increment and decrement per array per call). The
-cosine and sine of the start heading are computed once per batch. Measured under load
-with ``uavplan bench`` (one run): 21 % -> 26 % of the polyline rate on uniform paths,
-13 % -> 18 % on the swarm. A profile of the swarm row (perf, JIT symbols): the per-path
-geometry (``_prepare``: hypot, arctangents, the first turn) about 40 %, the box scan and
-the piece tests about 40 %, building pieces 11 %, chords 8 %; the geometry alone (about
-0.55 us a path) costs twice the whole polyline evaluation of the path (0.26 us), so 40 %
-of the polyline rate is out of reach there with results kept bit for bit
+costs an atomic increment and decrement per array per call. The cosine and sine of the
+start heading are computed once per batch. ``uavplan bench`` prints the flown rate beside
+the polyline one; the rates (with and without reference counting) and a profile of the
+swarm row (the per-path geometry of ``_prepare``: hypot, arctangents, the first turn; the
+box scan and the piece tests; building pieces; chords) are measured in the README, section
+"The shared model" (paragraph "Flyable paths"). The per-path geometry alone costs more than
+the whole polyline evaluation of the path, so the 40 % target of the polyline rate is out of
+reach on the swarm with results kept bit for bit
 (``tests/planners/test_flyable_kernel_reference.py``).
 
 Violation

@@ -4,7 +4,7 @@ The schedule (one :class:`~planners.base.Run` for the whole solve, so the evalua
 count, the incumbent and the anytime trace are shared by all phases):
 
 0. **NLP** on :func:`planners.nlp.planar_route`, the shortest way around the
-   obstacles in the plane (``planar=True``): a few milliseconds to a feasible,
+   obstacles in the plane (``planar=True``): a quick solve to a feasible,
    locally optimal path that is often on the best route; it seeds the PSO. This
    phase runs first with a time budget; with an evaluation budget only, the planar
    route is instead the first candidate of the first NLP phase, so that up to
@@ -37,13 +37,9 @@ are keyed to elapsed time (wall-clock runs are not reproducible anyway). Evaluat
 path the PSO evaluates and one per exact check of an NLP iterate; IPOPT's own
 objective evaluations are summed in ``extras["nlp_f_evals"]``.
 
-Measured once (``uavplan compare --planners pso,pso+nlp --budgets 0.1,0.5,2
---seeds 2`` and ``--planners nlp,ompl:InformedRRTstar --seeds 1`` on the 20 paper
-problems, one worker, 2 shared cores): ``pso+nlp`` was feasible in 100 % of runs
-with median (and maximum) cost ratio to the best cost any run found 1.000000
-(max 1.000001) at 0.1, 0.5 and 2 s; ``pso`` median 1.00006 / 1.0005 / 1.00002,
-mean 1.023 / 1.021 / 1.012, max 1.15; OMPL Informed RRT* median 1.009 / 1.004 /
-1.002, max 1.07 / 1.06 / 1.05.
+Success and cost ratio to the best cost any run found of ``pso+nlp`` beside ``pso``,
+``nlp`` and OMPL's Informed RRT* on the 20 paper problems at 0.1, 0.5 and 2 s
+(``uavplan compare``) are measured in ``results/REPORT.md``, section "Anytime quality".
 
 How the phases share the run: each phase is a :meth:`planners.base.Run.phase` of
 the solve's run, limited to its share of evaluations or seconds and counting into

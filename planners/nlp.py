@@ -63,28 +63,28 @@ Instance state and set-up time
 ------------------------------
 :class:`NLPPlanner` caches the compiled ``casadi.nlpsol`` objects per structure
 (number of waypoints, plane slots per segment, cost gains) in ``self._solvers``.
-Compiling one takes 10-30 ms, a solve with a cached one a few milliseconds, so the
-structure is fixed as far as possible: ``min_slots`` (4) plane slots per segment,
-unused slots holding a void constraint, and the trust region of a solve shrunk
-until its near boxes fit (a larger structure is compiled only when even a tiny
-region has more near boxes). The search compiles the structure for the problem
-first, inside the budget (its time is reported as ``extras["setup_s"]``, 0 when
-cached); what is paid once per process (importing CasADi, loading IPOPT, the numba
-kernel of :func:`planners.collision.segments_hit_boxes`) is paid by the planner's
-constructor (:func:`planners.warm_up`), before any clock. The cache changes no
-result (a solver is a pure function of its structure and inputs); the only
-module-level state is whether IPOPT has been loaded. The
-deadline of a solve is an attribute of the cached solver's callback, so one
-planner object must not run two solves at once from several threads (separate
-objects, or processes as the harness uses, are independent).
+Compiling one costs much more than a solve with a cached one (the compile time is
+measured in the README, section "The planner interface"), so the structure is fixed as
+far as possible: ``min_slots`` (4) plane slots per segment, unused slots holding a
+void constraint, and the trust region of a solve shrunk until its near boxes fit (a
+larger structure is compiled only when even a tiny region has more near boxes). The
+search compiles the structure for the problem first, inside the budget (its time is
+reported as ``extras["setup_s"]``, 0 when cached); what is paid once per process
+(importing CasADi, loading IPOPT, the numba kernel of
+:func:`planners.collision.segments_hit_boxes`) is paid by the planner's constructor
+(:func:`planners.warm_up`), before any clock. The cache changes no result (a solver is
+a pure function of its structure and inputs); the only module-level state is whether
+IPOPT has been loaded. The deadline of a solve is an attribute of the cached solver's
+callback, so one planner object must not run two solves at once from several threads
+(separate objects, or processes as the harness uses, are independent).
 
-Measured on the 20 paper problems (seeds 0-3 x UAVs 0-4; 2 shared cores, timings
-noisy): refining the PSO's path after 4000 evaluations improved 20/20, median
-0.31 %, max 4.4 %, median 20-45 ms per refinement (max 150 ms), never infeasible,
-never worse; after 40000 evaluations it improved 13/20, median 0.002 %, max 0.10 %
-(the PSO is then close to its route's local optimum). From the default starts,
-``make("nlp")`` reached the best cost any planner found on all 20 problems at a
-0.1 s budget (``tests/planners/test_nlp.py``, the ``slow`` study test).
+A refinement of a feasible path accepts only exactly feasible, cheaper iterates, so it
+is never infeasible and never worse than its start; it gains least on a path the PSO has
+already brought close to its route's local optimum. How often and by how much it
+improves the PSO's path on the 20 paper problems (the ``slow`` study test of
+``tests/planners/test_nlp.py`` prints it) is measured in the README, section "The
+reference planners"; ``make("nlp")`` from the default starts is compared with the other
+planners in ``results/REPORT.md``, section "Anytime quality".
 """
 
 from __future__ import annotations
@@ -518,8 +518,8 @@ register_warm_up("nlp.segments", _warm_up_segments)
 
 @functools.cache
 def _warm_up_ipopt() -> None:
-    """Import CasADi, load its IPOPT plugin and solve a one-variable problem (once per process:
-    200-400 ms the first time, which would otherwise be spent inside the first budget)."""
+    """Import CasADi, load its IPOPT plugin and solve a one-variable problem (once per process,
+    so that this first-time cost is not spent inside the first budget)."""
     import casadi as ca
 
     x = ca.SX.sym("x")
@@ -580,9 +580,10 @@ class NLPPlanner(PlannerBase):
         """Compile the solver for ``problem``'s structure now (``min_slots`` plane slots).
 
         :meth:`search` calls it first, inside the budget: compiling an ``nlpsol``
-        takes 10-30 ms, once per planner instance and structure. Call it before
-        :meth:`solve` to pay it outside the budget. Solvers for more slots (a segment
-        with more near boxes) are compiled when needed, inside the budget.
+        is paid once per planner instance and structure (measured in the README, section
+        "The planner interface"). Call it before :meth:`solve` to pay it outside the
+        budget. Solvers for more slots (a segment with more near boxes) are compiled
+        when needed, inside the budget.
 
         Returns
         -------
@@ -841,7 +842,7 @@ class NLPPlanner(PlannerBase):
 
         See :meth:`planners.base.PlannerBase.search`; ``rng`` is unused (the planner
         is deterministic). The compilation of the problem's structure
-        (:meth:`prepare`, 10-30 ms the first time) is inside the budget. The
+        (:meth:`prepare`, paid when the structure is new) is inside the budget. The
         result's ``status`` is the winning refinement's (``SOLVER_FAILED`` when
         IPOPT failed and the initial path is returned); ``extras`` holds its
         :meth:`RefineReport.as_extras`, ``start_from`` and ``setup_s``. An

@@ -13,15 +13,14 @@ What OMPL sees
   feasible as the same segment in a PSO/DE path. (EIT*, which checks edges itself at
   the resolution, would need inflated boxes; the 2.0.1 wheel has neither EIT* nor
   AIT*, :data:`ALGORITHMS` lists what the adapter accepts where installed.);
-* the **path length** objective. OMPL's C++ planners cannot use a cost-to-go
-  heuristic set from Python, and a Python Eq. 1 objective (an
-  ``ob.OptimizationObjective`` subclass with an Eq. 1 ``motionCost``) slows OMPL
-  down: measured with RRT* on ``paper(0).problem(0)`` for 0.5 s, 3.4-4.8 times fewer
-  iterations (772-869 against 2433-2828) and a worse raw Eq. 1 cost (1947-1952
-  against 1237), so OMPL optimises length; whatever it optimised, the **reported cost is the
-  Eq. 1 cost of the returned path through the shared model** (``Problem.evaluate``),
-  and the returned path is the best by Eq. 1 among OMPL's successive solutions and
-  their simplification.
+* the **path length** objective. OMPL's C++ planners cannot use a cost-to-go heuristic
+  set from Python, and a Python Eq. 1 objective (an ``ob.OptimizationObjective``
+  subclass with an Eq. 1 ``motionCost``) slows OMPL down: in the same time RRT* runs
+  several times fewer iterations and ends with a worse raw Eq. 1 cost (measured in the
+  README, section "The reference planners"), so OMPL optimises length; whatever it
+  optimised, the **reported cost is the Eq. 1 cost of the returned path through the
+  shared model** (``Problem.evaluate``), and the returned path is the best by Eq. 1
+  among OMPL's successive solutions and their simplification.
 
 Budget, evaluations and trace
 -----------------------------
@@ -82,13 +81,10 @@ OMPL's ``VanaOwenStateSpace`` instead; see there.
 
 Measured
 --------
-The 20 paper problems (``paper(seed).problem(uav)``, seeds 0-3, UAVs 0-4, planner
-seed = scenario seed), wall-clock budgets, one run on a 2-core machine shared with
-other jobs (load about 4): every planner below found 20/20 feasible paths; median
-Eq. 1 cost at 0.1 / 0.5 / 2 s: RRT* 1066.2 / 1041.2 / 1042.6, Informed RRT*
-1058.1 / 1035.3 / 1034.6, BIT* 1037.0 / 1036.1 / 1038.1, PRM* 1072.7 / 1069.9 /
-1052.3 (PSO 1074.2 / 1061.2 / 1043.5 and DE 1038.8 / 1028.7 / 1028.7 in the same
-run). The largest overrun of a time budget was BIT*'s, 0.16 s (under load).
+Success and median Eq. 1 cost of the OMPL planners beside the PSO, DE and the others on
+the 20 paper problems at wall-clock budgets of 0.1, 0.5 and 2 s are in
+``results/REPORT.md``, section "Anytime quality"; their overrun of a time budget in the
+README, section "The planner interface".
 """
 
 from __future__ import annotations
@@ -185,11 +181,10 @@ class OMPLConfig:
         Also simplify every new intermediate solution (for at most ``simplify_each_s``
         seconds and ``simplify_each_checks`` checks, inside the planning budget), so the
         trace shows what a simplified path costs at each moment, not only at the end.
-        Measured on the 20 paper problems (median Eq. 1 cost, time budgets, shared
-        machine): BIT* 1058.4 -> 1037.0 at 0.1 s and 1052.5 -> 1036.1 at 0.5 s; RRT*
-        1066.2 -> 1070.4 and 1039.7 -> 1040.3 (no gain); PRM* 1069.8 -> 1097.9 at
-        0.1 s. So it is on only in the registered ``ompl:BITstar`` (whose few, long
-        slices gain most from it).
+        On the 20 paper problems it lowers BIT*'s median Eq. 1 cost and not RRT*'s or
+        PRM*'s (measured in the README, section "The reference planners"), so it is on
+        only in the registered ``ompl:BITstar`` (whose few, long slices gain most from
+        it).
     simplify_each_s : float
         Seconds allowed for each intermediate simplification under a time budget (> 0).
     simplify_each_checks : int
@@ -571,13 +566,14 @@ class VanaOwenPlanner(OMPLPlanner):
     * state validity: the point is inside the world's bounds and in no box of the
       shared model's obstacles grown by ``clearance`` **plus a margin**
       ``m = 0.55 resolution_m + chord_tol_m``;
-    * motions: OMPL's ``VanaOwenMotionValidator`` checks states every
-      ``resolution_m`` metres of curve (OMPL's ``validSegmentCount``: ``ceil(length /
-      resolution)`` equal steps of the curve parameter; measured within 0.4 % of equal
-      arc lengths), counted against the budget by a Python wrapper. Any point of the
-      curve lies within half a step of a checked state, and the returned polyline within
-      ``chord_tol_m`` of the curve, so the margin makes the check **conservative by at most
-      ``m``** (0.6 m with the defaults) and never calls a colliding curve free;
+    * motions: OMPL's ``VanaOwenMotionValidator`` checks states every ``resolution_m``
+      metres of curve (OMPL's ``validSegmentCount``: ``ceil(length / resolution)`` equal
+      steps of the curve parameter, close to equal arc lengths: measured in the README,
+      section "The reference planners"), counted against the budget by a Python wrapper.
+      Any point of the curve lies within half a step of a checked state, and the
+      returned polyline within ``chord_tol_m`` of the curve, so the margin makes the
+      check **conservative by at most ``m``** (0.6 m with the defaults) and never calls
+      a colliding curve free;
     * the path-length objective (the Vana-Owen curve length; for BIT* and the other
       informed planners the same objective written in Python, see :data:`_INFORMED`).
 

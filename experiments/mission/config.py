@@ -136,16 +136,18 @@ def flyable_clearance(
       (default 5 m);
     * ``e_track`` (:func:`tracking_bound`): the tracker flies the planned geometry (the
       one :class:`planners.Problem` with ``turn_radius`` costs and checks) within this
-      bound, 1.53 m at R = 17.6 m (turns 30-150 deg, a 180 deg first turn, slope
-      changes up to 20 deg);
+      bound, computed on the flyable corner set (turns 30-150 deg, a 180 deg first turn,
+      slope changes up to 20 deg) and measured in the README, section "Guidance";
     * ``e_time = V dt``: a new path is handed to the guidance at a step boundary and
       the flown trajectory is checked at steps of ``dt``, so the UAV can be one step
       (1.2 m) from where the constant-speed timed model has it;
     * ``e_sense``: the error of a sensed obstacle's box (``sensing_margin``; the
       simulation senses boxes exactly, so it covers an outside sensor's error).
 
-    At 12 m/s, dt = 0.1 s and the defaults: 5 + 1.53 + 1.2 + 0.5 = 8.2 m (the polyline
-    mission uses a whole minimum turn radius, 14.68 m, which closes narrow passages).
+    At 12 m/s, dt = 0.1 s and the defaults: 5 + ``e_track`` + 1.2 + 0.5 m (the sum is
+    measured in the README, section "Flyable missions (the default), the fallback and
+    the CPU clock"; the polyline mission uses a whole minimum turn radius, 14.68 m,
+    which closes narrow passages).
     """
     e_track = tracking_bound(gains, params, float(turn_radius))
     e_time = float(params.V) * float(dt)
@@ -207,8 +209,8 @@ class MissionConfig:
         not acted on yet (both plans will change before; it is checked again every ``check_period``).
     max_turn_deg, slope_fraction : float, optional
         Flight limits given to the planner (:mod:`planners.limits`); off by default
-        (measured on the 50-seed study they lowered the clean missions, 43 -> 39 of 50
-        with 90 deg and 0.9, 36 with 60 deg, since more replans find no path).
+        (on the 50-seed study they lowered the clean missions, since more replans find
+        no path: measured in the README, section "The mission").
     departure_s : float, s
         At the base a UAV plans around the plans of the UAVs with a lower index in
         communication range and around the departures of the others (their first
@@ -221,8 +223,9 @@ class MissionConfig:
         bounds shrunk by the tracking bound, and flown by
         ``guidance.PathFollower(turn_radius=R)``; conflicts are checked on the flown
         geometry. The default clearance is then :func:`flyable_clearance` instead of
-        a whole minimum turn radius. The default (measured on the 50-seed study, see the
-        README). ``False`` keeps the polyline mission bit for bit.
+        a whole minimum turn radius. The default (measured on the 50-seed study in the
+        README, section "Flyable missions (the default), the fallback and the CPU
+        clock"). ``False`` keeps the polyline mission bit for bit.
     turn_radius_factor : float
         ``R`` = this times the minimum turn radius (default 1.2: R = 17.6 m at 12 m/s).
     turn_radius : float, metres, optional
