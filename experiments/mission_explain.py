@@ -29,11 +29,13 @@ from .io import write_csv, write_json
 from .mission.unavoidable import EPISODE_COLUMNS, episodes
 from .mission_studies import STUDIES, Study, fly_task, git_commit, read_study, study_tasks, task_row
 
-__all__ = ["explain_task", "explain_study", "REPRODUCED", "KEY_COLUMNS", "StoreMismatch", "main"]
+__all__ = ["explain_task", "explain_study", "REPRODUCED", "KEY_COLUMNS", "SUFFIX", "StoreMismatch", "main"]
 
 #: The store columns a mission flown again must reproduce exactly (everything but timings).
 REPRODUCED = ("status", "clean", "collisions", "separation_losses", "out_of_bounds_m", "min_clearance_m", "replans",
               "unavoidable", "unavoidable_defects", "fallbacks", "no_fallback", "mean_length_m", "mean_arrival_s")
+#: What ``STUDY`` is followed by in the names of its explanation files (``STUDY-unavoidable.csv``, ``.json``).
+SUFFIX = "-unavoidable"
 #: The columns that name a mission in ``STUDY-unavoidable.csv``.
 KEY_COLUMNS = ("planner", "seed", "run", "n_uavs")
 
@@ -98,8 +100,8 @@ def explain_study(study: Study, out_dir: Path, *, workers: int = 1, argv: Sequen
         keys = dict(zip(KEY_COLUMNS, (task[1], int(task[2]), int(task[3]), int(row["n_uavs"]))))
         parts.append(ep.assign(**keys)[list(KEY_COLUMNS) + list(EPISODE_COLUMNS)])
     out = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=list(KEY_COLUMNS) + list(EPISODE_COLUMNS))
-    write_csv(Path(out_dir) / f"{study.name}-unavoidable.csv", out)
-    write_json(Path(out_dir) / f"{study.name}-unavoidable.json", {
+    write_csv(Path(out_dir) / f"{study.name}{SUFFIX}.csv", out)
+    write_json(Path(out_dir) / f"{study.name}{SUFFIX}.json", {
         "study": study.name, "command": " ".join(["python -m experiments.mission_explain", *argv]), "commit": git_commit(),
         "store_commit": stored_meta.get("commit", "unknown"),
         "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"), "missions": len(todo),

@@ -36,7 +36,7 @@ from .io import ensure_out_dir, save_figure, write_csv, write_json, write_text
 from .mission import INITIAL_BUDGET_S, MISSION_PLANNER
 from .scenarios import Scenario, UAVSpec, paper
 
-__all__ = ["write_mission_section", "scaled_scenario", "consistency_study", "scale_study", "studies_section", "DEFAULT_RATE"]
+__all__ = ["write_mission_section", "scaled_scenario", "consistency_study", "scale_study", "studies_section", "unavoidable_section", "DEFAULT_RATE"]
 
 #: Evaluations per simulated second of budget for the reproducible clock. The PSO
 #: evaluates about 5e5 paths per second on one core of the reference machine, so 5000
@@ -547,10 +547,11 @@ def studies_section(store: Path) -> list[str]:
     """The issue-11 studies read from their store (``experiments.mission_studies``, run
     outside the report): one line per study and size, with the command, commit and
     wall time of each; nothing when the store is absent."""
+    from .mission_explain import SUFFIX
     from .mission_studies import read_study, summarise
 
     store = Path(store)
-    paths = sorted(store.glob("*.csv")) if store.is_dir() else []
+    paths = sorted(p for p in store.glob("*.csv") if not p.stem.endswith(SUFFIX)) if store.is_dir() else []
     if not paths:
         return []
     rows, notes = [], []
@@ -573,6 +574,54 @@ def studies_section(store: Path) -> list[str]:
         "simulated second (scale rows).",
         "",
         _md_table(table, ".2f"),
+        "",
+        *notes,
+        "",
+        *unavoidable_section(store),
+    ]
+
+
+def unavoidable_section(store: Path) -> list[str]:
+    """The unavoidable situations of the studies, explained (``STUDY-unavoidable.csv`` of
+    :mod:`experiments.mission_explain`): per study, planner and mechanism, the episodes,
+    the situations counted in them, how many kept the separation or standoff when flown
+    and the smallest distance flown to the threat; nothing when none is stored."""
+    import json
+
+    from .mission_explain import SUFFIX
+
+    paths = sorted(Path(store).glob(f"*{SUFFIX}.csv")) if Path(store).is_dir() else []
+    rows, notes = [], []
+    for p in paths:
+        frame = pd.read_csv(p)
+        meta = json.loads(p.with_suffix(".json").read_text())
+        notes.append(f"- `{meta['study']}`: `{meta['command']}` at {meta['commit'][:10]} (store at "
+                     f"{meta['store_commit'][:10]}), {meta['date']}: {meta['missions']} missions flown again, as stored")
+        if frame.empty:
+            continue
+        g = frame.groupby(["planner", "mechanism"], sort=True)
+        rows.append(g.agg(episodes=("uav", "size"), situations=("situations", "sum"), kept=("kept", "sum"),
+                          min_distance_m=("min_distance_m", "min")).reset_index().assign(study=meta["study"]))
+    if not notes:
+        return []
+    table = pd.concat(rows, ignore_index=True)[["study", "planner", "mechanism", "episodes", "situations", "kept",
+                                               "min_distance_m"]] if rows else pd.DataFrame()
+    return [
+        "### Unavoidable situations explained",
+        "",
+        "Each study mission with an unavoidable situation flown again (`python -m experiments.mission_explain STUDY`; "
+        "it must end exactly as stored), its situations merged into episodes (the same UAV and threat on consecutive "
+        "checks) and each episode given the mechanism its recorded facts show (`experiments.mission.unavoidable`: "
+        "`planned_inside` = the UAV's path was planned from inside the other UAV's grown tube, which that plan "
+        "ignores; `newer_plan` = the other UAV's plan is newer than the one this UAV planned around; "
+        "`reduced_clearance` = its path kept less than the full clearance; `fallback_margin` = it flies its fallback, "
+        "checked with the fallback clearance (without the sensing margin), narrower than the checks'; `base_geometry` = both plans made at the "
+        "base around waypoint polylines; `not_cleared` = an obstacle sensed far enough away that no replan since got "
+        "clear of; `forced`, `flight`, `unshared`, `unexplained`). `kept`: episodes whose flight kept the separation "
+        "(UAVs) or the 5 m standoff (obstacles) from the threat until 10 s after; `min_distance_m`: the closest flown "
+        "approach to the threat.",
+        "",
+        _md_table(table, ".2f") if len(table) else "No unavoidable situation in these studies.",
         "",
         *notes,
         "",

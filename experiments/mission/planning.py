@@ -338,7 +338,8 @@ class Planning:
         clearance = basis.clearance if basis is not None else math.nan
         mech = mechanism_of(threat, forced=seen is not None and seen < self._turn_away_m, seen=seen is not None,
                             ignored=basis is not None and threat in basis.ignored, plan_t=plan_t, other_plan_t=other_t,
-                            reduced=basis is not None and not basis.fallback and basis.clearance < self.settings.clearance - 1e-9)
+                            reduced=basis is not None and not basis.fallback and basis.clearance < self.settings.clearance - 1e-9,
+                            fallback=basis is not None and basis.fallback)
         return Unavoidable(t, u.idx, threat, t_collide, t_maneuver, mech, flies_fallback,
                            math.nan if seen is None else float(seen), plan_t, clearance, other_t)
 

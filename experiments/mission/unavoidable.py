@@ -35,6 +35,9 @@ In order of precedence:
 ``reduced_clearance``
     The UAV's path kept less than the full clearance (no path was found at it), and
     the checks use the full clearance.
+``fallback_margin``
+    The UAV flies its fallback, checked with the fallback clearance (the standoff and
+    the tracking bound, without the sensing margin), narrower than the checks' clearance.
 ``base_geometry``
     Both plans were made at the base, where a UAV plans around the other plans'
     waypoint polylines and departures (unless ``base_flown_tubes``), while the checks
@@ -80,6 +83,7 @@ class Mechanism(Enum):
     PLANNED_INSIDE = "planned_inside"
     NEWER_PLAN = "newer_plan"
     REDUCED_CLEARANCE = "reduced_clearance"
+    FALLBACK_MARGIN = "fallback_margin"
     BASE_GEOMETRY = "base_geometry"
     UNSHARED = "unshared"
     UNEXPLAINED = "unexplained"
@@ -122,7 +126,7 @@ class Unavoidable:
 
 
 def mechanism_of(threat: Threat, *, forced: bool, seen: bool, ignored: bool, plan_t: float, other_plan_t: float,
-                 reduced: bool) -> Mechanism:
+                 reduced: bool, fallback: bool = False) -> Mechanism:
     """The :class:`Mechanism` of a situation from its facts (in the module's order of precedence).
 
     Parameters
@@ -137,7 +141,9 @@ def mechanism_of(threat: Threat, *, forced: bool, seen: bool, ignored: bool, pla
     plan_t, other_plan_t : float, s
         When the UAV's path and the other UAV's path were planned (NaN if unknown).
     reduced : bool
-        The UAV's path kept less than the full clearance.
+        The UAV's path (not a fallback) kept less than the full clearance.
+    fallback : bool
+        The UAV's path is its fallback.
     """
     if forced:
         return Mechanism.FORCED
@@ -153,6 +159,8 @@ def mechanism_of(threat: Threat, *, forced: bool, seen: bool, ignored: bool, pla
         return Mechanism.NEWER_PLAN
     if reduced:
         return Mechanism.REDUCED_CLEARANCE
+    if fallback:
+        return Mechanism.FALLBACK_MARGIN
     if plan_t == 0.0 and other_plan_t == 0.0:
         return Mechanism.BASE_GEOMETRY
     return Mechanism.UNEXPLAINED
