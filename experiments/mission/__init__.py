@@ -122,7 +122,9 @@ every obstacle by a whole turn radius. With ``flyable=True``:
   failed attempts);
 * an unavoidable situation is *forced* when the obstacle was first sensed closer than
   ``2 R + clearance``, else a *defect*, with its reason (event detail; summary
-  ``unavoidable_forced``, ``unavoidable_defects``).
+  ``unavoidable_forced``, ``unavoidable_defects``); each is recorded with the facts
+  that explain it and its mechanism (:mod:`~experiments.mission.unavoidable`,
+  ``MissionLog.unavoidable``, ``unavoidable.csv``).
 
 Clocks
 ------
@@ -140,8 +142,9 @@ as one frozen :class:`MissionConfig`, their resolution for a scenario, the plann
 factory), ``geometry`` (distances, the time to maneuver), ``obstacles`` (obstacles
 and other UAVs in time with their identities), ``state`` (one UAV's state),
 ``conflicts`` (what a UAV knows, the first predicted contact), ``flight`` (the flight
-check), ``fallback`` (the loiter circle), ``planning`` (initial plans, replans, fallbacks), ``sim`` (the loop), ``run``
-(:func:`run_mission`, :func:`check_trajectories`), ``plots`` (figures, animation).
+check), ``fallback`` (the loiter circle), ``planning`` (initial plans, replans, fallbacks), ``unavoidable`` (why each
+unavoidable situation happened, and its flown outcome), ``sim`` (the loop), ``run``
+(:func:`run_mission`, :func:`check_trajectories`), ``files`` (the files of a run), ``plots`` (figures, animation).
 """
 
 from planners.timed import world_timed_boxes
