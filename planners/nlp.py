@@ -92,7 +92,7 @@ from __future__ import annotations
 import functools
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -180,7 +180,9 @@ class NLPConfig:
         try:
             opts = tuple((str(k), v) for k, v in dict(self.ipopt_options).items())
         except (TypeError, ValueError) as exc:
-            raise ValueError(f"NLPConfig.ipopt_options: expected (name, value) pairs, got {self.ipopt_options!r}") from exc
+            raise ValueError(
+                f"NLPConfig.ipopt_options: expected (name, value) pairs, got {self.ipopt_options!r}"
+            ) from exc
         object.__setattr__(self, "ipopt_options", opts)
         if self.tol <= 0 or self.max_wall_time <= 0:
             raise ValueError("NLPConfig.tol and NLPConfig.max_wall_time must be > 0")
@@ -276,7 +278,8 @@ def separating_planes(
     Candidates: the 6 face planes, the planes with normals ``±(q - p) x e_a``
     (through box edges; the separating axis theorem says one of these 12 separates a
     segment and a box that are disjoint) and the plane through the box point closest
-    to the segment (maximum margin). The largest ``separation`` wins.
+    to the segment (maximum margin). The largest ``separation`` wins; a box cut by
+    several segments gets one face plane shared by all of them when one is eligible.
     """
     P = np.asarray(path, dtype=float)
     B = np.asarray(boxes, dtype=float).reshape(-1, 6)
@@ -285,30 +288,51 @@ def separating_planes(
     q = P[1:, None, :]
     lo = np.broadcast_to(B[None, :, :3], (ns, m, 3))
     hi = np.broadcast_to(B[None, :, 3:], (ns, m, 3))
+    cands_n = _axis_normals((q - p)[:, 0, :], m)
+    cands_n.append(_closest_point_normal(p, q, lo, hi))
+    N = np.stack(cands_n)  # (C, ns, m, 3)
+    off = _support(N, lo[None], hi[None])  # (C, ns, m)
+    normals, offsets, seps = _largest_separation(N, off, p, q, fixed_first, fixed_last)
+    _share_face_planes(P, N, off, normals, offsets, seps, fixed_first, fixed_last)
+    return normals, offsets, seps
+
+
+def _unit_or_zero(v: np.ndarray) -> np.ndarray:
+    """``v`` scaled to unit length along its last axis (0 where its norm is at most 1e-12)."""
+    nrm = np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.where(nrm > 1e-12, v / np.where(nrm > 0, nrm, 1.0), 0.0)
+
+
+def _axis_normals(d: np.ndarray, m: int) -> list[np.ndarray]:
+    """The separating axis theorem's 12 candidate normals for segment directions ``d`` (ns, 3),
+    each broadcast to (ns, m, 3): ``±e_a``, then ``±d x e_a`` (0 when ``d`` is parallel to ``e_a``)."""
+    ns = d.shape[0]
     cands_n = []
     eye = np.eye(3)
     for a in range(3):
         for sgn in (1.0, -1.0):
             cands_n.append(np.broadcast_to(sgn * eye[a], (ns, m, 3)))
-    d = (q - p)[:, 0, :]  # (ns, 3)
     for a in range(3):
-        c = np.cross(d, eye[a])  # (ns, 3)
-        nrm = np.linalg.norm(c, axis=1, keepdims=True)
-        c = np.where(nrm > 1e-12, c / np.where(nrm > 0, nrm, 1.0), 0.0)
+        c = _unit_or_zero(np.cross(d, eye[a]))  # (ns, 3)
         for sgn in (1.0, -1.0):
             cands_n.append(np.broadcast_to(sgn * c[:, None, :], (ns, m, 3)))
-    # closest points: golden-section search of the (convex) distance along the segment
-    pp = np.broadcast_to(p, (ns, m, 3))
-    dd = np.broadcast_to((q - p), (ns, m, 3))
+    return cands_n
 
-    def dist2(t: np.ndarray) -> np.ndarray:
-        s = pp + t[..., None] * dd
-        e = np.maximum(lo - s, 0.0) + np.maximum(s - hi, 0.0)
-        return (e * e).sum(axis=-1)
 
+def _box_dist2(pp: np.ndarray, dd: np.ndarray, lo: np.ndarray, hi: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Squared distance between the boxes ``[lo, hi]`` and the segment points ``pp + t dd``."""
+    s = pp + t[..., None] * dd
+    e = np.maximum(lo - s, 0.0) + np.maximum(s - hi, 0.0)
+    return (e * e).sum(axis=-1)
+
+
+def _golden_bracket(pp: np.ndarray, dd: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The bracket ``(a, b)`` of the segment parameter closest to each box after ``_GOLDEN_STEPS``
+    golden-section steps (the distance is convex along the segment)."""
+    dist2 = functools.partial(_box_dist2, pp, dd, lo, hi)
     g = (math.sqrt(5.0) - 1.0) / 2.0
-    a0 = np.zeros((ns, m))
-    b0 = np.ones((ns, m))
+    a0 = np.zeros(pp.shape[:-1])
+    b0 = np.ones(pp.shape[:-1])
     x1 = b0 - g * (b0 - a0)
     x2 = a0 + g * (b0 - a0)
     f1, f2 = dist2(x1), dist2(x2)
@@ -320,16 +344,31 @@ def separating_planes(
         x1n = np.where(left, b0 - g * (b0 - a0), x2)
         x1, x2 = x1n, x2n
         f1, f2 = dist2(x1), dist2(x2)
+    return a0, b0
+
+
+def _closest_point_normal(p: np.ndarray, q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Unit normals (ns, m, 3) from each box's point closest to the segment ``(p, q)`` to the
+    segment's (the maximum-margin plane; 0 where they touch): the best of the segment's
+    end points and the middle of the golden-section bracket."""
+    ns, m = lo.shape[:2]
+    pp = np.broadcast_to(p, (ns, m, 3))
+    dd = np.broadcast_to((q - p), (ns, m, 3))
+    a0, b0 = _golden_bracket(pp, dd, lo, hi)
     ts = [np.zeros((ns, m)), np.ones((ns, m)), 0.5 * (a0 + b0)]
-    f = [dist2(t) for t in ts]
+    f = [_box_dist2(pp, dd, lo, hi, t) for t in ts]
     t_best = np.choose(np.argmin(np.stack(f), axis=0), ts)
     s = pp + t_best[..., None] * dd
-    cp = s - np.clip(s, lo, hi)
-    nrm = np.linalg.norm(cp, axis=-1, keepdims=True)
-    cands_n.append(np.where(nrm > 1e-12, cp / np.where(nrm > 0, nrm, 1.0), 0.0))
+    return _unit_or_zero(s - np.clip(s, lo, hi))
 
-    N = np.stack(cands_n)  # (C, ns, m, 3)
-    off = _support(N, lo[None], hi[None])  # (C, ns, m)
+
+def _largest_separation(
+    N: np.ndarray, off: np.ndarray, p: np.ndarray, q: np.ndarray, fixed_first: bool, fixed_last: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per (segment, box), the candidate plane (normals ``N`` (C, ns, m, 3), offsets ``off``
+    (C, ns, m)) of largest separation among the non-zero normals that have a fixed end point
+    strictly outside: its normals, offsets and separations."""
+    ns, m = off.shape[1:]
     npp = (N * p[None]).sum(-1)
     nqq = (N * q[None]).sum(-1)
     sep = np.minimum(npp, nqq) - off
@@ -341,28 +380,47 @@ def separating_planes(
     sep = np.where(valid, sep, -np.inf)
     best = np.argmax(sep, axis=0)  # (ns, m)
     ii, jj = np.meshgrid(np.arange(ns), np.arange(m), indexing="ij")
-    normals, offsets, seps = N[best, ii, jj], off[best, ii, jj], sep[best, ii, jj]
-    # boxes cut by several segments: one shared face plane for all of them (each
-    # segment's own least-penetrating plane may push a shared waypoint two ways)
+    return N[best, ii, jj], off[best, ii, jj], sep[best, ii, jj]
+
+
+def _share_face_planes(
+    P: np.ndarray,
+    N: np.ndarray,
+    off: np.ndarray,
+    normals: np.ndarray,
+    offsets: np.ndarray,
+    seps: np.ndarray,
+    fixed_first: bool,
+    fixed_last: bool,
+) -> None:
+    """Give every box cut by several segments one face plane shared by all of them, in place
+    (each segment's own least-penetrating plane may push a shared waypoint two ways)."""
+    ns = seps.shape[0]
     for j in np.flatnonzero((seps < 0).sum(axis=0) >= 2):
         ks = np.flatnonzero(seps[:, j] < 0)
         pts = np.concatenate([P[ks], P[ks + 1]])
         fixed = np.zeros(pts.shape[0], dtype=bool)
         fixed[: ks.size] = (ks == 0) & fixed_first
         fixed[ks.size :] = (ks + 1 == ns) & fixed_last
-        best_face, best_val = -1, -math.inf
-        for f in range(6):
-            n = N[f, 0, j]
-            val = pts @ n - off[f, 0, j]
-            if np.any(val[fixed] <= 0):
-                continue
-            if val.min() > best_val:
-                best_face, best_val = f, float(val.min())
+        best_face = _best_face(pts, fixed, N[:, 0, j], off[:, 0, j])
         if best_face >= 0:
-            normals[ks, j] = N[best_face, 0, j]
-            offsets[ks, j] = off[best_face, 0, j]
-            seps[ks, j] = [min(P[k] @ N[best_face, 0, j], P[k + 1] @ N[best_face, 0, j]) - off[best_face, 0, j] for k in ks]
-    return normals, offsets, seps
+            n, c = N[best_face, 0, j], off[best_face, 0, j]
+            normals[ks, j] = n
+            offsets[ks, j] = c
+            seps[ks, j] = [min(P[k] @ n, P[k + 1] @ n) - c for k in ks]
+
+
+def _best_face(pts: np.ndarray, fixed: np.ndarray, N: np.ndarray, off: np.ndarray) -> int:
+    """Index of the face plane (the first 6 rows of ``N``, ``off``) with the largest clearance
+    of ``pts`` among those with every ``fixed`` point strictly outside (-1 if none)."""
+    best_face, best_val = -1, -math.inf
+    for f in range(6):
+        val = pts @ N[f] - off[f]
+        if np.any(val[fixed] <= 0):
+            continue
+        if val.min() > best_val:
+            best_face, best_val = f, float(val.min())
+    return best_face
 
 
 def _crossing_top(problem: Problem) -> float:
@@ -450,6 +508,25 @@ def _near_boxes(path: np.ndarray, boxes: np.ndarray, radius: float) -> np.ndarra
     return segments_hit_boxes(path[:-1], path[1:], grown)
 
 
+def _plane_slots(cur: np.ndarray, boxes: np.ndarray, near: np.ndarray, slots: int) -> tuple[np.ndarray, np.ndarray]:
+    """The planes of a solve, chosen from ``cur``: normals (K - 1, slots, 3) and offsets
+    (K - 1, slots) of the boxes ``near`` each segment, unused slots holding a void constraint."""
+    ns = cur.shape[0] - 1
+    # planes only for the boxes some segment is near (each pair's plane is independent
+    # of the other boxes: the same planes as for all boxes, without the far thousands)
+    cols = np.flatnonzero(near.any(axis=0)) if near.size else np.zeros(0, dtype=np.int64)
+    normals, offsets, _ = separating_planes(cur, boxes[cols])
+    where = np.full(boxes.shape[0], -1, dtype=np.int64)
+    where[cols] = np.arange(cols.size)
+    N = np.zeros((ns, slots, 3))
+    C = np.full((ns, slots), -1.0)  # unused slot: 0 >= -1 + margin, always true
+    for k in range(ns):
+        idx = where[np.flatnonzero(near[k])]
+        N[k, : idx.size] = normals[k, idx]
+        C[k, : idx.size] = offsets[k, idx]
+    return N, C
+
+
 def default_starts(problem: Problem) -> list[tuple[str, np.ndarray]]:
     """The NLP's starts without ``initial=``: ``[("planar route", ...), ("lifted
     straight line", ...)]`` (the planar route only when one exists)."""
@@ -525,6 +602,119 @@ def _warm_up_ipopt() -> None:
     x = ca.SX.sym("x")
     opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}
     ca.nlpsol("warm_up", "ipopt", {"x": x, "f": (x - 1.0) ** 2, "g": x}, opts)(x0=0.0, lbg=-1.0, ubg=2.0)
+
+
+@dataclass
+class _Refinement:
+    """The mutable state of one :meth:`NLPPlanner.refine`: the current path and its exact
+    check, the trust radius, IPOPT's counts and the outcome so far."""
+
+    cur: np.ndarray
+    cur_cost: float
+    cur_viol: float
+    feasible: bool
+    initial_cost: float
+    radius: float
+    statuses: list[str] = field(default_factory=list)
+    iters: int = 0
+    fev: int = 0
+    gev: int = 0
+    solves: int = 0
+    accepted: int = 0
+    rejected: int = 0
+    status: PlanStatus = PlanStatus.CONVERGED
+    message: str = ""
+
+    def finish(self, status: PlanStatus, message: str) -> None:
+        """Set the outcome."""
+        self.status, self.message = status, message
+
+    def budget_reached(self, run: Run) -> None:
+        """Set the outcome of a refinement stopped by ``run``'s budget or callback."""
+        status = PlanStatus.STOPPED_BY_CALLBACK if run.stopped_by_callback else PlanStatus.BUDGET_EXHAUSTED
+        self.finish(status, "budget reached during refinement")
+
+    def count_solve(self, st: dict) -> None:
+        """Count one IPOPT solve with its statistics ``st``."""
+        self.solves += 1
+        self.statuses.append(str(st.get("return_status", "")))
+        self.iters += int(st.get("iter_count", 0))
+        self.fev += int(st.get("n_call_nlp_f", 0))
+        self.gev += int(st.get("n_call_nlp_g", 0))
+
+    def judge(self, new: np.ndarray, new_cost: float, new_viol: float, success: bool, rtol: float) -> bool:
+        """Accept or reject a solve's path ``new`` by its exact check; True when the refinement stops."""
+        new_ok = new_viol == 0.0
+        step = float(np.max(np.abs(new - self.cur)))
+        at_edge = math.isfinite(self.radius) and step >= 0.999 * self.radius
+        if self.feasible and new_ok and new_cost < self.cur_cost:
+            return self.take_cheaper(new, new_cost, at_edge, rtol)
+        if not self.feasible and (new_ok or new_viol < self.cur_viol):
+            self.take_less_infeasible(new, new_cost, new_viol, new_ok)
+            return False
+        return self.reject(success)
+
+    def take_cheaper(self, new: np.ndarray, new_cost: float, at_edge: bool, rtol: float) -> bool:
+        """Accept a feasible, cheaper path (widening a trust region it reached the edge of);
+        True when its gain is below ``rtol`` of the cost (converged)."""
+        gain = self.cur_cost - new_cost
+        self.cur, self.cur_cost = new, new_cost
+        self.accepted += 1
+        self.rejected = 0
+        if gain <= rtol * abs(self.cur_cost) and not at_edge:
+            self.message = f"converged: the last solve gained {gain:.3g}"
+            return True
+        if at_edge:
+            self.radius *= 2.0
+        return False
+
+    def take_less_infeasible(self, new: np.ndarray, new_cost: float, new_viol: float, new_ok: bool) -> None:
+        """Feasibility phase: accept a path of lower violation (widening the trust region while
+        it is still infeasible)."""
+        self.cur, self.cur_viol = new, new_viol
+        self.accepted += 1
+        self.rejected = 0
+        if new_ok:
+            self.cur_cost, self.feasible = new_cost, True
+        elif math.isfinite(self.radius):
+            self.radius *= 2.0
+
+    def reject(self, success: bool) -> bool:
+        """Reject a solve's path: after a failed solve, up to 3 times in a row, retry with a
+        tighter trust region (when feasible) or a wider one (when not); else stop (True)."""
+        self.rejected += 1
+        if math.isfinite(self.radius) and self.rejected <= 3 and (not success or not self.feasible):
+            self.radius = self.radius * 0.5 if self.feasible else self.radius * 2.0
+            return False
+        if self.feasible:
+            status = PlanStatus.CONVERGED if self.accepted or success else PlanStatus.SOLVER_FAILED
+            message = (
+                "converged: the last solve did not lower the exact cost"
+                if status is PlanStatus.CONVERGED
+                else f"IPOPT failed ({self.statuses[-1]}); the initial path is returned"
+            )
+            self.finish(status, message)
+        else:
+            message = f"no feasible path: IPOPT {self.statuses[-1]}, the exact check rejected its last iterate"
+            self.finish(PlanStatus.NO_FEASIBLE_FOUND, message)
+        return True
+
+    def report(self) -> RefineReport:
+        """The outcome as a :class:`RefineReport`."""
+        return RefineReport(
+            self.status,
+            self.message,
+            self.initial_cost,
+            self.cur_cost,
+            self.cur,
+            self.feasible,
+            self.solves,
+            self.accepted,
+            self.iters,
+            self.fev,
+            self.gev,
+            tuple(self.statuses),
+        )
 
 
 class NLPPlanner(PlannerBase):
@@ -649,13 +839,10 @@ class NLPPlanner(PlannerBase):
         self._solvers[key] = entry
         return entry
 
-    def _solve_once(self, problem: Problem, cur: np.ndarray, radius: float, wall: float) -> tuple[np.ndarray, dict]:
-        """One IPOPT solve with planes chosen from ``cur``; returns the new path and stats."""
-        cfg = self.config
-        n = problem.n_waypoints
-        boxes = problem.inflated_boxes
-        ns = n + 1
-        lo_w, hi_w = problem.world.lower, problem.world.upper
+    def _near_and_radius(self, cur: np.ndarray, boxes: np.ndarray, radius: float) -> tuple[np.ndarray, int, float]:
+        """The boxes near each segment of ``cur`` (shape (K - 1, M)), the largest number near one
+        segment and the trust radius, halved until that number fits ``min_slots``."""
+        ns = cur.shape[0] - 1
         if boxes.shape[0] and math.isfinite(radius):
             near = _near_boxes(cur, boxes, radius)
         else:
@@ -667,23 +854,17 @@ class NLPPlanner(PlannerBase):
                 radius *= 0.5
                 near = _near_boxes(cur, boxes, radius)
                 count = int(near.sum(axis=1).max())
-        # planes only for the boxes some segment is near (each pair's plane is independent
-        # of the other boxes: the same planes as for all boxes, without the far thousands)
-        cols = np.flatnonzero(near.any(axis=0)) if near.size else np.zeros(0, dtype=np.int64)
-        normals, offsets, _ = separating_planes(cur, boxes[cols])
-        where = np.full(boxes.shape[0], -1, dtype=np.int64)
-        where[cols] = np.arange(cols.size)
-        slots = self._slots(count)
-        N = np.zeros((ns, slots, 3))
-        C = np.full((ns, slots), -1.0)  # unused slot: 0 >= -1 + margin, always true
-        for k in range(ns):
-            idx = where[np.flatnonzero(near[k])]
-            N[k, : idx.size] = normals[k, idx]
-            C[k, : idx.size] = offsets[k, idx]
-        solver, slack, n_rows, deadline = self._solver(n, slots, problem.cost)
-        x_cur = cur[1:-1].reshape(-1)
-        lo = np.tile(lo_w, n)
-        hi = np.tile(hi_w, n)
+        return near, count, radius
+
+    def _start_and_bounds(
+        self, problem: Problem, cur: np.ndarray, x_cur: np.ndarray, radius: float, slack: bool, n_rows: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """IPOPT's start ``x0`` and bounds ``lbx``, ``ubx``, ``lbg``: the waypoints within the world
+        and the trust region, the slacks ``a_k >= 0`` and the planes' ``margin``."""
+        n = problem.n_waypoints
+        ns = n + 1
+        lo = np.tile(problem.world.lower, n)
+        hi = np.tile(problem.world.upper, n)
         if math.isfinite(radius):
             lo = np.maximum(lo, x_cur - radius)
             hi = np.minimum(hi, x_cur + radius)
@@ -693,10 +874,23 @@ class NLPPlanner(PlannerBase):
             x0 = np.concatenate([x0, np.abs(dz) + 1e-3])
             lbx = np.concatenate([lo, np.zeros(ns)])
             ubx = np.concatenate([hi, np.full(ns, np.inf)])
-            lbg = np.concatenate([np.full(n_rows, cfg.margin), np.zeros(2 * ns)])
+            lbg = np.concatenate([np.full(n_rows, self.config.margin), np.zeros(2 * ns)])
         else:
             lbx, ubx = lo, hi
-            lbg = np.full(n_rows, cfg.margin)
+            lbg = np.full(n_rows, self.config.margin)
+        return x0, lbx, ubx, lbg
+
+    def _solve_once(self, problem: Problem, cur: np.ndarray, radius: float, wall: float) -> tuple[np.ndarray, dict]:
+        """One IPOPT solve with planes chosen from ``cur``; returns the new path and stats."""
+        n = problem.n_waypoints
+        boxes = problem.inflated_boxes
+        lo_w, hi_w = problem.world.lower, problem.world.upper
+        near, count, radius = self._near_and_radius(cur, boxes, radius)
+        slots = self._slots(count)
+        N, C = _plane_slots(cur, boxes, near, slots)
+        solver, slack, n_rows, deadline = self._solver(n, slots, problem.cost)
+        x_cur = cur[1:-1].reshape(-1)
+        x0, lbx, ubx, lbg = self._start_and_bounds(problem, cur, x_cur, radius, slack, n_rows)
         par = np.concatenate([problem.start, problem.goal, N.reshape(-1), C.reshape(-1)])
         try:
             deadline.deadline = time.perf_counter() + wall
@@ -731,107 +925,68 @@ class NLPPlanner(PlannerBase):
         -------
         RefineReport
         """
-        cfg = self.config
         cur = np.array(path, dtype=float)
         if cur.shape != (problem.n_waypoints + 2, 3):
             raise ValueError(f"nlp: path must have shape ({problem.n_waypoints + 2}, 3), got {cur.shape}")
+        state = self._start_refinement(run, problem, cur)
+        if problem.n_waypoints == 0:
+            state.message = "no free waypoints: nothing to refine"
+            return state.report()
+        while not self._refine_step(run, problem, state):
+            pass
+        if not state.message:
+            state.message = state.status.value.replace("_", " ")
+        return state.report()
+
+    def _start_refinement(self, run: Run, problem: Problem, cur: np.ndarray) -> _Refinement:
+        """The state of a refinement of ``cur``: its exact check (one counted evaluation) and the
+        initial trust radius, ``trust_radius`` times the start-goal distance."""
         c, v, _ = run.evaluate(cur[None])
         cur_cost = float(c[0])
-        initial_cost = cur_cost
-        feasible = bool(v[0] == 0.0)
-        cur_viol = float(v[0])
         dist = float(np.linalg.norm(problem.goal - problem.start)) or 1.0
-        radius = math.inf if cfg.trust_radius is None else cfg.trust_radius * dist
-        statuses: list[str] = []
-        iters = fev = gev = solves = accepted = 0
-        status = PlanStatus.CONVERGED
-        message = ""
-        if problem.n_waypoints == 0:
-            message = "no free waypoints: nothing to refine"
-            return RefineReport(status, message, initial_cost, cur_cost, cur, feasible, 0, 0, 0, 0, 0, ())
-        rejected = 0
-        while True:
-            if run.should_stop():
-                status = PlanStatus.STOPPED_BY_CALLBACK if run.stopped_by_callback else PlanStatus.BUDGET_EXHAUSTED
-                message = "budget reached during refinement"
-                break
-            if solves >= cfg.max_solves:
-                status = PlanStatus.CONVERGED if feasible else PlanStatus.NO_FEASIBLE_FOUND
-                message = f"stopped after max_solves={cfg.max_solves} solves"
-                break
-            if not feasible and solves >= cfg.repair_solves:
-                status = PlanStatus.NO_FEASIBLE_FOUND
-                message = f"no feasible path after repair_solves={cfg.repair_solves} solves"
-                break
-            wall = run.remaining_seconds()
-            if wall < 0.005:
-                status = PlanStatus.BUDGET_EXHAUSTED
-                message = "no time left for a solve"
-                break
-            new, st = self._solve_once(problem, cur, radius, wall)
-            solves += 1
-            statuses.append(str(st.get("return_status", "")))
-            iters += int(st.get("iter_count", 0))
-            fev += int(st.get("n_call_nlp_f", 0))
-            gev += int(st.get("n_call_nlp_g", 0))
-            c, v, _ = run.evaluate(new[None])
-            if not math.isfinite(float(v[0])):
-                # the evaluation budget cut the check (an evaluated path has a finite violation)
-                status = PlanStatus.BUDGET_EXHAUSTED
-                message = "evaluation budget reached during refinement"
-                break
-            new_cost, new_viol = float(c[0]), float(v[0])
-            new_ok = new_viol == 0.0
-            success = bool(st.get("success", False))
-            step = float(np.max(np.abs(new - cur)))
-            at_edge = math.isfinite(radius) and step >= 0.999 * radius
-            stop = False
-            if feasible and new_ok and new_cost < cur_cost:
-                gain = cur_cost - new_cost
-                cur, cur_cost = new, new_cost
-                accepted += 1
-                rejected = 0
-                if gain <= cfg.rtol * abs(cur_cost) and not at_edge:
-                    message = f"converged: the last solve gained {gain:.3g}"
-                    stop = True
-                elif at_edge:
-                    radius *= 2.0
-            elif not feasible and (new_ok or new_viol < cur_viol):
-                # feasibility phase: accept any decrease of the violation
-                cur, cur_viol = new, new_viol
-                accepted += 1
-                rejected = 0
-                if new_ok:
-                    cur_cost, feasible = new_cost, True
-                elif math.isfinite(radius):
-                    radius *= 2.0
-            else:
-                rejected += 1
-                if math.isfinite(radius) and rejected <= 3 and (not success or not feasible):
-                    # a failed solve: a tighter region (when feasible) or a wider one (when not)
-                    radius = radius * 0.5 if feasible else radius * 2.0
-                else:
-                    if feasible:
-                        status = PlanStatus.CONVERGED if accepted or success else PlanStatus.SOLVER_FAILED
-                        message = (
-                            "converged: the last solve did not lower the exact cost"
-                            if status is PlanStatus.CONVERGED
-                            else f"IPOPT failed ({statuses[-1]}); the initial path is returned"
-                        )
-                    else:
-                        status = PlanStatus.NO_FEASIBLE_FOUND
-                        message = f"no feasible path: IPOPT {statuses[-1]}, the exact check rejected its last iterate"
-                    stop = True
-            if run.iteration_done() or stop:
-                if not stop:
-                    status = PlanStatus.STOPPED_BY_CALLBACK if run.stopped_by_callback else PlanStatus.BUDGET_EXHAUSTED
-                    message = "budget reached during refinement"
-                break
-        if not message:
-            message = status.value.replace("_", " ")
-        return RefineReport(
-            status, message, initial_cost, cur_cost, cur, feasible, solves, accepted, iters, fev, gev, tuple(statuses)
-        )
+        radius = math.inf if self.config.trust_radius is None else self.config.trust_radius * dist
+        return _Refinement(cur, cur_cost, float(v[0]), bool(v[0] == 0.0), cur_cost, radius)
+
+    def _refine_step(self, run: Run, problem: Problem, state: _Refinement) -> bool:
+        """One solve of the sequential convex loop, its exact check and its verdict; True when
+        the refinement stops (``state`` then holds the outcome)."""
+        wall = self._time_for_solve(run, state)
+        if wall is None:
+            return True
+        new, st = self._solve_once(problem, state.cur, state.radius, wall)
+        state.count_solve(st)
+        c, v, _ = run.evaluate(new[None])
+        if not math.isfinite(float(v[0])):
+            # the evaluation budget cut the check (an evaluated path has a finite violation)
+            state.finish(PlanStatus.BUDGET_EXHAUSTED, "evaluation budget reached during refinement")
+            return True
+        stop = state.judge(new, float(c[0]), float(v[0]), bool(st.get("success", False)), self.config.rtol)
+        if run.iteration_done() or stop:
+            if not stop:
+                state.budget_reached(run)
+            return True
+        return False
+
+    def _time_for_solve(self, run: Run, state: _Refinement) -> float | None:
+        """The seconds the next solve may take, or None (with ``state``'s outcome set) when the
+        refinement stops first: the budget, ``max_solves``, ``repair_solves`` or no time left."""
+        cfg = self.config
+        if run.should_stop():
+            state.budget_reached(run)
+            return None
+        if state.solves >= cfg.max_solves:
+            status = PlanStatus.CONVERGED if state.feasible else PlanStatus.NO_FEASIBLE_FOUND
+            state.finish(status, f"stopped after max_solves={cfg.max_solves} solves")
+            return None
+        if not state.feasible and state.solves >= cfg.repair_solves:
+            message = f"no feasible path after repair_solves={cfg.repair_solves} solves"
+            state.finish(PlanStatus.NO_FEASIBLE_FOUND, message)
+            return None
+        wall = run.remaining_seconds()
+        if wall < 0.005:
+            state.finish(PlanStatus.BUDGET_EXHAUSTED, "no time left for a solve")
+            return None
+        return wall
 
     # -- the Planner interface ----------------------------------------------------------------------
     def search(self, run: Run, rng: np.random.Generator, initial: np.ndarray | None) -> PlanResult | None:
