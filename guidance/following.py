@@ -83,7 +83,9 @@ class Law(Protocol):
 
     name: str
 
-    def accelerations(self, state: np.ndarray, a: np.ndarray, b: np.ndarray, params: UAVParams) -> tuple[np.ndarray, np.ndarray]:
+    def accelerations(
+        self, state: np.ndarray, a: np.ndarray, b: np.ndarray, params: UAVParams
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Horizontal and vertical accelerations (m/s^2), arrays of shape (N,)."""
         ...
 
@@ -108,7 +110,9 @@ def as_waypoints(waypoints: Any, name: str = "waypoints") -> np.ndarray:
 
 
 def _check_dt(dt: Any) -> float:
-    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.integer, np.floating)) or not math.isfinite(dt) or dt <= 0:
+    """``dt`` as a float if it is a positive finite number of seconds (not a bool), else ``ValueError``."""
+    if (isinstance(dt, bool) or not isinstance(dt, (int, float, np.integer, np.floating))
+            or not math.isfinite(dt) or dt <= 0):
         raise ValueError(f"dt must be a positive finite number of seconds, got {dt!r}")
     return float(dt)
 
@@ -144,6 +148,7 @@ def _switch_py(s: Any, index: int, wps: list, radius: float) -> tuple[int, bool]
 
 
 def _controls(law: Law, state: np.ndarray, index: np.ndarray, wps: np.ndarray, params: UAVParams):
+    """``law``'s inputs ``[phi, eta]`` and commanded ``[a_h, a_v]`` (each (N, 2)) on each UAV's segment."""
     rows = np.arange(state.shape[0])
     a = wps[rows, index - 1]
     b = wps[rows, index]
@@ -372,6 +377,7 @@ class PathFollower:
         return bool(self._done[0])
 
     def _accelerations_py(self, s: list[float], dt: float) -> tuple[float, float]:
+        """The commanded ``(a_h, a_v)`` in plain floats: the tracker's, or the paper's law on the segment."""
         if self.track is not None:
             return self.track.accelerations(s, self.gains, self.params.V, dt)
         i = int(self._index[0])
@@ -437,20 +443,9 @@ class PathFollower:
         return self.state.copy(), np.array(self._u)
 
 
-def follow(
-    waypoints: Any,
-    speed: float = 12.0,
-    gains: Gains = Gains(),
-    dt: float = 0.02,
-    heading: float = 0.0,
-    pitch: float = 0.0,
-    *,
-    params: UAVParams | None = None,
-    t_max: float | None = None,
-    law: Law | None = None,
-    start: Any = None,
-    turn_radius: float | None = None,
-) -> Trajectory:
+def follow(waypoints: Any, speed: float = 12.0, gains: Gains = Gains(), dt: float = 0.02, heading: float = 0.0,
+           pitch: float = 0.0, *, params: UAVParams | None = None, t_max: float | None = None, law: Law | None = None,
+           start: Any = None, turn_radius: float | None = None) -> Trajectory:
     """Fly ``waypoints`` with the pursuit + LOS law (or ``law``) from the first waypoint.
 
     Parameters
@@ -496,6 +491,32 @@ def follow(
     >>> traj.reached
     True
     """
+    w, p, dt, p0, t_max = _follow_inputs(waypoints, speed, dt, heading, pitch, params, t_max, start)
+    f = PathFollower(w, gains, p, np.r_[p0, float(heading), float(pitch)], law=law, turn_radius=turn_radius)
+    samples = _fly_samples(f, dt, int(math.ceil(float(t_max) / dt)))
+    name = "flyable tracker" if turn_radius is not None else getattr(f.law, "name", type(f.law).__name__)
+    return _trajectory(samples, w, dt, f.done, name)
+
+
+def _follow_inputs(
+    waypoints: Any,
+    speed: float,
+    dt: Any,
+    heading: float,
+    pitch: float,
+    params: UAVParams | None,
+    t_max: Any,
+    start: Any,
+) -> tuple[np.ndarray, UAVParams, float, np.ndarray, Any]:
+    """Validate :func:`follow`'s inputs: ``(waypoints, params with V = speed, dt, start position, t_max)``.
+
+    ``t_max`` defaults to ``2 L / V + 60`` for the polyline length ``L``.
+
+    Raises
+    ------
+    ValueError
+        On malformed waypoints, ``dt``, heading, pitch or ``t_max``.
+    """
     w = as_waypoints(waypoints)
     p = (params or UAVParams()).replace(V=float(speed))
     dt = _check_dt(dt)
@@ -507,8 +528,16 @@ def follow(
         t_max = 2.0 * float(np.linalg.norm(np.diff(w, axis=0), axis=1).sum()) / p.V + 60.0
     if not (math.isfinite(float(t_max)) and t_max > 0):
         raise ValueError(f"follow: t_max must be a positive number of seconds, got {t_max!r}")
-    f = PathFollower(w, gains, p, np.r_[p0, float(heading), float(pitch)], law=law, turn_radius=turn_radius)
-    n_max = int(math.ceil(float(t_max) / dt))
+    return w, p, dt, p0, t_max
+
+
+def _fly_samples(f: PathFollower, dt: float, n_max: int) -> tuple[list, list, list, list]:
+    """Step ``f`` until done or ``n_max`` steps: the sampled ``(states, index, controls, accelerations)``.
+
+    The controls and accelerations get one more row so that every list has one entry
+    per sample: the last applied input repeated, or, if ``f`` never stepped, the input
+    it would apply now with zero acceleration.
+    """
     states = [f.state]
     idx = [f.index]
     ctrl: list[tuple[float, float]] = []
@@ -527,6 +556,14 @@ def follow(
     else:
         ctrl.append(tuple(f.command()))
         acc.append((0.0, 0.0))
+    return states, idx, ctrl, acc
+
+
+def _trajectory(
+    samples: tuple[list, list, list, list], w: np.ndarray, dt: float, reached: bool, law: str
+) -> Trajectory:
+    """The :class:`Trajectory` of :func:`_fly_samples`'s lists, sampled every ``dt`` from 0."""
+    states, idx, ctrl, acc = samples
     n = len(states)
     return Trajectory(
         t=np.arange(n) * dt,
@@ -535,8 +572,8 @@ def follow(
         accelerations=np.array(acc),
         index=np.array(idx, dtype=int),
         waypoints=w,
-        reached=f.done,
-        law="flyable tracker" if turn_radius is not None else getattr(f.law, "name", type(f.law).__name__),
+        reached=reached,
+        law=law,
     )
 
 
@@ -585,16 +622,8 @@ class BatchResult:
         )
 
 
-def simulate_batch(
-    waypoints: np.ndarray,
-    law: Law,
-    params: UAVParams,
-    state0: np.ndarray,
-    *,
-    dt: float = 0.05,
-    t_max: float = 120.0,
-    switch_radius: Any = None,
-) -> BatchResult:
+def simulate_batch(waypoints: np.ndarray, law: Law, params: UAVParams, state0: np.ndarray, *, dt: float = 0.05,
+                   t_max: float = 120.0, switch_radius: Any = None) -> BatchResult:
     """Fly ``N`` UAVs in lock-step, one vectorized law call per step.
 
     Parameters
@@ -616,50 +645,103 @@ def simulate_batch(
         The run stops when every UAV is done or at ``t_max``.
     """
     dt = _check_dt(dt)
+    wps, x, radius = _batch_inputs(waypoints, state0, params, switch_radius)
+    n = wps.shape[0]
+    index = np.ones(n, dtype=int)
+    done = np.zeros(n, dtype=bool)
+    _switch(x, index, done, wps, radius)
+    log = _fly_batch(law, params, x, index, done, wps, radius, dt, int(math.ceil(t_max / dt)))
+    return BatchResult(
+        t=np.arange(len(log["S"])) * dt,
+        states=np.array(log["S"]),
+        controls=np.array(log["U"]),
+        accelerations=np.array(log["A"]),
+        active=np.array(log["ACT"]),
+        index=np.array(log["IDX"]),
+        waypoints=wps,
+        reached=done.copy(),
+    )
+
+
+def _batch_inputs(
+    waypoints: Any, state0: Any, params: UAVParams, switch_radius: Any
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Validate :func:`simulate_batch`'s inputs: waypoints (N, K, 3), states (N, 5), radii (N,).
+
+    Raises
+    ------
+    ValueError
+        If the waypoints do not have the shape (N, K, 3) with K >= 2.
+    """
     wps = np.asarray(waypoints, dtype=float)
     if wps.ndim != 3 or wps.shape[2] != 3 or wps.shape[1] < 2:
         raise ValueError(f"simulate_batch: waypoints must have shape (N, K, 3), got {wps.shape}")
     n = wps.shape[0]
     x = np.array(state0, dtype=float).reshape(n, 5)
-    radius = np.broadcast_to(np.asarray(params.min_turn_radius if switch_radius is None else switch_radius, dtype=float), (n,))
-    index = np.ones(n, dtype=int)
-    done = np.zeros(n, dtype=bool)
-    _switch(x, index, done, wps, radius)
-    steps = int(math.ceil(t_max / dt))
-    S: list[np.ndarray] = [x.copy()]
-    U: list[np.ndarray] = []
-    A: list[np.ndarray] = []
-    ACT: list[np.ndarray] = [~done]
-    IDX: list[np.ndarray] = [index.copy()]
+    r = params.min_turn_radius if switch_radius is None else switch_radius
+    radius = np.broadcast_to(np.asarray(r, dtype=float), (n,))
+    return wps, x, radius
+
+
+def _fly_batch(
+    law: Law,
+    params: UAVParams,
+    x: np.ndarray,
+    index: np.ndarray,
+    done: np.ndarray,
+    wps: np.ndarray,
+    radius: np.ndarray,
+    dt: float,
+    steps: int,
+) -> dict[str, list[np.ndarray]]:
+    """Step the batch until every UAV is done or ``steps`` steps; ``index`` and ``done`` advance in place.
+
+    Returns
+    -------
+    dict
+        The samples as lists: ``S`` states, ``U`` applied inputs and ``A`` commanded
+        accelerations (each with one more row, the last repeated, or the initial input
+        and zero acceleration if nothing flew), ``ACT`` not done, ``IDX`` waypoint index.
+    """
+    n = x.shape[0]
+    log: dict[str, list[np.ndarray]] = {"S": [x.copy()], "U": [], "A": [], "ACT": [~done], "IDX": [index.copy()]}
     last_u = np.tile([0.0, 1.0], (n, 1))
     for _ in range(steps):
         if done.all():
             break
-        u, acc = _controls(law, x, index, wps, params)
-        u[done] = last_u[done]
-        acc[done] = 0.0
-        xn = rk4_step(x, u, dt, params)
-        xn[done] = x[done]
-        x = xn
+        x, u, acc = _batch_step(law, params, x, last_u, index, done, wps, dt)
         last_u = u
-        U.append(u)
-        A.append(acc)
+        log["U"].append(u)
+        log["A"].append(acc)
         _switch(x, index, done, wps, radius)
-        S.append(x.copy())
-        ACT.append(~done)
-        IDX.append(index.copy())
-    U.append(last_u)
-    A.append(A[-1] if A else np.zeros((n, 2)))
-    return BatchResult(
-        t=np.arange(len(S)) * dt,
-        states=np.array(S),
-        controls=np.array(U),
-        accelerations=np.array(A),
-        active=np.array(ACT),
-        index=np.array(IDX),
-        waypoints=wps,
-        reached=done.copy(),
-    )
+        log["S"].append(x.copy())
+        log["ACT"].append(~done)
+        log["IDX"].append(index.copy())
+    log["U"].append(last_u)
+    log["A"].append(log["A"][-1] if log["A"] else np.zeros((n, 2)))
+    return log
+
+
+def _batch_step(
+    law: Law,
+    params: UAVParams,
+    x: np.ndarray,
+    last_u: np.ndarray,
+    index: np.ndarray,
+    done: np.ndarray,
+    wps: np.ndarray,
+    dt: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One lock-step RK4 step: ``(new states, applied inputs, commanded accelerations)``.
+
+    UAVs already done keep their state and last input, with zero acceleration.
+    """
+    u, acc = _controls(law, x, index, wps, params)
+    u[done] = last_u[done]
+    acc[done] = 0.0
+    xn = rk4_step(x, u, dt, params)
+    xn[done] = x[done]
+    return xn, u, acc
 
 
 def polyline_distance(waypoints: Any, points: Any) -> np.ndarray:

@@ -87,7 +87,9 @@ def segment_frame(a: Any, b: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, f
     ab = b - a
     hor = math.hypot(ab[0], ab[1])
     if hor < 1e-9:
-        raise ValueError("segment_frame: the segment must have a horizontal extent (a vertical segment has no heading)")
+        raise ValueError(
+            "segment_frame: the segment must have a horizontal extent (a vertical segment has no heading)"
+        )
     psi = math.atan2(ab[1], ab[0])
     th = math.atan2(ab[2], hor)
     d = np.array([math.cos(th) * math.cos(psi), math.cos(th) * math.sin(psi), math.sin(th)])
@@ -96,7 +98,9 @@ def segment_frame(a: Any, b: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, f
     return d, n_h, n_v, psi, th
 
 
-def closed_loop_system(gains: Gains, params: UAVParams, a: Any, b: Any, *, name: str = "uav_closed_loop") -> control.NonlinearIOSystem:
+def closed_loop_system(
+    gains: Gains, params: UAVParams, a: Any, b: Any, *, name: str = "uav_closed_loop"
+) -> control.NonlinearIOSystem:
     """Model (Eq. 4) plus pursuit/LOS law (Eqs. 8-13) on segment ``a -> b`` as a ``control.nlsys``.
 
     Parameters
@@ -202,13 +206,17 @@ def channel_systems(lin: control.StateSpace, a: Any, b: Any) -> dict[str, Any]:
     B = T @ np.asarray(lin.B)
     C = np.asarray(lin.C) @ Ti
     h, v = [1, 2], [3, 4]
-    coupling = float(max(np.abs(A[np.ix_(h, v)]).max(), np.abs(A[np.ix_(v, h)]).max(), np.abs(A[np.ix_(h + v, [0])]).max()))
+    coupling = float(
+        max(np.abs(A[np.ix_(h, v)]).max(), np.abs(A[np.ix_(v, h)]).max(), np.abs(A[np.ix_(h + v, [0])]).max())
+    )
     hs = control.ss(A[np.ix_(h, h)], B[np.ix_(h, [0])], C[np.ix_([0], h)], 0.0)
     vs = control.ss(A[np.ix_(v, v)], B[np.ix_(v, [1])], C[np.ix_([1], v)], 0.0)
     return {"horizontal": hs, "vertical": vs, "coupling": coupling, "A": A}
 
 
-def linear_channels(gains: Gains, params: UAVParams, *, direction: Any = (1.0, 0.0, 0.0), distance: float = 2000.0) -> dict[str, Any]:
+def linear_channels(
+    gains: Gains, params: UAVParams, *, direction: Any = (1.0, 0.0, 0.0), distance: float = 2000.0
+) -> dict[str, Any]:
     """The linearized horizontal and vertical channels (``control.StateSpace``) about steady flight.
 
     Same construction as :func:`analyze` (segment along ``direction``, operating point
@@ -282,17 +290,9 @@ def measured_settling(
     return {"settling_time": ts, "overshoot": over, "t": t, "y": y}
 
 
-def analyze(
-    gains: Gains = Gains(),
-    params: UAVParams = UAVParams(),
-    *,
-    direction: Any = (1.0, 0.0, 0.0),
-    distance: float = 2000.0,
-    offset: float = 1.0,
-    dt: float = 0.01,
-    t_end: float = 60.0,
-    measure: bool = True,
-) -> dict[str, Any]:
+def analyze(gains: Gains = Gains(), params: UAVParams = UAVParams(), *, direction: Any = (1.0, 0.0, 0.0),
+            distance: float = 2000.0, offset: float = 1.0, dt: float = 0.01, t_end: float = 60.0,
+            measure: bool = True) -> dict[str, Any]:
     """Linearize the closed loop about steady flight and compare with the nonlinear loop.
 
     Parameters
@@ -331,6 +331,32 @@ def analyze(
     ValueError
         If the direction is not usable or its pitch is outside the limits.
     """
+    d, th = _segment_direction(direction, params)
+    length = distance + 1000.0
+    a = np.zeros(3)
+    b = a + length * d
+    op, lin, parts = _linearize_segment(gains, params, a, b, distance)
+    out = _analysis_header(gains, params, d, th, distance, op, lin, parts)
+    for ch in ("horizontal", "vertical"):
+        rec = _linear_metrics(parts[ch])
+        curves: dict[str, np.ndarray] = {}
+        if measure:
+            nonlinear, curves = _measure_channel(parts[ch], rec, gains, params, a, b, distance, ch,
+                                                 offset=offset, dt=dt, t_end=t_end)
+            rec.update(nonlinear)
+        out[ch] = rec
+        out["_curves"][ch] = curves
+    return out
+
+
+def _segment_direction(direction: Any, params: UAVParams) -> tuple[np.ndarray, float]:
+    """:func:`analyze`'s segment: the unit ``direction`` and its pitch (rad), checked against the limits.
+
+    Raises
+    ------
+    ValueError
+        If the direction is zero or not finite, or its pitch is outside the limits.
+    """
     d = np.asarray(direction, dtype=float).reshape(3)
     nrm = float(np.linalg.norm(d))
     if not math.isfinite(nrm) or nrm == 0:
@@ -339,15 +365,41 @@ def analyze(
     th = math.atan2(d[2], math.hypot(d[0], d[1]))
     if not (-params.max_descent < th < params.max_climb):
         raise ValueError(f"analyze: segment pitch {math.degrees(th):.1f} deg is outside the flight-path limits")
-    length = distance + 1000.0
-    a = np.zeros(3)
-    b = a + length * d
+    return d, th
+
+
+def _linearize_segment(
+    gains: Gains, params: UAVParams, a: np.ndarray, b: np.ndarray, distance: float
+) -> tuple[control.OperatingPoint, control.StateSpace, dict[str, Any]]:
+    """The operating point ``distance`` before ``b``, the linearization there and its channels.
+
+    Returns
+    -------
+    op : control.OperatingPoint
+    lin : control.StateSpace
+        The closed loop (:func:`closed_loop_system`) linearized at ``op``.
+    parts : dict
+        :func:`channel_systems` of ``lin``.
+    """
     sys = closed_loop_system(gains, params, a, b)
     op = operating_point(sys, a, b, distance)
     lin = control.linearize(sys, op.states, op.inputs)
-    parts = channel_systems(lin, a, b)
+    return op, lin, channel_systems(lin, a, b)
+
+
+def _analysis_header(
+    gains: Gains,
+    params: UAVParams,
+    d: np.ndarray,
+    th: float,
+    distance: float,
+    op: control.OperatingPoint,
+    lin: control.StateSpace,
+    parts: dict[str, Any],
+) -> dict[str, Any]:
+    """The channel-independent part of :func:`analyze`'s result (with an empty ``_curves``)."""
     eig = np.linalg.eigvals(np.asarray(lin.A))
-    out: dict[str, Any] = {
+    return {
         "gains": gains.as_dict(),
         "speed": params.V,
         "segment_direction": d.tolist(),
@@ -358,39 +410,82 @@ def analyze(
         "zero_eigenvalue": float(np.abs(eig).min()),
         "_curves": {},
     }
-    for ch in ("horizontal", "vertical"):
-        s = parts[ch]
-        wn, zeta, poles = control.damp(s, doprint=False)
-        stable = bool(np.max(np.real(np.asarray(poles))) < -1e-9)
-        if stable:
-            info = control.step_info(s)
-            ts_lin, os_lin = float(info["SettlingTime"]), float(info["Overshoot"])
-        else:  # K = 0 (no damping) or R = K = 0: the step response never settles
-            ts_lin, os_lin = math.inf, math.nan
-        rec: dict[str, Any] = {
-            "poles": [[float(p.real), float(p.imag)] for p in np.asarray(poles)],
-            "stable": stable,
-            "damping_ratio": float(np.min(zeta)),
-            "natural_frequency": float(np.sqrt(np.prod(np.abs(np.asarray(poles))))),
-            "settling_time_linear": ts_lin,
-            "overshoot_linear": os_lin,
-            "dc_gain": float(np.real(control.dcgain(s))) if stable else math.nan,
-        }
-        curves: dict[str, np.ndarray] = {}
-        if measure:
-            tl = control.step_response(s, T=np.linspace(0, t_end, 1201))
-            curves = {"t_lin": np.asarray(tl.time), "y_lin": np.asarray(tl.outputs).reshape(-1)}
-            horizon = min(t_end, max(20.0, 3.0 * rec["settling_time_linear"])) if stable else min(t_end, 60.0)
-            m = measured_settling(gains, params, a, b, distance, ch, offset=offset, dt=dt, t_end=horizon)
-            rec["settling_time_nonlinear"] = m["settling_time"]
-            rec["overshoot_nonlinear"] = m["overshoot"]
-            lin_ts = rec["settling_time_linear"]
-            rec["relative_difference"] = abs(m["settling_time"] - lin_ts) / lin_ts if 0 < lin_ts < math.inf else math.nan
-            curves["t_nl"] = m["t"]
-            curves["y_nl"] = m["y"]
-        out[ch] = rec
-        out["_curves"][ch] = curves
-    return out
+
+
+def _linear_metrics(s: control.StateSpace) -> dict[str, Any]:
+    """Poles, stability, damping ratio, natural frequency, step settling time, overshoot and DC gain of a channel.
+
+    An unstable channel (``K = 0``: no damping, or ``R = K = 0``) never settles: its
+    settling time is ``inf``, its overshoot and DC gain ``nan``.
+    """
+    wn, zeta, poles = control.damp(s, doprint=False)
+    stable = bool(np.max(np.real(np.asarray(poles))) < -1e-9)
+    if stable:
+        info = control.step_info(s)
+        ts_lin, os_lin = float(info["SettlingTime"]), float(info["Overshoot"])
+    else:  # K = 0 (no damping) or R = K = 0: the step response never settles
+        ts_lin, os_lin = math.inf, math.nan
+    return {
+        "poles": [[float(p.real), float(p.imag)] for p in np.asarray(poles)],
+        "stable": stable,
+        "damping_ratio": float(np.min(zeta)),
+        "natural_frequency": float(np.sqrt(np.prod(np.abs(np.asarray(poles))))),
+        "settling_time_linear": ts_lin,
+        "overshoot_linear": os_lin,
+        "dc_gain": float(np.real(control.dcgain(s))) if stable else math.nan,
+    }
+
+
+def _measure_channel(
+    s: control.StateSpace,
+    rec: dict[str, Any],
+    gains: Gains,
+    params: UAVParams,
+    a: np.ndarray,
+    b: np.ndarray,
+    distance: float,
+    channel: str,
+    *,
+    offset: float,
+    dt: float,
+    t_end: float,
+) -> tuple[dict[str, float], dict[str, np.ndarray]]:
+    """Measure one channel of :func:`analyze` on the nonlinear loop beside its linear model ``s``.
+
+    Returns
+    -------
+    nonlinear : dict
+        ``settling_time_nonlinear``, ``overshoot_nonlinear``, ``relative_difference``
+        (from the linear metrics ``rec``).
+    curves : dict
+        The linear step response ``t_lin, y_lin`` and the nonlinear one ``t_nl, y_nl``.
+    """
+    curves = _step_curves(s, t_end)
+    m = measured_settling(gains, params, a, b, distance, channel, offset=offset, dt=dt, t_end=_horizon(rec, t_end))
+    curves["t_nl"] = m["t"]
+    curves["y_nl"] = m["y"]
+    return _nonlinear_metrics(rec, m), curves
+
+
+def _step_curves(s: control.StateSpace, t_end: float) -> dict[str, np.ndarray]:
+    """The channel's linear unit step response on ``[0, t_end]`` (1201 samples): ``t_lin``, ``y_lin``."""
+    tl = control.step_response(s, T=np.linspace(0, t_end, 1201))
+    return {"t_lin": np.asarray(tl.time), "y_lin": np.asarray(tl.outputs).reshape(-1)}
+
+
+def _horizon(rec: dict[str, Any], t_end: float) -> float:
+    """Length of the nonlinear run: ``max(20 s, 3 x`` linear settling time), 60 s if unstable; at most ``t_end``."""
+    return min(t_end, max(20.0, 3.0 * rec["settling_time_linear"])) if rec["stable"] else min(t_end, 60.0)
+
+
+def _nonlinear_metrics(rec: dict[str, Any], m: dict[str, Any]) -> dict[str, float]:
+    """Nonlinear settling time and overshoot (:func:`measured_settling` ``m``), relative difference from ``rec``."""
+    lin_ts = rec["settling_time_linear"]
+    return {
+        "settling_time_nonlinear": m["settling_time"],
+        "overshoot_nonlinear": m["overshoot"],
+        "relative_difference": abs(m["settling_time"] - lin_ts) / lin_ts if 0 < lin_ts < math.inf else math.nan,
+    }
 
 
 # -- the tracker of the rounded geometry (guidance.tracking) -------------------------------

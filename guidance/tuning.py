@@ -169,7 +169,8 @@ def corner_set(
     cases = []
     for ang in angles_deg:
         t = math.radians(float(ang))
-        w = np.array([[0.0, 0.0, altitude], [lead, 0.0, altitude], [lead + runout * math.cos(t), runout * math.sin(t), altitude]])
+        w = np.array([[0.0, 0.0, altitude], [lead, 0.0, altitude],
+                      [lead + runout * math.cos(t), runout * math.sin(t), altitude]])
         cases.append(CornerCase(f"turn {ang:g} deg", w, "horizontal", True, float(ang) > 90.0))
     if vertical:
         c, d = params.max_climb, params.max_descent
@@ -178,16 +179,22 @@ def corner_set(
         dn = np.array([math.cos(d), 0.0, -math.sin(d)])
         p0 = np.array([0.0, 0.0, altitude])
         p1 = p0 + [lead, 0.0, 0.0]
-        cases.append(CornerCase(f"level to climb {cd:.0f} deg", np.array([p0, p1, p1 + runout * up]), "vertical", False))
-        cases.append(CornerCase(f"level to descent {dd:.0f} deg", np.array([p0, p1, p1 + runout * dn]), "vertical", False))
+        cases.append(CornerCase(f"level to climb {cd:.0f} deg", np.array([p0, p1, p1 + runout * up]), "vertical",
+                                False))
+        cases.append(CornerCase(f"level to descent {dd:.0f} deg", np.array([p0, p1, p1 + runout * dn]), "vertical",
+                                False))
         q1 = p0 + lead * up
-        cases.append(CornerCase(f"climb {cd:.0f} deg to level", np.array([p0, q1, q1 + [runout, 0.0, 0.0]]), "vertical"))
+        cases.append(CornerCase(f"climb {cd:.0f} deg to level", np.array([p0, q1, q1 + [runout, 0.0, 0.0]]),
+                                "vertical"))
         r1 = p0 + lead * dn
-        cases.append(CornerCase(f"descent {dd:.0f} deg to level", np.array([p0, r1, r1 + [runout, 0.0, 0.0]]), "vertical"))
+        cases.append(CornerCase(f"descent {dd:.0f} deg to level", np.array([p0, r1, r1 + [runout, 0.0, 0.0]]),
+                                "vertical"))
     return cases
 
 
-def corner_metrics(res: BatchResult, i: int, channel: str, params: UAVParams, *, band: float = 1.0, hold: float = 3.0) -> dict[str, float]:
+def corner_metrics(
+    res: BatchResult, i: int, channel: str, params: UAVParams, *, band: float = 1.0, hold: float = 3.0
+) -> dict[str, float]:
     """The metrics of UAV ``i`` of a batch run (module docstring).
 
     ``settle`` counts only if the UAV then stays within ``band`` for at least ``hold``
@@ -258,7 +265,8 @@ def fly_corners(
     """
     w = np.array([c.waypoints for c in cases] * n_sets)
     x0 = np.array([c.start_state for c in cases] * n_sets)
-    t_max = max(float(np.linalg.norm(np.diff(c.waypoints, axis=0), axis=1).sum()) for c in cases) / params.V * 1.6 + 20.0
+    t_max = (max(float(np.linalg.norm(np.diff(c.waypoints, axis=0), axis=1).sum()) for c in cases)
+             / params.V * 1.6 + 20.0)
     return simulate_batch(w, law, params, x0, dt=dt, t_max=t_max, switch_radius=switch_radius)
 
 
@@ -303,6 +311,7 @@ def evaluate_gains(
 
 
 def _within(m: Any, params: UAVParams, bank_exempt: bool) -> bool:
+    """Whether one case's metrics ``m`` keep the asked-for load factor (and bank, unless exempt) in the limits."""
     eta_ok = m["peak_eta"] <= params.eta_max + 1e-9 and m["min_eta"] >= params.eta_min - 1e-9
     bank_ok = bank_exempt or m["peak_bank"] <= math.degrees(params.max_bank) + 1e-9
     return bool(eta_ok and bank_ok)
@@ -317,18 +326,10 @@ def meets_limits(per_case: pd.DataFrame) -> bool:
     return bool(per_case["within_limits"].all())
 
 
-def sweep(
-    K1_values: Iterable[float],
-    K2_values: Iterable[float],
-    R_values: Iterable[float],
-    params: UAVParams = UAVParams(),
-    *,
-    dt: float = 0.05,
-    band: float = 1.0,
-    linear: bool = True,
-    cases: Sequence[CornerCase] | None = None,
-    turn_radius: float | None = None,
-) -> tuple[pd.DataFrame, pd.DataFrame]:
+def sweep(K1_values: Iterable[float], K2_values: Iterable[float], R_values: Iterable[float],
+          params: UAVParams = UAVParams(), *, dt: float = 0.05, band: float = 1.0, linear: bool = True,
+          cases: Sequence[CornerCase] | None = None,
+          turn_radius: float | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Sweep ``K1 x K2 x R`` (``R1 = R2 = R``) over the corner set.
 
     Parameters
@@ -352,14 +353,37 @@ def sweep(
     -------
     summary : pandas.DataFrame
         One row per gain set: the gains, the worst case over the corner set of each
-        metric (``max_dev``, ``settle`` (over the recoverable cases), ``overshoot``, ``peak_eta``, ``peak_bank``, the
-        lowest ``min_eta``, mean ``rms_dev``, total ``effort``), ``meets_limits``, and
-        the linear-model columns ``ts_h, ts_v, os_h, os_v, zeta_h, zeta_v, wn_h, wn_v``.
+        metric (``max_dev``, ``settle`` (over the recoverable cases), ``overshoot``,
+        ``peak_eta``, ``peak_bank``, the lowest ``min_eta``, mean ``rms_dev``, total
+        ``effort``), ``meets_limits``, and the linear-model columns
+        ``ts_h, ts_v, os_h, os_v, zeta_h, zeta_v, wn_h, wn_v``.
     per_case : pandas.DataFrame
         The :func:`evaluate_gains` rows.
     """
-    grid = [Gains(K1=float(k1), K2=float(k2), R1=float(r), R2=float(r)) for k1 in K1_values for k2 in K2_values for r in R_values]
+    grid = _gain_grid(K1_values, K2_values, R_values)
     per = evaluate_gains(grid, params, cases=cases, dt=dt, band=band)
+    agg, per = _summarize_sets(per)
+    if turn_radius is not None:
+        tr = evaluate_tracking(grid, params, turn_radius=turn_radius).groupby("set")
+        agg["track_dev"] = tr["max_dev"].max().to_numpy()
+        agg["track_rms"] = tr["rms_dev"].mean().to_numpy()
+    if linear:
+        agg = pd.concat([agg, _linear_table(grid, params)], axis=1)
+    return agg, per
+
+
+def _gain_grid(K1_values: Iterable[float], K2_values: Iterable[float], R_values: Iterable[float]) -> list[Gains]:
+    """The gain sets of :func:`sweep`: every ``(K1, K2, R)`` with ``R1 = R2 = R``, ``R`` varying fastest."""
+    return [Gains(K1=float(k1), K2=float(k2), R1=float(r), R2=float(r))
+            for k1 in K1_values for k2 in K2_values for r in R_values]
+
+
+def _summarize_sets(per: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """One row per gain set of :func:`evaluate_gains` rows ``per``: the worst cases and ``meets_limits``.
+
+    ``settle`` is the worst over the recoverable cases (``nan`` if one never settles).
+    Returns the summary and the rows (a copy of ``per``, as :func:`sweep` returns them).
+    """
     per = per.assign(settle_r=per["settle"].where(per["recoverable"], 0.0))
     agg = per.groupby("set").agg(
         K1=("K1", "first"),
@@ -368,7 +392,7 @@ def sweep(
         R2=("R2", "first"),
         max_dev=("max_dev", "max"),
         rms_dev=("rms_dev", "mean"),
-        settle=("settle_r", lambda s: float(s.max()) if s.notna().all() else math.nan),
+        settle=("settle_r", _max_or_nan),
         overshoot=("overshoot", "max"),
         peak_eta=("peak_eta", "max"),
         min_eta=("min_eta", "min"),
@@ -379,30 +403,34 @@ def sweep(
     agg = agg.reset_index()
     per = per.drop(columns="settle_r")
     agg["meets_limits"] = [meets_limits(per[per["set"] == j]) for j in agg["set"]]
-    if turn_radius is not None:
-        tr = evaluate_tracking(grid, params, turn_radius=turn_radius).groupby("set")
-        agg["track_dev"] = tr["max_dev"].max().to_numpy()
-        agg["track_rms"] = tr["rms_dev"].mean().to_numpy()
-    if linear:
-        from .linearize import analyze
-
-        lin_rows = []
-        for g in grid:
-            a = analyze(g, params, measure=False)
-            lin_rows.append(
-                {
-                    "ts_h": a["horizontal"]["settling_time_linear"],
-                    "ts_v": a["vertical"]["settling_time_linear"],
-                    "os_h": a["horizontal"]["overshoot_linear"],
-                    "os_v": a["vertical"]["overshoot_linear"],
-                    "zeta_h": a["horizontal"]["damping_ratio"],
-                    "zeta_v": a["vertical"]["damping_ratio"],
-                    "wn_h": a["horizontal"]["natural_frequency"],
-                    "wn_v": a["vertical"]["natural_frequency"],
-                }
-            )
-        agg = pd.concat([agg, pd.DataFrame(lin_rows)], axis=1)
     return agg, per
+
+
+def _max_or_nan(s: pd.Series) -> float:
+    """The largest value, ``nan`` if any is missing."""
+    return float(s.max()) if s.notna().all() else math.nan
+
+
+def _linear_table(grid: Sequence[Gains], params: UAVParams) -> pd.DataFrame:
+    """The linear-model columns of :func:`sweep`, one row per gain set (:func:`guidance.linearize.analyze`)."""
+    from .linearize import analyze
+
+    lin_rows = []
+    for g in grid:
+        a = analyze(g, params, measure=False)
+        lin_rows.append(
+            {
+                "ts_h": a["horizontal"]["settling_time_linear"],
+                "ts_v": a["vertical"]["settling_time_linear"],
+                "os_h": a["horizontal"]["overshoot_linear"],
+                "os_v": a["vertical"]["overshoot_linear"],
+                "zeta_h": a["horizontal"]["damping_ratio"],
+                "zeta_v": a["vertical"]["damping_ratio"],
+                "wn_h": a["horizontal"]["natural_frequency"],
+                "wn_v": a["vertical"]["natural_frequency"],
+            }
+        )
+    return pd.DataFrame(lin_rows)
 
 
 def recommend(summary: pd.DataFrame) -> pd.Series:
@@ -471,7 +499,8 @@ def flyable_corner_set(
     sd = f"{float(slope_deg):g} deg"
     for label, z1, z2 in (("level to climb", 0.0, runout * c), ("level to descent", 0.0, -runout * c),
                           ("climb to level", lead * c, lead * c), ("descent to level", -lead * c, -lead * c)):
-        straight = np.array([[0.0, 0.0, h], [lead, 0.0, h + z1], [lead + runout, 0.0, h + z1 + (z2 if z1 == 0 else 0.0)]])
+        straight = np.array([[0.0, 0.0, h], [lead, 0.0, h + z1],
+                             [lead + runout, 0.0, h + z1 + (z2 if z1 == 0 else 0.0)]])
         turned = np.array([[0.0, 0.0, h], [lead, 0.0, h + z1], [lead, runout, h + z1 + (z2 if z1 == 0 else 0.0)]])
         cases.append(CornerCase(f"{label} {sd}", straight, "vertical"))
         cases.append(CornerCase(f"turn 90 deg, {label} {sd}", turned, "horizontal"))
@@ -485,7 +514,9 @@ def default_turn_radius(params: UAVParams = UAVParams()) -> float:
     return TURN_RADIUS_FACTOR * params.min_turn_radius
 
 
-def tracking_metrics(case: CornerCase, gains: Gains, params: UAVParams, turn_radius: float, *, dt: float = 0.1) -> dict[str, Any]:
+def tracking_metrics(
+    case: CornerCase, gains: Gains, params: UAVParams, turn_radius: float, *, dt: float = 0.1
+) -> dict[str, Any]:
     """Fly ``case`` on its rounded geometry (radius ``turn_radius``) with the tracker; the metrics.
 
     Returns
@@ -502,7 +533,8 @@ def tracking_metrics(case: CornerCase, gains: Gains, params: UAVParams, turn_rad
     from .tracking import geometry_distance
 
     x0 = case.start_state
-    tr = follow(case.waypoints, params.V, gains, dt, float(x0[3]), float(x0[4]), params=params, turn_radius=turn_radius)
+    tr = follow(case.waypoints, params.V, gains, dt, float(x0[3]), float(x0[4]), params=params,
+                turn_radius=turn_radius)
     geo = flyable_path(case.waypoints, turn_radius, float(x0[3]))
     dist = geometry_distance(geo, tr.positions, overrun=2.0 * params.V * dt)
     bank_cmd, eta_cmd = asked_controls(tr.accelerations[:, 0], tr.accelerations[:, 1], tr.states[:, 4], params)
@@ -553,7 +585,8 @@ def evaluate_tracking(
     for j, g in enumerate(gs):
         for case in cases:
             m = tracking_metrics(case, g, params, r, dt=dt)
-            rows.append({"set": j, "K1": g.K1, "K2": g.K2, "R1": g.R1, "R2": g.R2, "case": case.name, "turn_radius": r, **m})
+            rows.append({"set": j, "K1": g.K1, "K2": g.K2, "R1": g.R1, "R2": g.R2, "case": case.name,
+                         "turn_radius": r, **m})
     return pd.DataFrame(rows)
 
 
@@ -591,7 +624,9 @@ def deviation_margin(
     return float(per["max_dev"].max())
 
 
-def path_margin(waypoints: Any, gains: Gains = Gains(), params: UAVParams = UAVParams(), *, dt: float = 0.05, state: Any = None) -> float:
+def path_margin(
+    waypoints: Any, gains: Gains = Gains(), params: UAVParams = UAVParams(), *, dt: float = 0.05, state: Any = None
+) -> float:
     """Worst deviation (m) when flying this very path (aligned start unless ``state``)."""
     from .following import follow, path_deviation
 
@@ -607,6 +642,7 @@ def path_margin(waypoints: Any, gains: Gains = Gains(), params: UAVParams = UAVP
 
 
 def _worst_settle(rows: pd.DataFrame) -> float:
+    """Worst settling time over the recoverable cases of ``rows``, ``nan`` if one never settles."""
     r = rows[rows["recoverable"]]["settle"]
     return float(r.max()) if r.notna().all() else math.nan
 
@@ -631,8 +667,9 @@ def compare_laws(
     table : pandas.DataFrame
         One row per law: ``law``, ``rms_xtrack`` (mean over cases of the RMS distance),
         ``max_xtrack`` (worst), ``settle`` (worst over the recoverable cases, ``nan`` if
-        one of them never settles), ``settled_cases`` (of the recoverable ones), ``effort`` (total ``integral |a| dt`` over the cases, m/s),
-        ``peak_eta`` (asked for), ``peak_bank`` (deg, asked for), ``saturated``.
+        one of them never settles), ``settled_cases`` (of the recoverable ones), ``effort``
+        (total ``integral |a| dt`` over the cases, m/s), ``peak_eta`` (asked for), ``peak_bank``
+        (deg, asked for), ``saturated``.
     per_case : pandas.DataFrame
     """
     cases = corner_set(params) if cases is None else list(cases)
@@ -654,7 +691,8 @@ def compare_laws(
             "max_xtrack": [float(g.get_group(n)["max_dev"].max()) for n in order],
             "settle": [_worst_settle(g.get_group(n)) for n in order],
             "settled_cases": [
-                f"{int((g.get_group(n)['settle'].notna() & g.get_group(n)['recoverable']).sum())}/{sum(c.recoverable for c in cases)}"
+                f"{int((g.get_group(n)['settle'].notna() & g.get_group(n)['recoverable']).sum())}"
+                f"/{sum(c.recoverable for c in cases)}"
                 for n in order
             ],
             "effort": [float(g.get_group(n)["effort"].sum()) for n in order],
