@@ -127,6 +127,14 @@ def _scenario(args: argparse.Namespace):
     return sc
 
 
+def _mechanisms(log) -> str:
+    """``": newer_plan 3, not_cleared 2"``: the unavoidable situations of a flyable mission by mechanism."""
+    from collections import Counter
+
+    counts = Counter(r.mechanism.value for r in log.unavoidable)
+    return (": " + ", ".join(f"{m} {n}" for m, n in sorted(counts.items()))) if counts else ""
+
+
 def _print_summary(log, sc, args: argparse.Namespace, files: list[str], out, *, wall_command: float) -> None:
     from ..mission import uav_name
 
@@ -137,7 +145,7 @@ def _print_summary(log, sc, args: argparse.Namespace, files: list[str], out, *, 
     print(f"status        {s['status']} at simulated t = {s['sim_time_s']:.1f} s")
     print(f"wall          {s['wall_s']:.2f} s planning and flying (planner {s['planner_wall_s']:.2f} s), "
           f"{wall_command:.2f} s for the whole command with files and figures")
-    print(f"replans       {s['replans']} ({s['unavoidable']} unavoidable situations)")
+    print(f"replans       {s['replans']} ({s['unavoidable']} unavoidable situations{_mechanisms(log)})")
     print(f"collisions    {s['collisions']}, separation losses {s['separation_losses']}")
     mc = s["min_clearance_m"]
     print(f"min clearance {mc:.2f} m" if math.isfinite(mc) else "min clearance -")

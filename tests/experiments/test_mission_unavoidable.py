@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 
 from experiments import mission_explain
+from experiments.commands.mission import _mechanisms
 from experiments.mission import MissionSim, run_mission
 from experiments.mission.files import write_mission_files
 from experiments.mission.obstacles import Threat, ThreatKind
@@ -112,8 +113,9 @@ def test_a_forced_situation_is_recorded_and_written_with_the_mission(tmp_path):
     written = pd.read_csv(tmp_path / "unavoidable.csv")
     assert "unavoidable.csv" in names and written["situations"].sum() == log.summary["unavoidable"]
     assert set(written["mechanism"]) == {"forced"} and (written["required_m"] == STANDOFF_M).all()
+    assert _mechanisms(log) == f": forced {len(log.unavoidable)}"  # the console's summary line
     polyline = run_mission(sc, "pso", seed=0, evaluation_rate=RATE, initial_budget_s=1.0, flyable=False, time_limit=30.0)
-    assert polyline.unavoidable == ()  # the polyline mission does not classify
+    assert polyline.unavoidable == () and _mechanisms(polyline) == ""  # the polyline mission does not classify
 
 
 def _store(tmp_path, study: Study, rows: list[dict]) -> None:
