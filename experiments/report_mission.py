@@ -615,9 +615,9 @@ def unavoidable_section(store: Path) -> list[str]:
         "`planned_inside` = the UAV's path was planned from inside the other UAV's grown tube, which that plan "
         "ignores; `newer_plan` = the other UAV's plan is newer than the one this UAV planned around; "
         "`reduced_clearance` = its path kept less than the full clearance; `fallback_margin` = it flies its fallback, "
-        "checked with the fallback clearance (without the sensing margin), narrower than the checks'; `base_geometry` = both plans made at the "
-        "base around waypoint polylines; `not_cleared` = an obstacle sensed far enough away that no replan since got "
-        "clear of; `forced`, `flight`, `unshared`, `unexplained`). `kept`: episodes whose flight kept the separation "
+        "checked with the fallback clearance (without the sensing margin), narrower than the checks'; "
+        "`base_geometry` = both plans made at the base, in conflict at the first checks; `not_cleared` = an "
+        "obstacle sensed far enough away that no replan since got clear of; `forced`, `flight`, `unshared`, `unexplained`). `kept`: episodes whose flight kept the separation "
         "(UAVs) or the 5 m standoff (obstacles) from the threat until 10 s after; `min_distance_m`: the closest flown "
         "approach to the threat.",
         "",

@@ -39,9 +39,10 @@ In order of precedence:
     The UAV flies its fallback, checked with the fallback clearance (the standoff and
     the tracking bound, without the sensing margin), narrower than the checks' clearance.
 ``base_geometry``
-    Both plans were made at the base, where a UAV plans around the other plans'
-    waypoint polylines and departures (unless ``base_flown_tubes``), while the checks
-    in flight use their flown geometry.
+    Both plans were made at the base and the first checks in flight find them in
+    conflict: at the base a UAV plans around the other plans' waypoint polylines (their
+    flown tubes with ``base_flown_tubes``) and the departures of the UAVs not planned
+    yet, from which the flights then differ.
 ``unshared``
     The other UAV was outside communication range: known only from its sensed
     velocity, not from its plan.
