@@ -1,9 +1,10 @@
 """Every unavoidable situation of a mission study, explained.
 
-``python -m experiments.mission_explain STUDY [--workers N] [--out DIR]`` reads the store
+``python -m experiments.mission_explain STUDY [--workers N] [--out DIR] [--update-store]`` reads the store
 ``DIR/STUDY.csv`` of :mod:`experiments.mission_studies`, flies again each of its missions
 with an unavoidable situation, checks that it ends exactly as stored (status, replans,
-unavoidable situations, clearance, lengths: the store is of this code), and writes
+unavoidable situations, clearance, lengths: the store is of this code; with ``--update-store``
+the new outcomes replace the stored ones instead), and writes
 ``DIR/STUDY-unavoidable.csv``: one row per episode (:func:`experiments.mission.unavoidable.episodes`:
 its mechanism, the facts behind it, and the distance to the threat actually flown),
 with ``planner, seed, run, n_uavs`` first, and a sidecar ``.json`` (command, commit, date).
@@ -70,9 +71,15 @@ def _with_unavoidable(study: Study, frame: pd.DataFrame) -> list[tuple[tuple, di
     return out
 
 
-def explain_study(study: Study, out_dir: Path, *, workers: int = 1, argv: Sequence[str] = ()) -> pd.DataFrame:
+def explain_study(study: Study, out_dir: Path, *, workers: int = 1, argv: Sequence[str] = (),
+                  update: bool = False) -> pd.DataFrame:
     """Explain the unavoidable situations of ``study``'s store in ``out_dir`` and write
     ``STUDY-unavoidable.csv`` (and ``.json``) there.
+
+    With ``update``, the missions flown again replace their rows in the store instead of
+    having to match them (after a change that acts only in unavoidable situations: a
+    mission without one never reaches it, so its stored row stays that of this code); the
+    store's sidecar then records the commit and how many rows changed.
 
     Raises
     ------
@@ -92,14 +99,18 @@ def explain_study(study: Study, out_dir: Path, *, workers: int = 1, argv: Sequen
     w0 = time.perf_counter()
     results = _fly_all([t for t, _ in todo], workers)
     parts = []
+    changed = 0
     for (task, stored), (row, ep) in zip(todo, results):
         diff = [c for c in REPRODUCED if not _same(row[c], stored[c])]
-        if diff:
+        changed += bool(diff)
+        if diff and not update:
             raise StoreMismatch(f"{study.name}: {task[1]} seed {task[2]} (n_uavs {task[6]}) does not end as stored in "
                                 f"{', '.join(f'{c} ({row[c]!r} != {stored[c]!r})' for c in diff)}: rerun the study")
         keys = dict(zip(KEY_COLUMNS, (task[1], int(task[2]), int(task[3]), int(row["n_uavs"]))))
         parts.append(ep.assign(**keys)[list(KEY_COLUMNS) + list(EPISODE_COLUMNS)])
     out = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=list(KEY_COLUMNS) + list(EPISODE_COLUMNS))
+    if update:
+        _update_store(store, frame, stored_meta, study, todo, [row for row, _ in results], changed)
     write_csv(Path(out_dir) / f"{study.name}{SUFFIX}.csv", out)
     write_json(Path(out_dir) / f"{study.name}{SUFFIX}.json", {
         "study": study.name, "command": " ".join(["python -m experiments.mission_explain", *argv]), "commit": git_commit(),
@@ -108,6 +119,22 @@ def explain_study(study: Study, out_dir: Path, *, workers: int = 1, argv: Sequen
         "episodes": len(out), "situations": int(out["situations"].sum()) if len(out) else 0,
         "wall_s": time.perf_counter() - w0})
     return out
+
+
+def _update_store(store: Path, frame: pd.DataFrame, meta: dict, study: Study, todo: list, rows: list[dict],
+                  changed: int) -> None:
+    """Write ``rows`` (the missions of ``todo`` flown again) over their stored rows."""
+    index = {(r["planner"], int(r["seed"]), int(r["run"]), int(r["n_uavs"]) if study.sizes else 0): i
+             for i, r in enumerate(frame.to_dict("records"))}
+    frame = frame.copy()
+    for (task, _), row in zip(todo, rows):
+        i = index[(task[1], int(task[2]), int(task[3]), int(task[6]))]
+        for c, v in row.items():
+            frame.at[frame.index[i], c] = v
+    write_csv(store, frame)
+    updates = list(meta.get("updated", [])) + [{"commit": git_commit(), "missions": len(rows), "changed": changed,
+                                                "why": "missions with an unavoidable situation flown again"}]
+    write_json(store.with_suffix(".json"), {**meta, "updated": updates})
 
 
 def _fly_all(tasks: list[tuple], workers: int) -> list[tuple[dict, pd.DataFrame]]:
@@ -124,11 +151,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("study", choices=sorted(STUDIES))
     ap.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     ap.add_argument("--out", type=Path, default=Path("results/mission/studies"), help="the store directory")
+    ap.add_argument("--update-store", action="store_true",
+                    help="write the missions flown again over their stored rows instead of requiring them to match "
+                    "(after a change that acts only in unavoidable situations)")
     args = ap.parse_args(argv)
     if args.workers < 1:
         ap.error("--workers: must be >= 1")
     try:
-        out = explain_study(STUDIES[args.study], args.out, workers=args.workers, argv=argv)
+        out = explain_study(STUDIES[args.study], args.out, workers=args.workers, argv=argv, update=args.update_store)
     except (ValueError, StoreMismatch) as exc:
         ap.exit(2, f"python -m experiments.mission_explain: error: {exc}\n")
     if len(out):

@@ -770,14 +770,21 @@ class Planning:
         touch; the contact stays a conflict)."""
         note = s.note
         adopt = bool(s.result.feasible) or unavoidable
-        if adopt and (s.flight.margin <= 0.0 or unavoidable):
+        flight = s.flight
+        if adopt and not s.result.feasible:
+            # a best-effort path was never flown by the attempts (Flight(-1)): fly it now, so
+            # that it is compared as flown and a contact it would make stays a conflict
+            f = copy.deepcopy(pred.follower)
+            f.set_path(np.array(s.result.path, dtype=float))
+            flight = self.flight(u, f)
+        if adopt and (flight.margin <= 0.0 or unavoidable):
             current = self.flight(u, copy.deepcopy(pred.follower))
-            if not better_flight(s.flight, current):
+            if not better_flight(flight, current):
                 adopt = False
                 note += ("; " + ("no contact" if current.margin > 0 else f"contact {current.t_contact:.1f} s")
                          + " flying the current path: the current path is kept")
         if adopt:
-            u.flight_contact = flight_contact(s.flight, pred.t_apply)
+            u.flight_contact = flight_contact(flight, pred.t_apply)
         return adopt, note
 
 

@@ -158,6 +158,13 @@ def test_the_explainer_flies_only_missions_with_situations_and_checks_them_again
     monkeypatch.setattr(mission_explain, "explain_task", drifted)
     with pytest.raises(mission_explain.StoreMismatch, match="replans"):
         mission_explain.explain_study(study, tmp_path)
+    # after a change that acts only in unavoidable situations: the new outcomes replace the stored ones
+    mission_explain.explain_study(study, tmp_path, update=True)
+    from experiments.mission_studies import read_study
+
+    back, meta = read_study(tmp_path / "tiny.csv")
+    assert back["replans"].tolist() == [3, 4, 4] and back["seed"].tolist() == [0, 1, 2]
+    assert meta["commit"] == "abc" and meta["updated"][-1]["missions"] == 2 and meta["updated"][-1]["changed"] == 2
 
 
 def test_the_explainer_refuses_clocks_it_cannot_replay_and_missing_stores(tmp_path, capsys):
