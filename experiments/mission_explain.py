@@ -116,6 +116,7 @@ def explain_study(study: Study, out_dir: Path, *, workers: int = 1, argv: Sequen
         "study": study.name, "command": " ".join(["python -m experiments.mission_explain", *argv]), "commit": git_commit(),
         "store_commit": stored_meta.get("commit", "unknown"),
         "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"), "missions": len(todo),
+        "update": bool(update), "changed": int(changed),
         "episodes": len(out), "situations": int(out["situations"].sum()) if len(out) else 0,
         "wall_s": time.perf_counter() - w0})
     return out

@@ -561,6 +561,9 @@ def studies_section(store: Path) -> list[str]:
         state = "complete" if meta.get("complete") else f"cut short after {meta.get('done')} of {meta.get('missions')} missions"
         if meta.get("reused"):
             state += f"; {meta['reused']['missions']} missions kept from the store at {meta['reused']['from_commit'][:10]}"
+        for u in meta.get("updated", []):
+            state += (f"; its {u['missions']} missions with an unavoidable situation flown again at {u['commit'][:10]}, "
+                      f"{u['changed']} changed")
         notes.append(f"- `{meta['study']}`: `{meta['command']}` at {meta['commit'][:10]}, {meta['started']}, "
                      f"{meta['wall_s']:.0f} s of wall time on {meta['workers']} workers ({state})")
     table = pd.concat(rows, ignore_index=True)
@@ -596,7 +599,10 @@ def unavoidable_section(store: Path) -> list[str]:
         frame = pd.read_csv(p)
         meta = json.loads(p.with_suffix(".json").read_text())
         notes.append(f"- `{meta['study']}`: `{meta['command']}` at {meta['commit'][:10]} (store at "
-                     f"{meta['store_commit'][:10]}), {meta['date']}: {meta['missions']} missions flown again, as stored")
+                     f"{meta['store_commit'][:10]}), {meta['date']}: {meta['missions']} missions flown again"
+                     + ("" if "update" not in meta else
+                        f" ({meta['changed']} ended otherwise and replaced their stored rows)" if meta["update"] else
+                        ", as stored"))
         if frame.empty:
             continue
         g = frame.groupby(["planner", "mechanism"], sort=True)
@@ -610,7 +616,7 @@ def unavoidable_section(store: Path) -> list[str]:
         "### Unavoidable situations explained",
         "",
         "Each study mission with an unavoidable situation flown again (`python -m experiments.mission_explain STUDY`; "
-        "it must end exactly as stored), its situations merged into episodes (the same UAV and threat on consecutive "
+        "it must end exactly as stored, or with `--update-store` its outcome replaces the stored one), its situations merged into episodes (the same UAV and threat on consecutive "
         "checks) and each episode given the mechanism its recorded facts show (`experiments.mission.unavoidable`: "
         "`planned_inside` = the UAV's path was planned from inside the other UAV's grown tube, which that plan "
         "ignores; `newer_plan` = the other UAV's plan is newer than the one this UAV planned around; "

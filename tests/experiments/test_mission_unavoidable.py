@@ -188,4 +188,4 @@ def test_a_stored_study_is_flown_again_exactly_and_its_situations_explained(tmp_
     assert set(out["mechanism"]) <= {m.value for m in Mechanism} and (out["seed"] == 6).all()
     assert pd.read_csv(tmp_path / "tiny-unavoidable.csv").shape == out.shape
     text = "\n".join(unavoidable_section(tmp_path))
-    assert "Unavoidable situations explained" in text and "`tiny`" in text and "as stored" in text
+    assert "Unavoidable situations explained" in text and "`tiny`" in text and "1 missions flown again, as stored" in text
