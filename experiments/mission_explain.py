@@ -59,13 +59,21 @@ def _same(a, b) -> bool:
     return a == b
 
 
+def _row_key(study: Study, row: dict) -> tuple:
+    """A stored row's mission as its task names it: planner, seed, run, size (0 for the paper's mission)."""
+    return row["planner"], int(row["seed"]), int(row["run"]), int(row["n_uavs"]) if study.sizes else 0
+
+
+def _task_key(task: tuple) -> tuple:
+    return task[1], int(task[2]), int(task[3]), int(task[6])
+
+
 def _with_unavoidable(study: Study, frame: pd.DataFrame) -> list[tuple[tuple, dict]]:
     """The tasks of ``study`` whose stored row has an unavoidable situation, with that row."""
-    stored = {(r["planner"], int(r["seed"]), int(r["run"]), int(r["n_uavs"]) if study.sizes else 0): r
-              for r in frame.to_dict("records")}
+    stored = {_row_key(study, r): r for r in frame.to_dict("records")}
     out = []
     for task in study_tasks(study):
-        r = stored.get((task[1], int(task[2]), int(task[3]), int(task[6])))
+        r = stored.get(_task_key(task))
         if r is not None and int(r["unavoidable"]) > 0:
             out.append((task, r))
     return out
@@ -125,11 +133,10 @@ def explain_study(study: Study, out_dir: Path, *, workers: int = 1, argv: Sequen
 def _update_store(store: Path, frame: pd.DataFrame, meta: dict, study: Study, todo: list, rows: list[dict],
                   changed: int) -> None:
     """Write ``rows`` (the missions of ``todo`` flown again) over their stored rows."""
-    index = {(r["planner"], int(r["seed"]), int(r["run"]), int(r["n_uavs"]) if study.sizes else 0): i
-             for i, r in enumerate(frame.to_dict("records"))}
+    index = {_row_key(study, r): i for i, r in enumerate(frame.to_dict("records"))}
     frame = frame.copy()
     for (task, _), row in zip(todo, rows):
-        i = index[(task[1], int(task[2]), int(task[3]), int(task[6]))]
+        i = index[_task_key(task)]
         for c, v in row.items():
             frame.at[frame.index[i], c] = v
     write_csv(store, frame)

@@ -1,33 +1,12 @@
-"""The report modules stay in small documented functions; their text helpers' branches."""
+"""The report modules' text helpers: their branches (their size rules: tests/test_structure.py)."""
 
 from __future__ import annotations
 
 import argparse
-import ast
 import math
-from pathlib import Path
 
 import pandas as pd
 import pytest
-
-ROOT = Path(__file__).resolve().parents[2]
-MODULES = ["experiments/report_guidance.py", "experiments/commands/report.py"]
-
-
-@pytest.mark.parametrize("rel", MODULES)
-def test_functions_fit_on_a_screen_and_are_documented(rel):
-    tree = ast.parse((ROOT / rel).read_text())
-    for node in ast.walk(tree):
-        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-            assert node.end_lineno - node.lineno + 1 <= 60, f"{rel}: {node.name} is longer than 60 lines"
-            assert ast.get_docstring(node), f"{rel}: {node.name} has no docstring"
-
-
-@pytest.mark.parametrize("rel", MODULES)
-def test_lines_under_120_characters(rel):
-    long = [i for i, line in enumerate((ROOT / rel).read_text().splitlines(), 1) if len(line) >= 120]
-    assert not long, f"{rel}: lines {long}"
-
 
 def test_grid_summary_branches():
     from experiments.report_guidance import _grid_summary
