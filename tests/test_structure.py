@@ -20,6 +20,7 @@ MODULES = {
     "guidance/linearize.py": DEFINITIONS,
     "guidance/tuning.py": DEFINITIONS,
     "planners/nlp.py": NONE,
+    "planners/nlp_planes.py": NONE,
 }
 MAX_FUNCTION_LINES = 60
 MAX_LINE_CHARS = 119
