@@ -364,7 +364,8 @@ def _column(start, items, ibox, c, ja, jb, fx0, fx1, fy0, fy1, fz0, fz1, n0, n1,
     if ja > jb:
         return n
     for k in range(start[c + ja], start[c + jb + 1]):
-        # branch-free (the outcomes are unpredictable): append always, count if new and meeting
+        # branch-free (the outcomes are unpredictable): append always, count if new and
+        # meeting, so ``out`` needs a slot past the last box (``query_box``)
         j = items[k]
         old = stamp[j]
         bx0 = ibox[k, 0]
@@ -412,7 +413,9 @@ def query_box(grid, x0, x1, y0, y1, z0, z1, stamp, tag, out):  # pragma: no cove
         Per box the tag of the last query that returned it.
     tag : int
         This query's tag (different from every earlier one on ``stamp``).
-    out : ndarray of int64, shape (M,)
+    out : ndarray of int64, shape (M + 1,)
+        Candidates; one slot more than the boxes, because the append is branch-free
+        (every scanned box is written at ``out[n]``, counted only when new and meeting).
 
     Returns
     -------
@@ -527,9 +530,9 @@ def candidates(grid: BoxGrid, box: np.ndarray, segment: np.ndarray | None = None
         ``p0, p1, q0, q1``: ask :func:`query_segment` for this x-y segment (``box`` must
         contain its bounding box) instead of :func:`query_box`.
     """
-    m = max(grid.n_boxes, 1)
+    m = grid.n_boxes
     stamp = np.zeros(m, dtype=np.int64)
-    out = np.empty(m, dtype=np.int64)
+    out = np.empty(m + 1, dtype=np.int64)
     f = [float(c) for c in np.asarray(box, dtype=np.float64).reshape(6)]
     if segment is None:
         n = query_box(grid.arrays, *f, stamp, 1, out)

@@ -224,7 +224,7 @@ def _evaluate(paths, bT, lo, hi, k_c, k_d, grid, costs, viol, raw):  # pragma: n
     use_grid = grid[1].shape[0] > 1
     mg = m if use_grid else 0
     stamp = np.zeros(mg, dtype=np.int64)
-    cand = np.empty(mg, dtype=np.int64)
+    cand = np.empty(mg + 1, dtype=np.int64)  # query_box: one slot past the boxes
     hit_j = np.empty(mg, dtype=np.int64)
     hit_v = np.empty(mg)
     tag = 0

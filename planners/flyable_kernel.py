@@ -930,7 +930,7 @@ def _evaluate(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, 
     k = paths.shape[1]
     nmax = chord_count(r, _QUARTER)
     ms = max(bT.shape[1] if grid[1].shape[0] > 1 else 0, tb.shape[0] if tgrid[1].shape[0] > 1 else 0)
-    scratch = (np.zeros(ms, dtype=np.int64), np.empty(ms, dtype=np.int64), np.empty(ms, dtype=np.int64), np.empty(ms),
+    scratch = (np.zeros(ms, dtype=np.int64), np.empty(ms + 1, dtype=np.int64), np.empty(ms, dtype=np.int64), np.empty(ms),
                np.zeros(1, dtype=np.int64))
     _evaluate_rows(paths, bT, e, lo, hi, k_c, k_d, r, psi0, has_psi, slope, tb, tbg, t_start, speed,
                    costs, viol, raw, np.empty((_WS_ROWS, k)), np.zeros(6), np.empty((k, _GC_COLS)),
