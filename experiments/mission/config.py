@@ -399,6 +399,15 @@ class MissionSettings:
         return min(self.clearance, own)
 
     @property
+    def emergency_clearance(self) -> float:
+        """The clearance of a last-resort fallback (flyable missions): the tracking bound plus
+        ``V dt``, no standoff. Tried only in an unavoidable situation when the UAV holds no
+        fallback (:meth:`~experiments.mission.planning.Planning.replan`): flown by the
+        tracker, it does not touch the obstacles it was checked against, where the
+        best-effort path it replaces is not checked at all."""
+        return min(self.fallback_clearance, self.tracking_bound + float(self.params.V) * float(self.config.dt))
+
+    @property
     def good_flight(self) -> float:
         """How far (m) a checked flight must stay from the known obstacles to be good:
         half the clearance for polylines; the standoff for a flyable mission (its flights

@@ -284,15 +284,11 @@ class Planning:
             if self.settings.turn_radius is not None:
                 detail += "; " + self._classify(u, threat)
             events.append(Event(t, u.idx, EventKind.UNAVOIDABLE, detail, t_collide=t_collide, t_maneuver=t_maneuver))
-        flies_held = (unavoidable and self.settings.turn_radius is not None and self._held_valid(u, uavs, t)
-                      and u.held.path is not None)
-        if unavoidable and self.settings.turn_radius is not None:
-            u.unavoidable_log.append(self._unavoidable(u, uavs, t, threat, t_collide, t_maneuver, flies_held))
-        if flies_held:
-            # a flyable UAV always holds a fallback: it flies it rather than a best-effort path
-            timing = {"t_collide": t_collide, "t_maneuver": t_maneuver, "budget_s": 0.0}
-            events[-1] = replace(events[-1], detail=events[-1].detail.replace("best-effort replan", "flies its held fallback"))
-            return events + self._commit(u, t, u.held, f"{cause}: T_m <= 0", timing)
+            flyable = self.settings.turn_radius is not None
+            flown = self._fly_fallback(u, uavs, t, threat, t_collide, t_maneuver) if flyable else None
+            if flown is not None:
+                events[-1] = replace(events[-1], detail=events[-1].detail.replace("best-effort replan", flown[0]))
+                return events + flown[1]
         budget_s = cfg.min_budget_s if unavoidable else min(t_maneuver, self.settings.max_replan_s)
         if self.settings.turn_radius is not None and not unavoidable:
             budget_s = self._fallback_budget(u, uavs, t, budget_s)
@@ -303,6 +299,21 @@ class Planning:
                                 f"{cause}: the UAV reaches its goal before a new path could be used", **timing))
             return events
         return events + self._replan_from(u, uavs, t, pred, cause, unavoidable, timing)
+
+    def _fly_fallback(self, u: UAVState, uavs: Sequence[UAVState], t: float, threat: Threat, t_collide: float,
+                      t_maneuver: float) -> tuple[str, list[Event]] | None:
+        """An unavoidable situation of a flyable mission, recorded: the UAV flies its held
+        fallback if still valid (a flyable UAV always holds one), else a last-resort one
+        (:meth:`_last_resort`). Returns the event note and events, or None when neither
+        is feasible (a best-effort replan follows)."""
+        timing = {"t_collide": t_collide, "t_maneuver": t_maneuver, "budget_s": 0.0}
+        record = self._unavoidable(u, uavs, t, threat, t_collide, t_maneuver, True)
+        if self._held_valid(u, uavs, t) and u.held.path is not None:
+            u.unavoidable_log.append(record)
+            return "flies its held fallback", self._commit(u, t, u.held, f"{threat.label}: T_m <= 0", timing)
+        last = self._last_resort(u, uavs, t, threat, f"{threat.label}: T_m <= 0, no fallback held", timing)
+        u.unavoidable_log.append(replace(record, flies_fallback=bool(last)))
+        return ("flies a last-resort fallback", last) if last else None
 
     @property
     def _turn_away_m(self) -> float:
@@ -396,13 +407,14 @@ class Planning:
         return self.fallback_from(u, pred.tail[0], float(pred.follower.state[3]), pred.t_apply, moving, kinds)
 
     def fallback_from(self, u: UAVState, start: np.ndarray, heading: float, t_start: float, moving: Sequence,
-                      kinds: Sequence[FallbackKind] = FALLBACK_KINDS) -> tuple[np.ndarray, FallbackKind] | None:
+                      kinds: Sequence[FallbackKind] = FALLBACK_KINDS, clearance: float | None = None,
+                      ) -> tuple[np.ndarray, FallbackKind] | None:
         """The fallback from ``start`` (heading ``heading``, at ``t_start``) that is feasible
         in what ``u`` knows and keeps the most room (:mod:`experiments.mission.fallback`),
         or None (none of ``kinds`` is feasible, or the mission flies polylines).
 
         Each candidate is checked like any plan (time-aware, against the known boxes and
-        ``moving``) with :attr:`MissionSettings.fallback_clearance`; the kinds of the first
+        ``moving``) with ``clearance`` (default :attr:`MissionSettings.fallback_clearance`); the kinds of the first
         one's group (level or climbing) are tried first, the others only when none of those
         is feasible. Among the feasible ones of a group the one whose flown circle is
         farthest from the known boxes is taken (ties: the order of ``kinds``).
@@ -420,7 +432,8 @@ class Planning:
                 path = self._fallback_path(start, heading, kind)
                 try:
                     pr = Problem(world, start, path[-1], n_waypoints=len(path) - 2, cost=self.scenario.cost,
-                                 clearance=st.fallback_clearance, moving=tuple(moving), t_start=t_start,
+                                 clearance=st.fallback_clearance if clearance is None else clearance,
+                                 moving=tuple(moving), t_start=t_start,
                                  speed=self.scenario.speed, max_slope=st.max_slope, turn_radius=st.turn_radius,
                                  start_heading=heading)
                 except ValueError:
@@ -476,13 +489,14 @@ class Planning:
                 f.set_path(pend.pop(0).path)
         return np.array(ts), np.array(pts), np.array(psis), bool(f.done)
 
-    def _clear_prefix(self, u: UAVState, pts: np.ndarray) -> np.ndarray:
-        """For each point of a flight, whether the flight up to it keeps the standoff from the boxes ``u`` knows."""
+    def _clear_prefix(self, u: UAVState, pts: np.ndarray, standoff: float | None = None) -> np.ndarray:
+        """For each point of a flight, whether the flight up to it keeps the standoff (default
+        :attr:`MissionSettings.good_flight`) from the boxes ``u`` knows."""
         boxes = known_world(self.scenario.world, u.known_popups).box_array
         if boxes.shape[0] == 0:
             return np.ones(len(pts), dtype=bool)
         d = np.maximum(0.0, np.maximum(boxes[None, :, :3] - pts[:, None, :], pts[:, None, :] - boxes[None, :, 3:]))
-        ok = np.sqrt((d * d).sum(axis=2)).min(axis=1) >= self.settings.good_flight
+        ok = np.sqrt((d * d).sum(axis=2)).min(axis=1) >= (self.settings.good_flight if standoff is None else standoff)
         return np.logical_and.accumulate(ok)
 
     def _prefix_clear(self, u: UAVState, pred: Prediction) -> bool:
@@ -620,11 +634,14 @@ class Planning:
         last = ((len(ts) - 1) // every) * every
         return self._branch(u, [], ts, pts, psis, self._clear_prefix(u, pts), range(last, 0, -every), floor) is not None
 
-    def _commit(self, u: UAVState, t: float, h: Held, why: str, timing: dict | None = None) -> list[Event]:
-        """Hand the held fallback ``h`` to the guidance at its branch point."""
+    def _commit(self, u: UAVState, t: float, h: Held, why: str, timing: dict | None = None,
+                clearance: float | None = None) -> list[Event]:
+        """Hand the held fallback ``h`` (checked with ``clearance``, default the fallback
+        clearance) to the guidance at its branch point."""
         u.fallbacks += 1
         u.fallback_kind = h.kind
-        u.basis = PlanBasis(t, self.settings.fallback_clearance, h.ignored, fallback=True)
+        clr = self.settings.fallback_clearance if clearance is None else clearance
+        u.basis = PlanBasis(t, clr, h.ignored, fallback=True)
         u.pending = [p for p in u.pending if p.t_apply < h.t_branch - 1e-9]
         from planners.flyable import flyable_path
 
@@ -636,8 +653,64 @@ class Planning:
         timing = timing or {"t_collide": math.nan, "t_maneuver": math.nan, "budget_s": math.nan}
         return [Event(t, u.idx, EventKind.FALLBACK,
                       f"{why}: flies its fallback from {np.round(h.start, 1).tolist()} at t = {h.t_branch:.2f} s "
-                      f"({h.kind.label}, R = {self.settings.turn_radius:.1f} m, feasible in what it knows) and keeps replanning",
+                      f"({h.kind.label}, R = {self.settings.turn_radius:.1f} m, feasible in what it knows"
+                      + ("" if clearance is None else f" with {clr:.1f} m clearance") + ") and keeps replanning",
                       **timing)]
+
+    def _last_resort(self, u: UAVState, uavs: Sequence[UAVState], t: float, threat: Threat, why: str, timing: dict,
+                     ) -> list[Event]:
+        """In an unavoidable situation (with ``threat``) without a held fallback: a fallback
+        from the state after the shortest planning, checked with the fallback clearance,
+        else with the emergency clearance (:attr:`MissionSettings.emergency_clearance`),
+        the flight to it keeping half that clearance from the known boxes; when the threat
+        is an obstacle, else the one clear of the obstacles alone that intrudes least on
+        the other UAVs' plans (:meth:`_least_intrusive`: a loss of separation, not a
+        collision). Committed if one is feasible; nothing otherwise (the best-effort
+        replan follows). A loiter that keeps less than the standoff is still a flight
+        checked clear of every obstacle the UAV knows, where a best-effort path is one it
+        knows to collide. Against another UAV's plan the obstacles-only loiter is not
+        tried: the best-effort replan avoids the obstacles and that plan as well as it can."""
+        st = self.settings
+        pred = self.predict(u, t, st.config.min_budget_s)
+        if pred is None:
+            return []
+        heading = float(pred.follower.state[3])
+        moving, ignored = self._moving_at(u, other_uavs(u, uavs, t, self.scenario, st), pred.tail[0], pred.t_apply)
+        for clr in (None, st.emergency_clearance):
+            if not self._clear_prefix(u, pred.points, None if clr is None else 0.5 * clr)[-1]:
+                continue
+            found = self.fallback_from(u, pred.tail[0], heading, pred.t_apply, moving, clearance=clr)
+            if found is not None:
+                u.held = Held(pred.t_apply, found[0], found[1], pred.tail[0].copy(), heading, pred.times, pred.points,
+                              ignored)
+                return self._commit(u, t, u.held, why, timing, clr)
+        found = None if threat.is_uav else self._least_intrusive(u, uavs, t, pred, heading)
+        if found is not None:
+            u.held = Held(pred.t_apply, found[0], found[1], pred.tail[0].copy(), heading, pred.times, pred.points, ignored)
+            return self._commit(u, t, u.held, why + "; clear of the obstacles only, the other UAVs' plans intruded on",
+                                timing, st.emergency_clearance)
+        return []
+
+    def _least_intrusive(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction, heading: float,
+                         ) -> tuple[np.ndarray, FallbackKind] | None:
+        """The fallback feasible against the obstacles alone (emergency clearance) that
+        intrudes least on the other UAVs' plans (violation of their tubes), or None."""
+        st, sc = self.settings, self.scenario
+        start = pred.tail[0]
+        obstacles = [h.timed for h in drop_containing(known_moving(u, sc), start, pred.t_apply, st.clearance, sc.speed)[0]]
+        tubes = [h.timed for h in other_uavs(u, uavs, t, sc, st)]
+        world = shrunk(known_world(sc.world, u.known_popups), st.tracking_bound, start)
+        best = None
+        for kind in FALLBACK_KINDS:
+            if self.fallback_from(u, start, heading, pred.t_apply, obstacles, (kind,), st.emergency_clearance) is None:
+                continue
+            path = self._fallback_path(start, heading, kind)
+            pr = Problem(world, start, path[-1], n_waypoints=len(path) - 2, cost=sc.cost, moving=tuple(tubes),
+                         t_start=pred.t_apply, speed=sc.speed, turn_radius=st.turn_radius, start_heading=heading)
+            v = float(pr.evaluate(path[None])[1][0])
+            if best is None or v < best[0]:
+                best = (v, path, kind)
+        return None if best is None else (best[1], best[2])
 
     def _take_fallback(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction, moving: Sequence,
                        ignored: frozenset, why: str, timing: dict, kinds: Sequence[FallbackKind] = FALLBACK_KINDS,

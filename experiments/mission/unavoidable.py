@@ -102,7 +102,7 @@ class Unavoidable:
     t_collide, t_maneuver : float, s
     mechanism : Mechanism
     flies_fallback : bool
-        Whether the UAV flew its held fallback (else a best-effort replan).
+        Whether the UAV flew a fallback: its held one, or a last resort (else a best-effort replan).
     seen_m : float, m
         Distance at which the obstacle was first sensed (NaN for other UAVs and the flight).
     plan_t : float, s
