@@ -170,12 +170,18 @@ def study_tasks(study: Study, seeds: Sequence[int] | None = None) -> list[tuple]
             for p in study.planners for n in sizes for s in chosen for r in runs]
 
 
-def git_commit() -> str:
+def git_commit(root: Path | None = None) -> str:
+    """The commit of the code in ``root`` (default this repository), with ``-dirty`` when a
+    tracked file outside ``results/`` differs from it (the stores a study writes are
+    results, not code: a store updated in the tree does not make the next one dirty);
+    ``"unknown"`` outside a git repository."""
+    cwd = Path(__file__).resolve().parents[1] if root is None else Path(root)
     try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
-                             cwd=Path(__file__).resolve().parent)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True,
-                               cwd=Path(__file__).resolve().parent).stdout.strip()
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True, cwd=cwd)
+        top = subprocess.run(["git", "rev-parse", "--show-toplevel"], capture_output=True, text=True, check=True,
+                             cwd=cwd).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)results"],
+                               capture_output=True, text=True, cwd=top).stdout.strip()
         return out.stdout.strip() + ("-dirty" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"

@@ -242,3 +242,27 @@ def test_a_study_names_each_planner_once():
     with pytest.raises(ValueError, match="distinct"):
         Study("twice", (0,), planners=("pso", "pso"))
     assert len(set(STUDIES["planners"].planners)) == 4
+
+
+def test_a_study_commit_is_dirty_for_changed_code_not_for_changed_results(tmp_path):
+    import subprocess
+
+    from experiments.mission_studies import git_commit
+
+    def git(*a):
+        subprocess.run(["git", *a], cwd=tmp_path, check=True, capture_output=True)
+
+    (tmp_path / "results").mkdir()
+    (tmp_path / "code.py").write_text("x = 1\n")
+    (tmp_path / "results" / "store.csv").write_text("a\n")
+    git("init", "-q")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "c")
+    head = git_commit(tmp_path)
+    assert len(head) == 40 and not head.endswith("-dirty")
+    (tmp_path / "results" / "store.csv").write_text("b\n")
+    assert git_commit(tmp_path) == head
+    (tmp_path / "code.py").write_text("x = 2\n")
+    assert git_commit(tmp_path) == head + "-dirty"
+    git("checkout", "-q", "code.py")
+    assert git_commit(tmp_path / "results") == head  # from a subdirectory: the repository's results/ still excluded
