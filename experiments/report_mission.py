@@ -606,12 +606,13 @@ def unavoidable_section(store: Path) -> list[str]:
         if frame.empty:
             continue
         g = frame.groupby(["planner", "mechanism"], sort=True)
-        rows.append(g.agg(episodes=("uav", "size"), situations=("situations", "sum"), kept=("kept", "sum"),
+        rows.append(g.agg(episodes=("uav", "size"), situations=("situations", "sum"),
+                          fallback_flown=("flies_fallback", "sum"), kept=("kept", "sum"),
                           min_distance_m=("min_distance_m", "min")).reset_index().assign(study=meta["study"]))
     if not notes:
         return []
-    table = pd.concat(rows, ignore_index=True)[["study", "planner", "mechanism", "episodes", "situations", "kept",
-                                               "min_distance_m"]] if rows else pd.DataFrame()
+    table = pd.concat(rows, ignore_index=True)[["study", "planner", "mechanism", "episodes", "situations",
+                                               "fallback_flown", "kept", "min_distance_m"]] if rows else pd.DataFrame()
     return [
         "### Unavoidable situations explained",
         "",
@@ -623,7 +624,8 @@ def unavoidable_section(store: Path) -> list[str]:
         "`reduced_clearance` = its path kept less than the full clearance; `fallback_margin` = it flies its fallback, "
         "checked with the fallback clearance (without the sensing margin), narrower than the checks'; "
         "`base_geometry` = both plans made at the base, in conflict at the first checks; `not_cleared` = an "
-        "obstacle sensed far enough away that no replan since got clear of; `forced`, `flight`, `unshared`, `unexplained`). `kept`: episodes whose flight kept the separation "
+        "obstacle sensed far enough away that no replan since got clear of; `forced`, `flight`, `unshared`, `unexplained`). `fallback_flown`: episodes in which the UAV flew a fallback (its held one, or a "
+        "last resort when it held none) rather than only best-effort paths; `kept`: episodes whose flight kept the separation "
         "(UAVs) or the 5 m standoff (obstacles) from the threat until 10 s after; `min_distance_m`: the closest flown "
         "approach to the threat.",
         "",

@@ -662,7 +662,8 @@ class Planning:
         """In an unavoidable situation (with ``threat``) without a held fallback: a fallback
         from the state after the shortest planning, checked with the fallback clearance,
         else with the emergency clearance (:attr:`MissionSettings.emergency_clearance`),
-        the flight to it keeping half that clearance from the known boxes; when the threat
+        the flight to it keeping the standoff (half the emergency clearance for the
+        emergency one) from the known boxes; when the threat
         is an obstacle, else the one clear of the obstacles alone that intrudes least on
         the other UAVs' plans (:meth:`_least_intrusive`: a loss of separation, not a
         collision). Committed if one is feasible; nothing otherwise (the best-effort

@@ -189,3 +189,5 @@ def test_a_stored_study_is_flown_again_exactly_and_its_situations_explained(tmp_
     assert pd.read_csv(tmp_path / "tiny-unavoidable.csv").shape == out.shape
     text = "\n".join(unavoidable_section(tmp_path))
     assert "Unavoidable situations explained" in text and "`tiny`" in text and "1 missions flown again, as stored" in text
+    header = next(line for line in text.splitlines() if line.startswith("| study"))
+    assert "| fallback_flown | kept |" in header
