@@ -16,6 +16,7 @@ ALL, DEFINITIONS, NONE = "all", "definitions", "none"
 MODULES = {
     "experiments/report_guidance.py": ALL,
     "experiments/commands/report.py": ALL,
+    "experiments/mission/contingency.py": DEFINITIONS,
     "guidance/following.py": DEFINITIONS,
     "guidance/linearize.py": DEFINITIONS,
     "guidance/tuning.py": DEFINITIONS,

@@ -12,7 +12,23 @@ from guidance import PathFollower
 from .events import UAVStatus
 from .obstacles import Threat
 
-__all__ = ["Contact", "Conflict", "Pending", "Held", "PlanBasis", "UAVState"]
+__all__ = ["Contact", "Conflict", "Pending", "Held", "PlanBasis", "Prediction", "UAVState"]
+
+
+@dataclass(frozen=True, eq=False)
+class Prediction:
+    """Where a UAV will be when a planning ends (flown with a copy of its follower)."""
+
+    t_apply: float
+    tail: np.ndarray  # remaining path from there
+    times: np.ndarray
+    points: np.ndarray
+    follower: PathFollower
+
+    @property
+    def heading(self) -> float | None:
+        """The predicted heading (rad) for a flyable follower, else None (polylines ignore it)."""
+        return None if self.follower.turn_radius is None else float(self.follower.state[3])
 
 
 @dataclass(frozen=True, eq=False)
