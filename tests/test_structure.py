@@ -17,6 +17,7 @@ MODULES = {
     "experiments/report_guidance.py": ALL,
     "experiments/commands/report.py": ALL,
     "experiments/mission/contingency.py": DEFINITIONS,
+    "experiments/mission/planning.py": DEFINITIONS,
     "guidance/following.py": DEFINITIONS,
     "guidance/linearize.py": DEFINITIONS,
     "guidance/tuning.py": DEFINITIONS,

@@ -88,11 +88,13 @@ class Planning(Contingency):
 
     # -- helpers ------------------------------------------------------------------------------
     def _rng_seed(self, u: UAVState) -> int:
+        """The seed of ``u``'s next plan: an independent stream per UAV and plan."""
         ss = np.random.SeedSequence([self.seed, u.idx, u.n_plans])
         u.n_plans += 1
         return int(ss.generate_state(1)[0])
 
     def _budget(self, seconds: float) -> Budget:
+        """A plan's budget of ``seconds`` on the mission's clock (evaluations, CPU or wall)."""
         cfg = self.settings.config
         rate = cfg.evaluation_rate
         if rate is not None:
@@ -123,7 +125,8 @@ class Planning(Contingency):
         )
 
     def new_follower(self, path: np.ndarray, state: np.ndarray) -> PathFollower:
-        """A follower of ``path`` from ``state`` (the flyable tracker with the mission's ``R``, or the polyline law)."""
+        """A follower of ``path`` from ``state`` (the flyable tracker with the mission's ``R``,
+        or the polyline law)."""
         st = self.settings
         return PathFollower(path, gains=st.gains, params=st.params, state=state, turn_radius=st.turn_radius)
 
@@ -311,7 +314,8 @@ class Planning(Contingency):
             return f"forced: it appeared {seen:.1f} m away, closer than 2R + clearance = {need:.1f} m"
         u.defects += 1
         if seen is not None:
-            why = f"sensed {seen:.1f} m away (>= 2R + clearance = {need:.1f} m), the replans since did not get clear of it"
+            why = (f"sensed {seen:.1f} m away (>= 2R + clearance = {need:.1f} m), "
+                   "the replans since did not get clear of it")
         elif threat.is_uav:
             why = "another UAV's plan or flight came this close (deconfliction by priority did not keep it away)"
         else:
@@ -329,12 +333,14 @@ class Planning(Contingency):
         clearance = basis.clearance if basis is not None else math.nan
         mech = mechanism_of(threat, forced=seen is not None and seen < self._turn_away_m, seen=seen is not None,
                             ignored=basis is not None and threat in basis.ignored, plan_t=plan_t, other_plan_t=other_t,
-                            reduced=basis is not None and not basis.fallback and basis.clearance < self.settings.clearance - 1e-9,
+                            reduced=(basis is not None and not basis.fallback
+                                     and basis.clearance < self.settings.clearance - 1e-9),
                             fallback=basis is not None and basis.fallback)
         return Unavoidable(t, u.idx, threat, t_collide, t_maneuver, mech, flies_fallback,
                            math.nan if seen is None else float(seen), plan_t, clearance, other_t)
 
-    def _pose(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction) -> tuple[float | None, list, list, int]:
+    def _pose(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction,
+              ) -> tuple[float | None, list, list, int]:
         """The replan's moving boxes and clearance: the full clearance, or a narrower one
         (then none) when the maneuver point is within it of an obstacle.
 
@@ -369,7 +375,8 @@ class Planning(Contingency):
         doubled after each failed attempt up to ``max_replan_s``; no warm start: the
         loiter is no route); the UAV keeps loitering unless the new path is feasible and
         flown clear."""
-        budget_s = min(self.settings.config.resume_budget_s * 2.0 ** min(u.resume_failures, 10), self.settings.max_replan_s)
+        budget_s = min(self.settings.config.resume_budget_s * 2.0 ** min(u.resume_failures, 10),
+                       self.settings.max_replan_s)
         u.busy_until = t + budget_s
         pred = self.predict(u, t, budget_s)
         if pred is None:
@@ -379,6 +386,9 @@ class Planning(Contingency):
 
     def _replan_from(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction, cause: str,
                      unavoidable: bool, timing: dict, *, resuming: bool = False) -> list[Event]:
+        """Plan ``u`` from the predicted state ``pred`` and act on the result: adopt it, fly
+        the fallback instead (no replan flown clear), or, ``resuming`` from the fallback,
+        keep loitering (climbing after repeated failures)."""
         start = pred.tail[0]
         clr0, moving, dropped, n = self._pose(u, uavs, t, pred)
         ignored = frozenset(h.threat for h in dropped)
@@ -387,52 +397,20 @@ class Planning(Contingency):
         if clr0 is None:
             u.replans.append({"t": t, "budget_s": timing["budget_s"], "feasible": False, "cause": cause})
             return [Event(t, u.idx, EventKind.REPLAN_FAILED,
-                          f"{cause}: the maneuver point {np.round(start, 1).tolist()} is inside an obstacle", **timing)]
-
-        def make_problem(c: float, n_free: int) -> Problem:
-            return self._problem(u, start, n_free, clr0 * c, moving, pred.t_apply, pred.heading)
-
-        def follower_for(path: np.ndarray) -> PathFollower:
-            f = copy.deepcopy(pred.follower)
-            f.set_path(path)
-            return f
-
-        attempts = self._attempts(n, clr0, unavoidable)
-        if resuming:
-            # boxed in on the fallback (pop-ups closed the way): a last attempt with only the
-            # tracking bound and one step of clearance, still never a path known to collide
-            floor = self.settings.tracking_bound + self.scenario.speed * self.settings.config.dt
-            attempts += ((min(1.0, floor / clr0) if clr0 > 0 else 1.0, n),)
-        # warm start from the rest of the current path, when it still leads to the goal (not a loiter)
-        warm = len(pred.tail) >= 2 and not resuming and np.allclose(pred.tail[-1], u.goal, atol=1e-6)
-        s = self.solve_checked(u, follower_for, make_problem, timing["budget_s"],
-                               initial=pred.tail if warm else None, attempts=attempts)
-        self.planner_wall += s.wall_s
+                          f"{cause}: the maneuver point {np.round(start, 1).tolist()} is inside an obstacle",
+                          **timing)]
+        s = self._solve_from(u, pred, clr0, moving, n, timing["budget_s"], unavoidable, resuming)
         res = s.result
-        # flown clear: a flyable mission's flight must keep the standoff (the distance its
-        # clearance was derived for), a polyline one must not touch
-        need = self.settings.good_flight if self.settings.turn_radius is not None else 0.0
-        clean = bool(res.feasible) and s.flight.margin > need
-        if clean and self.settings.turn_radius is not None:
-            # a flyable UAV never takes a path on which it could not hold a fallback
-            f = follower_for(np.array(res.path, dtype=float))
-            clean = self._search_held(u, uavs, pred.t_apply, -math.inf, follower=f) is not None
+        clean = self._flown_clear(u, uavs, pred, s)
         if resuming and not clean:
-            u.resume_failures += 1
-            ev = [Event(t, u.idx, EventKind.FALLBACK, f"{cause}: no clear path yet ({res.status.value}); keeps its fallback",
-                        planner_s=s.wall_s, cost=res.cost, **timing)]
-            if u.resume_failures >= CLIMB_AFTER and not getattr(u.fallback_kind, "climb", True):
-                # boxed in at this altitude: climb over what surrounds it while it replans
-                ev += self._take_fallback(u, uavs, t, pred, moving, ignored, f"{cause}: {u.resume_failures} attempts failed",
-                                          timing, CLIMBING_FIRST)
-            # not a replan of a conflict: ``fallback`` events (the summary's replans stay those of conflicts)
-            return ev
+            return self._resume_failed(u, uavs, t, pred, s, moving, ignored, cause, timing)
         if not clean and not resuming:
             why = f"{cause}: no replan " + ("flown clear" if res.feasible else "feasible")
             fb = self._take_fallback(u, uavs, t, pred, moving, ignored, why, timing)
             if fb:
                 u.replans.append({"t": t, "budget_s": timing["budget_s"], "feasible": False, "cause": cause})
-                return [Event(t, u.idx, EventKind.REPLAN_FAILED, f"{why} ({res.status.value}, {res.evaluations} evaluations)",
+                return [Event(t, u.idx, EventKind.REPLAN_FAILED,
+                              f"{why} ({res.status.value}, {res.evaluations} evaluations)",
                               planner_s=s.wall_s, cost=res.cost, **timing)] + fb
         adopt, note = self._adopt(u, s, pred, unavoidable)
         u.replans.append({"t": t, "budget_s": timing["budget_s"], "feasible": bool(res.feasible), "cause": cause,
@@ -446,15 +424,78 @@ class Planning(Contingency):
         if clr0 < self.settings.clearance:
             detail += f"; the maneuver point is within the clearance of an obstacle, planned with {clr0:.1f} m"
         if adopt:
-            new = np.array(res.path, dtype=float)
-            # a later pending path was planned from a state this one changes: superseded
-            u.pending = [p for p in u.pending if p.t_apply < pred.t_apply - 1e-9]
-            flown = s.problem.flown(new)
-            u.basis = PlanBasis(t, float(s.problem.clearance), ignored)
-            u.pending.append(Pending(pred.t_apply, new, pred.times, pred.points,
-                                     None if flown is None else flown.densify(ARC_TOL)))
-            self.plans.append({"uav": u.idx, "t": t, "kind": kind.value, "path": new.copy(), "start": start.copy()})
+            self._hand_over(u, t, pred, s, kind, ignored)
         return [Event(t, u.idx, kind, detail + note, planner_s=s.wall_s, cost=res.cost, **timing)]
+
+    @staticmethod
+    def _follower_from(pred: Prediction, path: np.ndarray) -> PathFollower:
+        """A copy of the predicted follower set to fly ``path`` from the predicted state."""
+        f = copy.deepcopy(pred.follower)
+        f.set_path(path)
+        return f
+
+    def _solve_from(self, u: UAVState, pred: Prediction, clr0: float, moving: list, n: int, budget_s: float,
+                    unavoidable: bool, resuming: bool) -> _Solved:
+        """The flight-checked solve of a replan from ``pred`` at clearance ``clr0`` (its attempts;
+        from the fallback, a last one at the tracking bound plus one step)."""
+        start = pred.tail[0]
+
+        def make_problem(c: float, n_free: int) -> Problem:
+            return self._problem(u, start, n_free, clr0 * c, moving, pred.t_apply, pred.heading)
+
+        attempts = self._attempts(n, clr0, unavoidable)
+        if resuming:
+            # boxed in on the fallback (pop-ups closed the way): a last attempt with only the
+            # tracking bound and one step of clearance, still never a path known to collide
+            floor = self.settings.tracking_bound + self.scenario.speed * self.settings.config.dt
+            attempts += ((min(1.0, floor / clr0) if clr0 > 0 else 1.0, n),)
+        # warm start from the rest of the current path, when it still leads to the goal (not a loiter)
+        warm = len(pred.tail) >= 2 and not resuming and np.allclose(pred.tail[-1], u.goal, atol=1e-6)
+        s = self.solve_checked(u, lambda path: self._follower_from(pred, path), make_problem, budget_s,
+                               initial=pred.tail if warm else None, attempts=attempts)
+        self.planner_wall += s.wall_s
+        return s
+
+    def _flown_clear(self, u: UAVState, uavs: Sequence[UAVState], pred: Prediction, s: _Solved) -> bool:
+        """Whether a replan is flown clear: feasible, its flight keeping the standoff (the
+        distance a flyable mission's clearance was derived for; a polyline one must not
+        touch), and, flyable, with a fallback the UAV can hold on it."""
+        res = s.result
+        need = self.settings.good_flight if self.settings.turn_radius is not None else 0.0
+        clean = bool(res.feasible) and s.flight.margin > need
+        if clean and self.settings.turn_radius is not None:
+            # a flyable UAV never takes a path on which it could not hold a fallback
+            f = self._follower_from(pred, np.array(res.path, dtype=float))
+            clean = self._search_held(u, uavs, pred.t_apply, -math.inf, follower=f) is not None
+        return clean
+
+    def _resume_failed(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction, s: _Solved,
+                       moving: list, ignored: frozenset, cause: str, timing: dict) -> list[Event]:
+        """A resume from the fallback found no clear path: the UAV keeps loitering, and after
+        :data:`CLIMB_AFTER` failures from a level loiter takes a climbing one."""
+        res = s.result
+        u.resume_failures += 1
+        ev = [Event(t, u.idx, EventKind.FALLBACK,
+                    f"{cause}: no clear path yet ({res.status.value}); keeps its fallback",
+                    planner_s=s.wall_s, cost=res.cost, **timing)]
+        if u.resume_failures >= CLIMB_AFTER and not getattr(u.fallback_kind, "climb", True):
+            # boxed in at this altitude: climb over what surrounds it while it replans
+            why = f"{cause}: {u.resume_failures} attempts failed"
+            ev += self._take_fallback(u, uavs, t, pred, moving, ignored, why, timing, CLIMBING_FIRST)
+        # not a replan of a conflict: ``fallback`` events (the summary's replans stay those of conflicts)
+        return ev
+
+    def _hand_over(self, u: UAVState, t: float, pred: Prediction, s: _Solved, kind: EventKind,
+                   ignored: frozenset) -> None:
+        """Queue an adopted replan for the guidance at the end of its planning."""
+        new = np.array(s.result.path, dtype=float)
+        # a later pending path was planned from a state this one changes: superseded
+        u.pending = [p for p in u.pending if p.t_apply < pred.t_apply - 1e-9]
+        flown = s.problem.flown(new)
+        u.basis = PlanBasis(t, float(s.problem.clearance), ignored)
+        u.pending.append(Pending(pred.t_apply, new, pred.times, pred.points,
+                                 None if flown is None else flown.densify(ARC_TOL)))
+        self.plans.append({"uav": u.idx, "t": t, "kind": kind.value, "path": new.copy(), "start": pred.tail[0].copy()})
 
     def _adopt(self, u: UAVState, s: _Solved, pred: Prediction, unavoidable: bool) -> tuple[bool, str]:
         """Whether the new path is taken, and the note of the choice.
@@ -484,6 +525,7 @@ class Planning(Contingency):
 
 
 def _attempts_note(tried: list[str], res: PlanResult, problem: Problem, flight: Flight, good: float) -> str:
+    """The event note of a flight-checked solve: the attempts tried and the flight check's verdict."""
     note = ""
     if tried:
         note = "; first attempt not good enough, tried " + "; ".join(tried)
