@@ -111,6 +111,8 @@ STUDIES = {
         Study("rate5000-candidate", tuple(range(100)), rate=5000.0, planners=(MISSION_PLANNER, "pso+nlp"), switches=CANDIDATE),
         Study("rate50000-candidate", tuple(range(100)), rate=50000.0, switches=CANDIDATE),
         Study("scale-candidate", (0,), sizes=(10, 20, 50, 100), switches=CANDIDATE),
+        Study("rate50000-improve", tuple(range(100)), rate=50000.0, switches=("improve_flight",)),
+        Study("rate5000-improve", tuple(range(100)), rate=5000.0, switches=("improve_flight",)),
     )
 }
 

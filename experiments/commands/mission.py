@@ -54,6 +54,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--base-flown-tubes", action="store_true",
                    help="flyable missions: at the base, plan around the other UAVs' plans as flown (first turn "
                    "included) instead of their waypoint polylines (MissionConfig.base_flown_tubes; off by default)")
+    p.add_argument("--improve-flight", action="store_true",
+                   help="flyable missions: while the flight of the adopted path passes closer than the standoff to a "
+                   "known obstacle, keep replanning and take a path that flies farther (MissionConfig.improve_flight; "
+                   "off by default)")
     p.add_argument("--initial-budget", type=budget_seconds, default=10.0,
                    help="budget of each initial plan at the base in seconds (paper: 60; default: 10)")
     p.add_argument("--dt", type=pos_float, default=0.1, help="simulation step in seconds (default: 0.1)")

@@ -259,6 +259,12 @@ class MissionConfig:
         base included, as every check in flight sees them: :func:`~experiments.mission.conflicts.shared_plan`)
         instead of their waypoint polylines, whose corners and first turn the flight leaves
         by up to several metres and whose timing differs. Off by default (see ``give_way``).
+    improve_flight : bool
+        Flyable missions: while the guidance's flight of the adopted path passes closer than
+        the standoff to a known obstacle (a replan that found nothing better), keep
+        replanning (``resume_budget_s`` each, at the checks) and adopt a path only when it
+        flies farther, at least the standoff, with a fallback the UAV can hold on it
+        (:meth:`~experiments.mission.planning.Planning.improve`). Off by default (see ``give_way``).
 
     Raises
     ------
@@ -297,6 +303,7 @@ class MissionConfig:
     turn_radius: float | None = None
     give_way: bool = False
     base_flown_tubes: bool = False
+    improve_flight: bool = False
 
     def __post_init__(self) -> None:
         for name in ("dt", "initial_budget_s", "check_period"):

@@ -309,6 +309,7 @@ class Contingency:
         clearance) to the guidance at its branch point."""
         u.fallbacks += 1
         u.fallback_kind = h.kind
+        u.flight_margin = math.inf
         clr = self.settings.fallback_clearance if clearance is None else clearance
         u.basis = PlanBasis(t, clr, h.ignored, fallback=True)
         u.pending = [p for p in u.pending if p.t_apply < h.t_branch - 1e-9]

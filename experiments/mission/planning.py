@@ -193,6 +193,7 @@ class Planning(Contingency):
             note = "; no feasible path from the heading toward the goal: launched along the first segment of its plan"
         self.planner_wall += s.wall_s
         u.flight_contact = flight_contact(s.flight, 0.0)
+        u.flight_margin = s.flight.margin
         u.path = np.array(s.result.path, dtype=float)
         u.follower = follower_for(u.path)
         u.basis = PlanBasis(0.0, float(s.problem.clearance))
@@ -427,6 +428,35 @@ class Planning(Contingency):
             self._hand_over(u, t, pred, s, kind, ignored)
         return [Event(t, u.idx, kind, detail + note, planner_s=s.wall_s, cost=res.cost, **timing)]
 
+    def improve(self, u: UAVState, uavs: Sequence[UAVState], t: float) -> list[Event]:
+        """``improve_flight``: replan ``u``, whose adopted path flies closer than the standoff
+        to a known obstacle (``u.flight_margin``), with ``resume_budget_s``; the new path is
+        adopted only when flown clear (:meth:`_flown_clear`) and farther from the obstacles
+        than the current one. One attempt per budget (``u.improve_at``)."""
+        budget_s = self.settings.config.resume_budget_s
+        u.improve_at = t + budget_s
+        pred = self.predict(u, t, budget_s)
+        if pred is None:
+            return []
+        clr0, moving, dropped, n = self._pose(u, uavs, t, pred)
+        if clr0 is None:
+            return []
+        s = self._solve_from(u, pred, clr0, moving, n, budget_s, False, False)
+        if not (self._flown_clear(u, uavs, pred, s) and s.flight.margin > u.flight_margin):
+            return []
+        before = u.flight_margin
+        u.flight_contact = flight_contact(s.flight, pred.t_apply)
+        u.flight_margin = s.flight.margin
+        self._hand_over(u, t, pred, s, EventKind.REPLAN, frozenset(h.threat for h in dropped))
+        res = s.result
+        timing = {"t_collide": math.nan, "t_maneuver": math.nan, "budget_s": budget_s}
+        u.replans.append({"t": t, "budget_s": budget_s, "feasible": True, "cause": "improve", "planner_s": s.wall_s,
+                          "cost": res.cost, **{k: timing[k] for k in ("t_collide", "t_maneuver")}})
+        detail = (f"improve: the adopted path flies {before:.2f} m from a known obstacle, under the standoff: "
+                  f"new path from {np.round(pred.tail[0], 1).tolist()} flown {s.flight.margin:.2f} m clear "
+                  f"({res.status.value}, {res.evaluations} evaluations)")
+        return [Event(t, u.idx, EventKind.REPLAN, detail, planner_s=s.wall_s, cost=res.cost, **timing)]
+
     @staticmethod
     def _follower_from(pred: Prediction, path: np.ndarray) -> PathFollower:
         """A copy of the predicted follower set to fly ``path`` from the predicted state."""
@@ -521,6 +551,7 @@ class Planning(Contingency):
                          + " flying the current path: the current path is kept")
         if adopt:
             u.flight_contact = flight_contact(flight, pred.t_apply)
+            u.flight_margin = flight.margin
         return adopt, note
 
 

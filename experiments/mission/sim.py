@@ -271,6 +271,8 @@ class MissionSim:
         if c is None:
             if u.on_fallback and not u.pending and self.t >= u.busy_until - 1e-9:
                 ev += self.planning.resume(u, self.uavs, self.t)
+            elif self._improves(u):
+                ev += self.planning.improve(u, self.uavs, self.t)
             return
         t_c = c.contact.t - self.t
         if c.threat.is_uav and t_c > self.config.uav_horizon_s:
@@ -288,6 +290,13 @@ class MissionSim:
         ev.append(Event(self.t, u.idx, EventKind.CONFLICT, f"remaining path meets {c.threat.label} in {t_c:.2f} s (avoid by {how})",
                         t_collide=t_c, t_maneuver=t_m))
         ev += self.planning.replan(u, self.uavs, self.t, t_c, t_m, c.threat)
+
+    def _improves(self, u: UAVState) -> bool:
+        """``improve_flight``: whether ``u`` replans now to fly farther from the obstacles (its
+        adopted path's flight passes under the standoff, nothing pending, not on a fallback)."""
+        st = self.settings
+        return (st.config.improve_flight and st.turn_radius is not None and not u.on_fallback and not u.pending
+                and u.flight_margin < st.good_flight and self.t >= u.improve_at - 1e-9)
 
     def _margin_only(self, u: UAVState, threat: Threat, t_c: float, t_m: float, ev: list[Event]) -> bool:
         """Too late to leave the clearance margin of a known pop-up: if the guidance's

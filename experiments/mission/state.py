@@ -163,6 +163,10 @@ class UAVState:
     on_fallback: bool = False
     # when the planning of its last resume attempt from the fallback ends (s)
     busy_until: float = -math.inf
+    # distance (m) the guidance's flight of the adopted path keeps from the known obstacles
+    # when it was adopted (inf for a fallback), and when ``improve_flight`` may try again (s)
+    flight_margin: float = math.inf
+    improve_at: float = -math.inf
     fallbacks: int = 0
     resume_failures: int = 0  # failed attempts to leave the current fallback
     # distance (m) at which each pop-up / moving obstacle was first sensed

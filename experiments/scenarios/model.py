@@ -33,7 +33,7 @@ class UAVSpec:
 
 #: The switches of a flyable mission in ``[mission]`` (the ``MissionMode`` and
 #: ``MissionConfig`` fields of those names, off by default).
-MISSION_SWITCHES = ("give_way", "base_flown_tubes")
+MISSION_SWITCHES = ("give_way", "base_flown_tubes", "improve_flight")
 
 
 @dataclass(frozen=True)
@@ -52,12 +52,16 @@ class MissionMode:
     base_flown_tubes : bool
         Whether its UAVs planned at the base around the flown tubes of the others
         (``MissionConfig.base_flown_tubes``).
+    improve_flight : bool
+        Whether its UAVs kept replanning while a flight passed closer than the standoff
+        (``MissionConfig.improve_flight``).
     """
 
     flyable: bool
     turn_radius: float | None = None
     give_way: bool = False
     base_flown_tubes: bool = False
+    improve_flight: bool = False
 
 
 def _plural(n: int, word: str) -> str:

@@ -88,3 +88,36 @@ def test_base_flown_tubes_plans_at_the_base_around_the_plan_the_flight_checks_se
 
     # at t = 0 the in-flight checks see uav0's flown plan; with the switch the base plan saw the same tube
     assert (boxes(True) == boxes(False)) is flown
+
+
+# -- improve_flight ---------------------------------------------------------------------------
+
+
+def test_improve_flight_replans_only_a_flight_under_the_standoff():
+    from experiments.mission import MissionSim
+    from experiments.scenarios import paper
+
+    on = MissionSim(paper(0), "pso", seed=0, evaluation_rate=500.0, initial_budget_s=0.2, improve_flight=True)
+    off = MissionSim(paper(0), "pso", seed=0, evaluation_rate=500.0, initial_budget_s=0.2)
+    on.step()
+    off.step()
+    u, v = on.uavs[0], off.uavs[0]
+    assert u.flight_margin >= on.settings.good_flight  # adopted clear: nothing to improve
+    assert not on._improves(u)
+    u.flight_margin = v.flight_margin = on.settings.good_flight - 1.0
+    assert on._improves(u) and not off._improves(v)
+    u.on_fallback = True
+    assert not on._improves(u)
+
+
+@pytest.mark.slow
+def test_improve_flight_takes_seed_31_at_50000_per_second_over_the_standoff():
+    # its replan for pop-up 2 found only a path at half the clearance, flown 4.53 m from it
+    from experiments.mission import run_mission
+    from experiments.scenarios import paper
+
+    log = run_mission(paper(31), "pso-paper-params", seed=31, evaluation_rate=50000.0, initial_budget_s=10.0,
+                      improve_flight=True)
+    s = log.summary
+    assert s["clean"] and s["improve_flight"] and s["min_clearance_m"] >= 5.0
+    assert log.events["detail"].str.startswith("improve:").any()
