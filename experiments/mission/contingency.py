@@ -333,11 +333,10 @@ class Contingency:
         from the state after the shortest planning, checked with the fallback clearance,
         else with the emergency clearance (:attr:`MissionSettings.emergency_clearance`),
         the flight to it keeping the standoff (half the emergency clearance for the
-        emergency one) from the known boxes; when the threat
-        is an obstacle, else the one clear of the obstacles alone that intrudes least on
-        the other UAVs' plans (:meth:`_least_intrusive`: a loss of separation, not a
-        collision). Committed if one is feasible; nothing otherwise (the best-effort
-        replan follows). A loiter that keeps less than the standoff is still a flight
+        emergency one) from the known boxes; else, when the threat is an obstacle, the one
+        clear of the obstacles alone that intrudes least on the other UAVs' plans
+        (:meth:`_least_intrusive`: a loss of separation, not a collision). Committed if one
+        is feasible; nothing otherwise (the best-effort replan follows). A loiter that keeps less than the standoff is still a flight
         checked clear of every obstacle the UAV knows, where a best-effort path is one it
         knows to collide. Against another UAV's plan the obstacles-only loiter is not
         tried: the best-effort replan avoids the obstacles and that plan as well as it can."""
@@ -347,21 +346,19 @@ class Contingency:
             return []
         heading = float(pred.follower.state[3])
         moving, ignored = self._moving_at(u, other_uavs(u, uavs, t, self.scenario, st), pred.tail[0], pred.t_apply)
+        found, clr, note = None, None, ""
         for clr in (None, st.emergency_clearance):
-            if not self._clear_prefix(u, pred.points, None if clr is None else 0.5 * clr)[-1]:
-                continue
-            found = self.fallback_from(u, pred.tail[0], heading, pred.t_apply, moving, clearance=clr)
+            if self._clear_prefix(u, pred.points, None if clr is None else 0.5 * clr)[-1]:
+                found = self.fallback_from(u, pred.tail[0], heading, pred.t_apply, moving, clearance=clr)
             if found is not None:
-                u.held = Held(pred.t_apply, found[0], found[1], pred.tail[0].copy(), heading, pred.times, pred.points,
-                              ignored)
-                return self._commit(u, t, u.held, why, timing, clr)
-        found = None if threat.is_uav else self._least_intrusive(u, uavs, t, pred, heading)
-        if found is not None:
-            u.held = Held(pred.t_apply, found[0], found[1], pred.tail[0].copy(), heading, pred.times, pred.points,
-                          ignored)
-            return self._commit(u, t, u.held, why + "; clear of the obstacles only, the other UAVs' plans intruded on",
-                                timing, st.emergency_clearance)
-        return []
+                break
+        if found is None and not threat.is_uav:
+            found = self._least_intrusive(u, uavs, t, pred, heading)
+            note = "; clear of the obstacles only, the other UAVs' plans intruded on"
+        if found is None:
+            return []
+        u.held = _held_at(pred, found, ignored)
+        return self._commit(u, t, u.held, why + note, timing, clr)
 
     def _least_intrusive(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction, heading: float,
                          ) -> tuple[np.ndarray, FallbackKind] | None:
@@ -393,8 +390,7 @@ class Contingency:
         replan's timed boxes and the threats it dropped."""
         found = self.fallback(u, pred, moving, kinds) if self._prefix_clear(u, pred) else None  # moving: the replan's
         if found is not None:
-            h = Held(pred.t_apply, found[0], found[1], pred.tail[0].copy(), float(pred.follower.state[3]), pred.times,
-                     pred.points, ignored)
+            h = _held_at(pred, found, ignored)
         elif self._held_valid(u, uavs, t) and u.held.path is not None:
             h = u.held
         else:
@@ -414,3 +410,9 @@ class Contingency:
             return u.path
         u.fallback_kind = found[1]
         return found[0]
+
+
+def _held_at(pred: Prediction, found: tuple[np.ndarray, FallbackKind], ignored: frozenset) -> Held:
+    """The fallback ``found`` (path, kind) held from the predicted state ``pred``."""
+    return Held(pred.t_apply, found[0], found[1], pred.tail[0].copy(), float(pred.follower.state[3]), pred.times,
+                pred.points, ignored)
