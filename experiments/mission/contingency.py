@@ -338,8 +338,9 @@ class Contingency:
         (:meth:`_least_intrusive`: a loss of separation, not a collision). Committed if one
         is feasible; nothing otherwise (the best-effort replan follows). A loiter that keeps
         less than the standoff is still a flight checked clear of every obstacle the UAV
-        knows, where a best-effort path is one it knows to collide. Against another UAV's plan the obstacles-only loiter is not
-        tried: the best-effort replan avoids the obstacles and that plan as well as it can."""
+        knows, where a best-effort path is one it knows to collide. Against another UAV's
+        plan the obstacles-only loiter is not tried: the best-effort replan avoids the
+        obstacles and that plan as well as it can."""
         st = self.settings
         pred = self.predict(u, t, st.config.min_budget_s)
         if pred is None:
