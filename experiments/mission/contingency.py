@@ -196,12 +196,13 @@ class Contingency:
         return max(cp, math.floor(room / sc.speed / cp + 1e-9) * cp)
 
     def _search_held(self, u: UAVState, uavs: Sequence[UAVState], t: float, floor: float,
-                     follower: PathFollower | None = None) -> Held | None:
+                     follower: PathFollower | None = None, against_uavs: bool = True) -> Held | None:
         """The branch point later than ``floor`` on ``u``'s flight ahead (or ``follower``'s
         from ``t``) with a clear flight to it and a feasible fallback: the latest within
         :attr:`sensed_horizon_s`, else the latest within ``fallback_horizon_s`` (a stretch
         with no room for one is flown through), in steps of the check period;
-        ``Held(path=None)`` when the flight reaches the goal clear within the first."""
+        ``Held(path=None)`` when the flight reaches the goal clear within the first.
+        Without ``against_uavs`` the fallbacks are checked against the obstacles alone."""
         st = self.settings
         cfg = st.config
         near = self.sensed_horizon_s
@@ -209,19 +210,21 @@ class Contingency:
         ok = self._clear_prefix(u, pts)
         if arrived and ok[-1] and ts[-1] <= t + near + 1e-9:
             return Held(float(ts[-1]), None)
-        others = other_uavs(u, uavs, t, self.scenario, st)
+        others = other_uavs(u, uavs, t, self.scenario, st) if against_uavs else []
         every = self._check_steps
         last = ((len(ts) - 1) // every) * every
         k_near = min(last, int(round(near / cfg.dt)) // every * every)
-        h = self._branch(u, others, ts, pts, psis, ok, range(k_near, 0, -every), floor)
+        h = self._branch(u, others, ts, pts, psis, ok, range(k_near, 0, -every), floor, against_uavs)
         if h is None and arrived and ok[-1]:
             return Held(float(ts[-1]), None)  # the goal, reached clear, ends the flight
         if h is None:
-            h = self._branch(u, others, ts, pts, psis, ok, range(last, k_near, -every), floor)
+            h = self._branch(u, others, ts, pts, psis, ok, range(last, k_near, -every), floor, against_uavs)
         return h
 
-    def _branch(self, u: UAVState, others: list, ts, pts, psis, ok, indices, floor: float) -> Held | None:
-        """The first of ``indices`` (later than ``floor``, flight clear up to it) with a feasible fallback."""
+    def _branch(self, u: UAVState, others: list, ts, pts, psis, ok, indices, floor: float,
+                against_uavs: bool = True) -> Held | None:
+        """The first of ``indices`` (later than ``floor``, flight clear up to it) with a fallback
+        feasible against the known obstacles and ``others`` (the held one's ``against_uavs``)."""
         for i in indices:
             if ts[i] <= floor + 1e-9:
                 break
@@ -231,7 +234,7 @@ class Contingency:
             found = self.fallback_from(u, pts[i], float(psis[i]), float(ts[i]), moving)
             if found is not None:
                 return Held(float(ts[i]), found[0], found[1], pts[i].copy(), float(psis[i]), ts[: i + 1], pts[: i + 1],
-                            ignored)
+                            ignored, against_uavs)
         return None
 
     def _held_valid(self, u: UAVState, uavs: Sequence[UAVState], t: float) -> bool:
@@ -247,7 +250,7 @@ class Contingency:
             return arrived
         if arrived or abs(ts[-1] - h.t_branch) > 1e-6 or not np.allclose(pts[-1], h.start, atol=1e-6):
             return False
-        others = other_uavs(u, uavs, t, self.scenario, self.settings)
+        others = other_uavs(u, uavs, t, self.scenario, self.settings) if h.against_uavs else []
         moving = self._moving_at(u, others, h.start, h.t_branch)[0]
         return self.fallback_from(u, h.start, h.heading, h.t_branch, moving, (h.kind,)) is not None
 
@@ -269,22 +272,40 @@ class Contingency:
         if st.turn_radius is None or (u.pending and u.pending[-1].fallback):
             return []
         cp = st.config.check_period
-        floor = u.held.t_branch if u.held is not None else -math.inf
-        h = self._search_held(u, uavs, t, floor)
-        why = "no fallback further ahead on its flight"
-        if h is not None and self._gives_way(u, uavs, t, h, floor):
-            h, why = u.held, "other UAVs' plans take the room for a fallback on its flight ahead: gives way"
-        elif h is None and self._held_valid(u, uavs, t):
-            h = u.held
-        elif h is None and floor > -math.inf:
-            h = self._search_held(u, uavs, t, -math.inf)  # the held one is gone: any point ahead
+        before = u.held
+        h, why = self._hold_search(u, uavs, t, True)
+        if h is None:
+            h, why = self._hold_search(u, uavs, t, False)
         u.held = h
         if h is None:
             u.no_fallback += 1
             return [Event(t, u.idx, EventKind.FALLBACK, "no fallback feasible in what it knows on its flight ahead")]
+        ev = []
+        if not h.against_uavs and (before is None or before.against_uavs):
+            ev.append(Event(t, u.idx, EventKind.FALLBACK, "no fallback clear of the other UAVs' plans on its flight "
+                            f"ahead: holds one clear of the obstacles (at t = {h.t_branch:.2f} s)"))
         if h.path is not None and h.t_branch <= t + cp + 1e-9:
-            return self._commit(u, t, h, why)
-        return []
+            return ev + self._commit(u, t, h, why)
+        return ev
+
+    def _hold_search(self, u: UAVState, uavs: Sequence[UAVState], t: float, against_uavs: bool,
+                     ) -> tuple[Held | None, str]:
+        """The fallback :meth:`hold` keeps, checked against the other UAVs' plans too or not:
+        a later one than the held one of that kind, else the held one while valid, else one
+        at any point ahead; and the note of its commitment."""
+        held = u.held if u.held is not None and u.held.against_uavs == against_uavs else None
+        floor = held.t_branch if held is not None else -math.inf
+        h = self._search_held(u, uavs, t, floor, against_uavs=against_uavs)
+        why = "no fallback further ahead on its flight"
+        if h is not None and against_uavs and self._gives_way(u, uavs, t, h, floor):
+            h, why = u.held, "other UAVs' plans take the room for a fallback on its flight ahead: gives way"
+        elif h is None and held is not None and self._held_valid(u, uavs, t):
+            h = held
+        elif h is None and floor > -math.inf:
+            h = self._search_held(u, uavs, t, -math.inf, against_uavs=against_uavs)  # the held one is gone
+        if h is not None and not against_uavs:
+            why += " (checked against the obstacles alone: none clear of the other UAVs' plans too)"
+        return h, why
 
     def _gives_way(self, u: UAVState, uavs: Sequence[UAVState], t: float, found: Held, floor: float) -> bool:
         """Whether ``u`` keeps its held fallback rather than ``found`` (``give_way``): ``found``
@@ -295,7 +316,7 @@ class Contingency:
         h = u.held
         if not self.settings.config.give_way or found.path is None or found.t_branch <= near:
             return False
-        if h is None or h.path is None or h.t_branch > near or not self._held_valid(u, uavs, t):
+        if h is None or h.path is None or not h.against_uavs or h.t_branch > near or not self._held_valid(u, uavs, t):
             return False
         ts, pts, psis, _ = self._flight_ahead(u, t, self.sensed_horizon_s)
         every = self._check_steps

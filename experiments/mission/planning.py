@@ -287,12 +287,14 @@ class Planning(Contingency):
     def _fly_fallback(self, u: UAVState, uavs: Sequence[UAVState], t: float, threat: Threat, t_collide: float,
                       t_maneuver: float) -> tuple[str, list[Event]] | None:
         """An unavoidable situation of a flyable mission, recorded: the UAV flies its held
-        fallback if still valid (a flyable UAV always holds one), else a last-resort one
-        (:meth:`_last_resort`). Returns the event note and events, or None when neither
+        fallback if still valid (a flyable UAV always holds one; one checked against the
+        obstacles alone is not flown when the threat is another UAV), else a last-resort
+        one (:meth:`_last_resort`). Returns the event note and events, or None when neither
         is feasible (a best-effort replan follows)."""
         timing = {"t_collide": t_collide, "t_maneuver": t_maneuver, "budget_s": 0.0}
         record = self._unavoidable(u, uavs, t, threat, t_collide, t_maneuver, True)
-        if self._held_valid(u, uavs, t) and u.held.path is not None:
+        held = u.held
+        if self._held_valid(u, uavs, t) and held.path is not None and (held.against_uavs or not threat.is_uav):
             u.unavoidable_log.append(record)
             return "flies its held fallback", self._commit(u, t, u.held, f"{threat.label}: T_m <= 0", timing)
         last = self._last_resort(u, uavs, t, threat, f"{threat.label}: T_m <= 0, no fallback held", timing)

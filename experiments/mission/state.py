@@ -119,6 +119,10 @@ class Held:
         The predicted flight until ``t_branch``.
     ignored : frozenset of Threat
         The timed boxes its check dropped as already containing the branch point.
+    against_uavs : bool
+        Whether it was checked against the other UAVs' plans too; False for one checked
+        against the obstacles alone, held only while no branch point ahead has a fallback
+        clear of both (:meth:`~experiments.mission.contingency.Contingency.hold`).
     """
 
     t_branch: float
@@ -129,6 +133,7 @@ class Held:
     times: np.ndarray | None = None
     points: np.ndarray | None = None
     ignored: frozenset = frozenset()
+    against_uavs: bool = True
 
 
 @dataclass(eq=False)

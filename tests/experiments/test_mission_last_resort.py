@@ -91,11 +91,12 @@ def test_a_closed_corridor_is_loitered_in_not_flown_into():
 @pytest.mark.slow
 def test_seed_32_at_50000_per_second_loiters_instead_of_hitting_popup_3():
     # uav3, boxed in by pop-ups 1 and 3 and uav2's plan with no fallback held, flew
-    # best-effort paths into pop-up 3 at 32.3 s
+    # best-effort paths into pop-up 3 at 32.3 s; then a last-resort loiter saved it; now it
+    # holds a loiter clear of the obstacles alone (uav2's plan takes the room) and flies it
     log = run_mission(paper(32), "pso-paper-params", seed=32, evaluation_rate=50000.0, initial_budget_s=10.0)
     s = log.summary
-    assert s["clean"] and s["min_clearance_m"] >= 5.0
-    assert log.events["detail"].str.contains("last-resort").any()
+    assert s["clean"] and s["min_clearance_m"] >= 5.0 and s["no_fallback"] == 0
+    assert log.events["detail"].str.contains("holds one clear of the obstacles").any()
 
 
 def _alongside():
