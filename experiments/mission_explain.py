@@ -2,8 +2,9 @@
 
 ``python -m experiments.mission_explain STUDY [--workers N] [--out DIR] [--update-store]`` reads the store
 ``DIR/STUDY.csv`` of :mod:`experiments.mission_studies`, flies again each of its missions
-with an unavoidable situation, checks that it ends exactly as stored (status, replans,
-unavoidable situations, clearance, lengths: the store is of this code; with ``--update-store``
+with an unavoidable situation or a check without a held fallback, checks that it ends
+exactly as stored (status, replans, unavoidable situations, clearance, lengths: the store
+is of this code; with ``--update-store``
 the new outcomes replace the stored ones instead), and writes
 ``DIR/STUDY-unavoidable.csv``: one row per episode (:func:`experiments.mission.unavoidable.episodes`:
 its mechanism, the facts behind it, and the distance to the threat actually flown),
@@ -68,13 +69,14 @@ def _task_key(task: tuple) -> tuple:
     return task[1], int(task[2]), int(task[3]), int(task[6])
 
 
-def _with_unavoidable(study: Study, frame: pd.DataFrame) -> list[tuple[tuple, dict]]:
-    """The tasks of ``study`` whose stored row has an unavoidable situation, with that row."""
+def _flown_again(study: Study, frame: pd.DataFrame) -> list[tuple[tuple, dict]]:
+    """The tasks of ``study`` whose stored row has an unavoidable situation or a check at
+    which the UAV held no fallback (the missions the contingency acted in), with that row."""
     stored = {_row_key(study, r): r for r in frame.to_dict("records")}
     out = []
     for task in study_tasks(study):
         r = stored.get(_task_key(task))
-        if r is not None and int(r["unavoidable"]) > 0:
+        if r is not None and (int(r["unavoidable"]) > 0 or int(r["no_fallback"]) > 0):
             out.append((task, r))
     return out
 
@@ -84,10 +86,11 @@ def explain_study(study: Study, out_dir: Path, *, workers: int = 1, argv: Sequen
     """Explain the unavoidable situations of ``study``'s store in ``out_dir`` and write
     ``STUDY-unavoidable.csv`` (and ``.json``) there.
 
-    With ``update``, the missions flown again replace their rows in the store instead of
-    having to match them (after a change that acts only in unavoidable situations: a
-    mission without one never reaches it, so its stored row stays that of this code); the
-    store's sidecar then records the commit and how many rows changed.
+    The missions flown again are those with an unavoidable situation or a check without
+    a held fallback. With ``update``, they replace their rows in the store instead of
+    having to match them (after a change that acts only there: a mission with neither
+    never reaches it, so its stored row stays that of this code); the store's sidecar then
+    records the commit and how many rows changed.
 
     Raises
     ------
@@ -103,7 +106,7 @@ def explain_study(study: Study, out_dir: Path, *, workers: int = 1, argv: Sequen
     if not store.is_file():
         raise ValueError(f"no store {store}: run python -m experiments.mission_studies {study.name} first")
     frame, stored_meta = read_study(store)
-    todo = _with_unavoidable(study, frame)
+    todo = _flown_again(study, frame)
     w0 = time.perf_counter()
     results = _fly_all([t for t, _ in todo], workers)
     parts = []
@@ -141,7 +144,8 @@ def _update_store(store: Path, frame: pd.DataFrame, meta: dict, study: Study, to
             frame.at[frame.index[i], c] = v
     write_csv(store, frame)
     updates = list(meta.get("updated", [])) + [{"commit": git_commit(), "missions": len(rows), "changed": changed,
-                                                "why": "missions with an unavoidable situation flown again"}]
+                                                "why": "missions with an unavoidable situation or "
+                                                "a check without a held fallback flown again"}]
     write_json(store.with_suffix(".json"), {**meta, "updated": updates})
 
 

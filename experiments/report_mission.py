@@ -562,8 +562,8 @@ def studies_section(store: Path) -> list[str]:
         if meta.get("reused"):
             state += f"; {meta['reused']['missions']} missions kept from the store at {meta['reused']['from_commit'][:10]}"
         for u in meta.get("updated", []):
-            state += (f"; its {u['missions']} missions with an unavoidable situation flown again at {u['commit'][:10]}, "
-                      f"{u['changed']} changed")
+            why = u.get("why", "missions with an unavoidable situation flown again")
+            state += f"; {u['missions']} {why} at {u['commit'][:10]}, {u['changed']} changed"
         notes.append(f"- `{meta['study']}`: `{meta['command']}` at {meta['commit'][:10]}, {meta['started']}, "
                      f"{meta['wall_s']:.0f} s of wall time on {meta['workers']} workers ({state})")
     table = pd.concat(rows, ignore_index=True)
@@ -616,7 +616,8 @@ def unavoidable_section(store: Path) -> list[str]:
     return [
         "### Unavoidable situations explained",
         "",
-        "Each study mission with an unavoidable situation flown again (`python -m experiments.mission_explain STUDY`; "
+        "Each study mission with an unavoidable situation or a check without a held fallback flown again "
+        "(`python -m experiments.mission_explain STUDY`; "
         "it must end exactly as stored, or with `--update-store` its outcome replaces the stored one), its situations merged into episodes (the same UAV and threat on consecutive "
         "checks) and each episode given the mechanism its recorded facts show (`experiments.mission.unavoidable`: "
         "`planned_inside` = the UAV's path was planned from inside the other UAV's grown tube, which that plan "

@@ -136,8 +136,10 @@ def _row(study: Study, seed: int, **kw) -> dict:
 
 
 def test_the_explainer_flies_only_missions_with_situations_and_checks_them_against_the_store(tmp_path, monkeypatch):
-    study = Study("tiny", (0, 1, 2), rate=5000.0)
-    stored = {1: _row(study, 1, unavoidable=2, unavoidable_defects=2), 2: _row(study, 2, unavoidable=1, unavoidable_defects=1)}
+    study = Study("tiny", (0, 1, 2, 3), rate=5000.0)
+    # seed 3: no unavoidable situation but checks without a held fallback: flown again too
+    stored = {1: _row(study, 1, unavoidable=2, unavoidable_defects=2), 2: _row(study, 2, unavoidable=1, unavoidable_defects=1),
+              3: _row(study, 3, no_fallback=4)}
     _store(tmp_path, study, [_row(study, 0)] + list(stored.values()))
     flown = []
     ep = pd.DataFrame([{c: None for c in EPISODE_COLUMNS} | {"uav": "uav1", "mechanism": "newer_plan", "situations": 2}],
@@ -149,7 +151,8 @@ def test_the_explainer_flies_only_missions_with_situations_and_checks_them_again
 
     monkeypatch.setattr(mission_explain, "explain_task", fake)
     out = mission_explain.explain_study(study, tmp_path)
-    assert flown == [1, 2] and list(out["seed"]) == [1, 2] and list(out.columns[:4]) == list(mission_explain.KEY_COLUMNS)
+    assert flown == [1, 2, 3] and list(out["seed"]) == [1, 2, 3]
+    assert list(out.columns[:4]) == list(mission_explain.KEY_COLUMNS)
     assert (tmp_path / "tiny-unavoidable.csv").is_file() and (tmp_path / "tiny-unavoidable.json").is_file()
 
     def drifted(task):
@@ -163,8 +166,8 @@ def test_the_explainer_flies_only_missions_with_situations_and_checks_them_again
     from experiments.mission_studies import read_study
 
     back, meta = read_study(tmp_path / "tiny.csv")
-    assert back["replans"].tolist() == [3, 4, 4] and back["seed"].tolist() == [0, 1, 2]
-    assert meta["commit"] == "abc" and meta["updated"][-1]["missions"] == 2 and meta["updated"][-1]["changed"] == 2
+    assert back["replans"].tolist() == [3, 4, 4, 4] and back["seed"].tolist() == [0, 1, 2, 3]
+    assert meta["commit"] == "abc" and meta["updated"][-1]["missions"] == 3 and meta["updated"][-1]["changed"] == 3
 
 
 def test_the_explainer_refuses_clocks_it_cannot_replay_and_missing_stores(tmp_path, capsys):
