@@ -93,8 +93,9 @@ class Study:
             raise ValueError(f"switches: unknown {unknown}; known: {', '.join(MISSION_SWITCHES)}")
 
 
-#: The switches of the candidate next default mission: every one.
-CANDIDATE = MISSION_SWITCHES
+#: The switches of the candidate next default mission: the three of issue 11's last rounds
+#: (its stores were flown with these; ``share_sensing`` is studied on its own).
+CANDIDATE = ("give_way", "base_flown_tubes", "improve_flight")
 
 
 #: The studies issue 11 asks for.
@@ -113,6 +114,8 @@ STUDIES = {
         Study("scale-candidate", (0,), sizes=(10, 20, 50, 100), switches=CANDIDATE),
         Study("rate50000-improve", tuple(range(100)), rate=50000.0, switches=("improve_flight",)),
         Study("rate5000-improve", tuple(range(100)), rate=5000.0, switches=("improve_flight",)),
+        Study("rate50000-share", tuple(range(100)), rate=50000.0, switches=("share_sensing",)),
+        Study("scale-share", (0,), sizes=(10, 20, 50, 100), switches=("share_sensing",)),
     )
 }
 

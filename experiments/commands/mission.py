@@ -58,6 +58,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="flyable missions: while the flight of the adopted path passes closer than the standoff to a "
                    "known obstacle, keep replanning and take a path that flies farther (MissionConfig.improve_flight; "
                    "off by default)")
+    p.add_argument("--share-sensing", action="store_true",
+                   help="flyable missions: a UAV tells the UAVs within communication range of the pop-ups and moving "
+                   "obstacles it senses (MissionConfig.share_sensing; off by default)")
     p.add_argument("--initial-budget", type=budget_seconds, default=10.0,
                    help="budget of each initial plan at the base in seconds (paper: 60; default: 10)")
     p.add_argument("--dt", type=pos_float, default=0.1, help="simulation step in seconds (default: 0.1)")

@@ -265,6 +265,11 @@ class MissionConfig:
         replanning (``resume_budget_s`` each, at the checks) and adopt a path only when it
         flies farther, at least the standoff, with a fallback the UAV can hold on it
         (:meth:`~experiments.mission.planning.Planning.improve`). Off by default (see ``give_way``).
+    share_sensing : bool
+        Flyable missions: a UAV that senses a pop-up or moving obstacle tells the flying
+        UAVs within ``comm_range`` (as it shares its plan with them); they know it from
+        their next sensing on and replan around it as if sensed (``detect`` event "told by").
+        Off by default (the paper's UAVs know only what they sense; see ``give_way``).
 
     Raises
     ------
@@ -304,6 +309,7 @@ class MissionConfig:
     give_way: bool = False
     base_flown_tubes: bool = False
     improve_flight: bool = False
+    share_sensing: bool = False
 
     def __post_init__(self) -> None:
         for name in ("dt", "initial_budget_s", "check_period"):

@@ -238,22 +238,47 @@ class MissionSim:
                                 "the fallback is handed to the guidance" if p.fallback else "the new path is handed to the guidance"))
 
     def _sense(self, u: UAVState, ev: list[Event]) -> bool:
-        """Pop-ups and moving obstacles ``u`` senses for the first time; whether there was one."""
+        """Pop-ups and moving obstacles ``u`` senses, or is told of (``share_sensing``), for
+        the first time; whether there was one."""
         detected = False
         for threat, dist in self.obstacles.sensed(u.pos, self.t, self.scenario.sensor_range):
-            known = u.known_popups if threat.kind is ThreatKind.POPUP else u.known_moving
-            if threat.index in known:
-                continue
-            known.add(threat.index)
-            u.first_seen[threat] = float(dist)
-            detected = True
-            if threat.kind is ThreatKind.POPUP:
-                t_on = self.scenario.world.popups[threat.index][0]
-                text = f"pop-up {threat.index} (appeared at t = {t_on:.2f} s) at {dist:.1f} m"
-            else:
-                text = f"moving obstacle {threat.index} at {dist:.1f} m"
-            ev.append(Event(self.t, u.idx, EventKind.DETECT, text))
+            if self._learn(u, threat, dist, ev):
+                detected = True
+                if self.config.share_sensing:
+                    self._tell(u, threat)
+        if u.told:
+            told, u.told = u.told, []
+            dist = dict(self.obstacles.sensed(u.pos, self.t, math.inf))
+            for threat, k in told:
+                if threat in dist and self._learn(u, threat, dist[threat], ev, k):
+                    detected = True
         return detected
+
+    def _learn(self, u: UAVState, threat: Threat, dist: float, ev: list[Event], told_by: int | None = None) -> bool:
+        """``u`` learns of ``threat`` (``dist`` metres away; sensed, or told by UAV ``told_by``)
+        if it did not know it: a ``detect`` event. Returns whether it was new."""
+        known = u.known_popups if threat.kind is ThreatKind.POPUP else u.known_moving
+        if threat.index in known:
+            return False
+        known.add(threat.index)
+        u.first_seen[threat] = float(dist)
+        if threat.kind is ThreatKind.POPUP:
+            t_on = self.scenario.world.popups[threat.index][0]
+            text = f"pop-up {threat.index} (appeared at t = {t_on:.2f} s) at {dist:.1f} m"
+        else:
+            text = f"moving obstacle {threat.index} at {dist:.1f} m"
+        if told_by is not None:
+            text += f", told by {uav_name(told_by)}"
+        ev.append(Event(self.t, u.idx, EventKind.DETECT, text))
+        return True
+
+    def _tell(self, u: UAVState, threat: Threat) -> None:
+        """``share_sensing``: the flying UAVs within communication range of ``u`` learn of
+        ``threat`` at their next sensing (this step for those sensing after ``u``, the next
+        for the others)."""
+        for o in self.uavs:
+            if o is not u and o.flying and float(np.linalg.norm(o.pos - u.pos)) <= self.scenario.comm_range:
+                o.told.append((threat, u.idx))
 
     def _current_conflict(self, u: UAVState) -> Conflict | None:
         c = find_conflict(u, self.uavs, self.t, self.scenario, self.settings)

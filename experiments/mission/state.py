@@ -174,8 +174,10 @@ class UAVState:
     improve_at: float = -math.inf
     fallbacks: int = 0
     resume_failures: int = 0  # failed attempts to leave the current fallback
-    # distance (m) at which each pop-up / moving obstacle was first sensed
+    # distance (m) at which each pop-up / moving obstacle was first sensed (or told of), and
+    # what other UAVs told it since its last sensing (``share_sensing``: (Threat, their index))
     first_seen: dict = field(default_factory=dict)
+    told: list = field(default_factory=list)
     # unavoidable situations of a flyable mission: forced ones, and defects
     forced: int = 0
     defects: int = 0

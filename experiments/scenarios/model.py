@@ -33,7 +33,7 @@ class UAVSpec:
 
 #: The switches of a flyable mission in ``[mission]`` (the ``MissionMode`` and
 #: ``MissionConfig`` fields of those names, off by default).
-MISSION_SWITCHES = ("give_way", "base_flown_tubes", "improve_flight")
+MISSION_SWITCHES = ("give_way", "base_flown_tubes", "improve_flight", "share_sensing")
 
 
 @dataclass(frozen=True)
@@ -55,6 +55,9 @@ class MissionMode:
     improve_flight : bool
         Whether its UAVs kept replanning while a flight passed closer than the standoff
         (``MissionConfig.improve_flight``).
+    share_sensing : bool
+        Whether its UAVs told those within communication range of the obstacles they sensed
+        (``MissionConfig.share_sensing``).
     """
 
     flyable: bool
@@ -62,6 +65,7 @@ class MissionMode:
     give_way: bool = False
     base_flown_tubes: bool = False
     improve_flight: bool = False
+    share_sensing: bool = False
 
 
 def _plural(n: int, word: str) -> str:

@@ -76,7 +76,7 @@ _UAV_NAME = re.compile(r"UAV (\d+)")
 #: polyline mission).
 _LATER_SUMMARY = ("unavoidable_forced", "unavoidable_defects", "turn_radius_m")
 #: The mission switches recorded in the summary later (False: off, as every mission then flew).
-_LATER_SWITCHES = ("give_way", "base_flown_tubes", "improve_flight")
+_LATER_SWITCHES = ("give_way", "base_flown_tubes", "improve_flight", "share_sensing")
 
 
 def as_now(ref: dict) -> dict:
