@@ -4,7 +4,11 @@ flies when nothing else is left.
 A UAV holds a fallback feasible in what it knows (:mod:`.fallback`: a loiter circle, level
 or climbing), re-checked at every check and after every detection, branching off its
 flight as late as possible (:meth:`Contingency.hold`); it flies it when no replan is
-feasible and flown clear, or when T_m <= 0 (:meth:`Contingency._commit`). When it holds
+feasible and flown clear, or when T_m <= 0 (:meth:`Contingency._commit`). When the other
+UAVs' plans take the room of every loiter on its flight ahead, it holds the one clear of
+the obstacles that intrudes least on those plans (a loss of separation the other UAV can
+still avoid, where a stretch entered without any fallback may end in a collision); that
+one is not flown at T_m <= 0 against another UAV. When it holds
 none in an unavoidable situation, a last-resort loiter with a narrower clearance, or clear
 of the obstacles alone, is tried before a best-effort path (:meth:`Contingency._last_resort`).
 
@@ -202,7 +206,8 @@ class Contingency:
         :attr:`sensed_horizon_s`, else the latest within ``fallback_horizon_s`` (a stretch
         with no room for one is flown through), in steps of the check period;
         ``Held(path=None)`` when the flight reaches the goal clear within the first.
-        Without ``against_uavs`` the fallbacks are checked against the obstacles alone."""
+        Without ``against_uavs`` the fallbacks are checked against the obstacles alone (of
+        those at a point, the one intruding least on the other UAVs' plans)."""
         st = self.settings
         cfg = st.config
         near = self.sensed_horizon_s
@@ -210,7 +215,7 @@ class Contingency:
         ok = self._clear_prefix(u, pts)
         if arrived and ok[-1] and ts[-1] <= t + near + 1e-9:
             return Held(float(ts[-1]), None)
-        others = other_uavs(u, uavs, t, self.scenario, st) if against_uavs else []
+        others = other_uavs(u, uavs, t, self.scenario, st)
         every = self._check_steps
         last = ((len(ts) - 1) // every) * every
         k_near = min(last, int(round(near / cfg.dt)) // every * every)
@@ -224,14 +229,21 @@ class Contingency:
     def _branch(self, u: UAVState, others: list, ts, pts, psis, ok, indices, floor: float,
                 against_uavs: bool = True) -> Held | None:
         """The first of ``indices`` (later than ``floor``, flight clear up to it) with a fallback
-        feasible against the known obstacles and ``others`` (the held one's ``against_uavs``)."""
+        feasible against the known obstacles and ``others`` (the other UAVs' hazards); without
+        ``against_uavs``, the one feasible against the obstacles alone that intrudes least on
+        ``others``."""
         for i in indices:
             if ts[i] <= floor + 1e-9:
                 break
             if not ok[i]:
                 continue
-            moving, ignored = self._moving_at(u, others, pts[i], float(ts[i]))
-            found = self.fallback_from(u, pts[i], float(psis[i]), float(ts[i]), moving)
+            if against_uavs:
+                moving, ignored = self._moving_at(u, others, pts[i], float(ts[i]))
+                found = self.fallback_from(u, pts[i], float(psis[i]), float(ts[i]), moving)
+            else:
+                moving, ignored = self._moving_at(u, [], pts[i], float(ts[i]))
+                found = self._least_intrusive(u, pts[i], float(psis[i]), float(ts[i]), moving, others,
+                                              self.settings.fallback_clearance)
             if found is not None:
                 return Held(float(ts[i]), found[0], found[1], pts[i].copy(), float(psis[i]), ts[: i + 1], pts[: i + 1],
                             ignored, against_uavs)
@@ -375,30 +387,31 @@ class Contingency:
             if found is not None:
                 break
         if found is None and not threat.is_uav:
-            found = self._least_intrusive(u, uavs, t, pred, heading)
+            kept = drop_containing(known_moving(u, self.scenario), pred.tail[0], pred.t_apply, st.clearance,
+                                   self.scenario.speed)[0]
+            found = self._least_intrusive(u, pred.tail[0], heading, pred.t_apply, [h.timed for h in kept],
+                                          other_uavs(u, uavs, t, self.scenario, st), st.emergency_clearance)
             note = "; clear of the obstacles only, the other UAVs' plans intruded on"
         if found is None:
             return []
         u.held = _held_at(pred, found, ignored)
         return self._commit(u, t, u.held, why + note, timing, clr)
 
-    def _least_intrusive(self, u: UAVState, uavs: Sequence[UAVState], t: float, pred: Prediction, heading: float,
-                         ) -> tuple[np.ndarray, FallbackKind] | None:
-        """The fallback feasible against the obstacles alone (emergency clearance) that
-        intrudes least on the other UAVs' plans (violation of their tubes), or None."""
+    def _least_intrusive(self, u: UAVState, start: np.ndarray, heading: float, t_start: float, obstacles: list,
+                         others: list, clearance: float) -> tuple[np.ndarray, FallbackKind] | None:
+        """The fallback from ``start`` feasible against the known boxes and the moving
+        ``obstacles`` with ``clearance`` that intrudes least on the other UAVs' plans
+        (``others``, their hazards: the violation of their tubes), or None."""
         st, sc = self.settings, self.scenario
-        start = pred.tail[0]
-        kept = drop_containing(known_moving(u, sc), start, pred.t_apply, st.clearance, sc.speed)[0]
-        obstacles = [h.timed for h in kept]
-        tubes = [h.timed for h in other_uavs(u, uavs, t, sc, st)]
+        tubes = [h.timed for h in others]
         world = shrunk(known_world(sc.world, u.known_popups), st.tracking_bound, start)
         best = None
         for kind in FALLBACK_KINDS:
-            if self.fallback_from(u, start, heading, pred.t_apply, obstacles, (kind,), st.emergency_clearance) is None:
+            if self.fallback_from(u, start, heading, t_start, obstacles, (kind,), clearance) is None:
                 continue
             path = self._fallback_path(start, heading, kind)
             pr = Problem(world, start, path[-1], n_waypoints=len(path) - 2, cost=sc.cost, moving=tuple(tubes),
-                         t_start=pred.t_apply, speed=sc.speed, turn_radius=st.turn_radius, start_heading=heading)
+                         t_start=t_start, speed=sc.speed, turn_radius=st.turn_radius, start_heading=heading)
             v = float(pr.evaluate(path[None])[1][0])
             if best is None or v < best[0]:
                 best = (v, path, kind)
