@@ -36,7 +36,7 @@ import pandas as pd
 
 from .io import write_csv, write_json
 from .mission.config import MISSION_PLANNER
-from .scenarios import MISSION_SWITCHES
+from .scenarios import MISSION_DEFAULTS, MISSION_SWITCHES
 
 __all__ = ["Study", "STUDIES", "COLUMNS", "LEGACY_PLANNER", "mission_row", "fly_task", "task_row", "study_tasks", "git_commit", "run_study",
            "read_study", "summarise", "main"]
@@ -88,9 +88,10 @@ class Study:
     def __post_init__(self) -> None:
         if not self.planners or len(set(self.planners)) != len(self.planners):
             raise ValueError(f"planners: expected distinct planner names, got {self.planners!r}")
-        unknown = sorted(set(self.switches) - set(MISSION_SWITCHES))
+        off = [k for k in MISSION_SWITCHES if not MISSION_DEFAULTS[k]]
+        unknown = sorted(set(self.switches) - set(off))
         if unknown:
-            raise ValueError(f"switches: unknown {unknown}; known: {', '.join(MISSION_SWITCHES)}")
+            raise ValueError(f"switches: unknown {unknown}; known (off by default): {', '.join(off)}")
 
 
 #: The switches of the candidate next default mission: the three of issue 11's last rounds
@@ -114,8 +115,6 @@ STUDIES = {
         Study("scale-candidate", (0,), sizes=(10, 20, 50, 100), switches=CANDIDATE),
         Study("rate50000-improve", tuple(range(100)), rate=50000.0, switches=("improve_flight",)),
         Study("rate5000-improve", tuple(range(100)), rate=5000.0, switches=("improve_flight",)),
-        Study("rate50000-share", tuple(range(100)), rate=50000.0, switches=("share_sensing",)),
-        Study("scale-share", (0,), sizes=(10, 20, 50, 100), switches=("share_sensing",)),
     )
 }
 

@@ -14,7 +14,7 @@ import time
 
 from ..io import ensure_out_dir
 from ..mission.config import MISSION_PLANNER
-from ..scenarios import MISSION_SWITCHES
+from ..scenarios import MISSION_DEFAULTS, MISSION_SWITCHES
 from .common import budget_seconds, nonneg_int, pos_float, pos_int, scenario_help
 
 __all__ = ["add_parser", "run"]
@@ -58,9 +58,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="flyable missions: while the flight of the adopted path passes closer than the standoff to a "
                    "known obstacle, keep replanning and take a path that flies farther (MissionConfig.improve_flight; "
                    "off by default)")
-    p.add_argument("--share-sensing", action="store_true",
-                   help="flyable missions: a UAV tells the UAVs within communication range of the pop-ups and moving "
-                   "obstacles it senses (MissionConfig.share_sensing; off by default)")
+    p.add_argument("--no-share-sensing", action="store_true",
+                   help="flyable missions: each UAV knows only the pop-ups and moving obstacles it senses itself, as "
+                   "in the paper (by default a UAV tells those within communication range: MissionConfig.share_sensing)")
     p.add_argument("--initial-budget", type=budget_seconds, default=10.0,
                    help="budget of each initial plan at the base in seconds (paper: 60; default: 10)")
     p.add_argument("--dt", type=pos_float, default=0.1, help="simulation step in seconds (default: 0.1)")
@@ -91,10 +91,14 @@ def run(args: argparse.Namespace) -> int:
     flyable = not args.polyline and (mode is None or mode.flyable)
     switches = {}
     for key in MISSION_SWITCHES:
-        if getattr(args, key) and not flyable:
-            raise ValueError(f"--{key.replace('_', '-')}: only for the flyable mission "
+        default = MISSION_DEFAULTS[key]
+        flag = ("no_" if default else "") + key  # --give-way turns one on, --no-share-sensing one off
+        if getattr(args, flag) and not flyable:
+            raise ValueError(f"--{flag.replace('_', '-')}: only for the flyable mission "
                              "(not with --polyline or a polyline scenario.toml)")
-        switches[key] = flyable and (getattr(args, key) or (mode is not None and getattr(mode, key)))
+        recorded = getattr(mode, key) if mode is not None else default  # a scenario.toml's [mission]
+        on = (recorded and not getattr(args, flag)) if default else (recorded or getattr(args, flag))
+        switches[key] = flyable and on
     config = MissionConfig(evaluation_rate=args.evaluation_rate, initial_budget_s=args.initial_budget, dt=args.dt,
                            time_limit=args.time_limit, clock=None if args.clock is None else Clock(args.clock),
                            flyable=flyable, turn_radius=mode.turn_radius if flyable and mode is not None else None,

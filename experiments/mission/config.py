@@ -14,7 +14,7 @@ from guidance import Gains, UAVParams, deviation_margin
 from planners import Planner, available, make
 from planners.flyable import min_turn_radius
 
-from ..scenarios.model import MISSION_SWITCHES
+from ..scenarios.model import MISSION_DEFAULTS, MISSION_SWITCHES
 
 if TYPE_CHECKING:
     from ..scenarios import Scenario
@@ -269,7 +269,8 @@ class MissionConfig:
         Flyable missions: a UAV that senses a pop-up or moving obstacle tells the flying
         UAVs within ``comm_range`` (as it shares its plan with them); they know it from
         their next sensing on and replan around it as if sensed (``detect`` event "told by").
-        Off by default (the paper's UAVs know only what they sense; see ``give_way``).
+        On by default (the paper's UAVs know only what they sense: False, and the polyline
+        mission, fly that).
 
     Raises
     ------
@@ -309,7 +310,7 @@ class MissionConfig:
     give_way: bool = False
     base_flown_tubes: bool = False
     improve_flight: bool = False
-    share_sensing: bool = False
+    share_sensing: bool = True
 
     def __post_init__(self) -> None:
         for name in ("dt", "initial_budget_s", "check_period"):
@@ -331,8 +332,8 @@ class MissionConfig:
         for name in ("flyable", *MISSION_SWITCHES):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}: must be True or False, got {getattr(self, name)!r}")
-        for name in MISSION_SWITCHES:
-            if getattr(self, name) and not self.flyable:
+        for name in MISSION_SWITCHES:  # one on by default never acts in a polyline mission either
+            if getattr(self, name) and not MISSION_DEFAULTS[name] and not self.flyable:
                 raise ValueError(f"{name}: only for the flyable mission")
         if not (isinstance(self.turn_radius_factor, (int, float)) and self.turn_radius_factor >= 1.0):
             raise ValueError(f"turn_radius_factor: must be >= 1 (R below the minimum turn radius is not flyable), "
@@ -419,6 +420,12 @@ class MissionSettings:
         tracker, it does not touch the obstacles it was checked against, where the
         best-effort path it replaces is not checked at all."""
         return min(self.fallback_clearance, self.tracking_bound + float(self.params.V) * float(self.config.dt))
+
+    @property
+    def switches(self) -> dict[str, bool]:
+        """The mission switches (:data:`~experiments.scenarios.MISSION_SWITCHES`) as they act:
+        each the config's value in a flyable mission, False in a polyline one (none acts there)."""
+        return {k: bool(getattr(self.config, k)) and self.turn_radius is not None for k in MISSION_SWITCHES}
 
     @property
     def good_flight(self) -> float:

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from ..io import save_figure, write_csv, write_json, write_text
-from ..scenarios import MISSION_SWITCHES, MissionMode, Scenario, ScenarioError, from_dict, to_toml
+from ..scenarios import MISSION_DEFAULTS, MISSION_SWITCHES, MissionMode, Scenario, ScenarioError, from_dict, to_toml
 from .events import TIME_DECIMALS, MissionLog
 from .unavoidable import episodes
 
@@ -76,7 +76,8 @@ def write_mission_files(out: Path, log: MissionLog, *, frames: int = 60) -> list
 
     out = Path(out)
     write_text(out / "scenario.toml", scenario_as_flown(log.scenario, log.summary["clearance_m"], log.summary["turn_radius_m"],
-                                                       **{k: log.summary.get(k, False) for k in MISSION_SWITCHES}))
+                                                       **{k: log.summary.get(k, MISSION_DEFAULTS[k])
+                                                          for k in MISSION_SWITCHES}))
     write_csv(out / "trajectories.csv", log.trajectories)
     write_csv(out / "events.csv", events_table(log.events))
     write_json(out / "summary.json", log.summary)

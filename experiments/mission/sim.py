@@ -244,7 +244,7 @@ class MissionSim:
         for threat, dist in self.obstacles.sensed(u.pos, self.t, self.scenario.sensor_range):
             if self._learn(u, threat, dist, ev):
                 detected = True
-                if self.config.share_sensing:
+                if self.settings.switches["share_sensing"]:
                     self._tell(u, threat)
         if u.told:
             told, u.told = u.told, []
@@ -372,7 +372,7 @@ class MissionSim:
             "dt": float(cfg.dt),
             "clearance_m": self.clearance,
             "turn_radius_m": self.settings.turn_radius,
-            **{k: getattr(self.config, k) for k in MISSION_SWITCHES},
+            **self.settings.switches,
             "separation_m": sc.separation,
             "sensor_range_m": sc.sensor_range,
             "comm_range_m": sc.comm_range,

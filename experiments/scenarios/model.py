@@ -32,8 +32,10 @@ class UAVSpec:
 
 
 #: The switches of a flyable mission in ``[mission]`` (the ``MissionMode`` and
-#: ``MissionConfig`` fields of those names, off by default).
-MISSION_SWITCHES = ("give_way", "base_flown_tubes", "improve_flight", "share_sensing")
+#: ``MissionConfig`` fields of those names) and their defaults.
+MISSION_DEFAULTS = {"give_way": False, "base_flown_tubes": False, "improve_flight": False, "share_sensing": True}
+#: Their names.
+MISSION_SWITCHES = tuple(MISSION_DEFAULTS)
 
 
 @dataclass(frozen=True)
@@ -65,7 +67,7 @@ class MissionMode:
     give_way: bool = False
     base_flown_tubes: bool = False
     improve_flight: bool = False
-    share_sensing: bool = False
+    share_sensing: bool = True
 
 
 def _plural(n: int, word: str) -> str:

@@ -14,7 +14,7 @@ from typing import Any, Iterable, Mapping
 from planners import MAX_WAYPOINTS, Box, CostModel, MovingBox, World
 
 from ..geodetic import parse_origin
-from .model import MISSION_SWITCHES, MissionMode, Scenario, ScenarioError, UAVSpec
+from .model import MISSION_DEFAULTS, MISSION_SWITCHES, MissionMode, Scenario, ScenarioError, UAVSpec
 
 __all__ = ["from_dict", "TOP_KEYS", "DEFAULTS"]
 
@@ -217,7 +217,7 @@ def _mission(r: _Reader, data: Mapping[str, Any]) -> MissionMode | None:
     for key in MISSION_SWITCHES:
         if not isinstance(t.get(key, False), bool):
             raise r.fail(f"mission.{key}", f"expected true or false, got {t[key]!r}")
-    return MissionMode(True, radius, **{k: t.get(k, False) for k in MISSION_SWITCHES})
+    return MissionMode(True, radius, **{k: t.get(k, MISSION_DEFAULTS[k]) for k in MISSION_SWITCHES})
 
 
 def from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Scenario:

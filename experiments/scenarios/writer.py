@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from planners import Box
 
-from .model import MISSION_SWITCHES, Scenario
+from .model import MISSION_DEFAULTS, MISSION_SWITCHES, Scenario
 
 __all__ = ["to_toml"]
 
@@ -44,7 +44,9 @@ def to_toml(sc: Scenario) -> str:
         lines += ["", "[mission]", f"flyable = {'true' if sc.mission.flyable else 'false'}"]
         if sc.mission.turn_radius is not None:
             lines.append(f"turn_radius = {_fmt(sc.mission.turn_radius)}")
-        lines += [f"{k} = true" for k in MISSION_SWITCHES if getattr(sc.mission, k)]
+        if sc.mission.flyable:  # the switches that differ from their defaults
+            lines += [f"{k} = {'true' if getattr(sc.mission, k) else 'false'}" for k in MISSION_SWITCHES
+                      if getattr(sc.mission, k) != MISSION_DEFAULTS[k]]
     for u in sc.uavs:
         lines += ["", "[[uav]]", "start = [" + ", ".join(_fmt(c) for c in u.start) + "]", "goal = [" + ", ".join(_fmt(c) for c in u.goal) + "]"]
     return "\n".join(lines) + "\n"
