@@ -45,3 +45,48 @@ def test_a_uav_out_of_communication_range_is_not_told():
     sim = _sim(True, uav1_y=900.0)  # 500 m from uav0 (range 250 m)
     _run(sim, 25.0)
     assert 0 in sim.uavs[0].known_popups and 0 not in sim.uavs[1].known_popups
+
+
+def test_scenario_toml_records_sharing_off_and_reads_it_back():
+    import tomllib
+
+    from experiments.mission.files import scenario_as_flown
+    from experiments.scenarios import ScenarioError
+
+    sc = _sim(True).scenario
+    text = scenario_as_flown(sc, 8.3, 17.6, share_sensing=False)
+    assert tomllib.loads(text)["mission"] == {"flyable": True, "turn_radius": 17.6, "share_sensing": False}
+    assert from_dict(tomllib.loads(text), "scenario.toml").mission.share_sensing is False
+    on = scenario_as_flown(sc, 8.3, 17.6, share_sensing=True)
+    assert "share_sensing" not in on  # the default is not written
+    assert from_dict(tomllib.loads(on), "scenario.toml").mission.share_sensing is True
+    data = tomllib.loads(text)
+    for bad in ({"flyable": False, "share_sensing": False}, {"flyable": True, "share_sensing": 0}):
+        with pytest.raises(ScenarioError, match="share_sensing"):
+            from_dict({**data, "mission": bad}, "scenario.toml")
+
+
+def test_the_polyline_mission_never_shares():
+    sim = MissionSim(_sim(True).scenario, "pso", seed=0, evaluation_rate=2000.0, initial_budget_s=0.5, flyable=False)
+    _run(sim, 25.0)
+    assert 0 not in sim.uavs[1].known_popups and sim.log().summary["share_sensing"] is False
+
+
+def test_the_cli_turns_sharing_off_and_refuses_it_for_polylines(tmp_path, capsys):
+    import json
+
+    from experiments.cli import main
+    from experiments.scenarios import to_toml
+
+    path = tmp_path / "s.toml"
+    path.write_text(to_toml(_sim(True).scenario))
+    out = tmp_path / "out"
+    args = ["mission", "--scenario", str(path), "--evaluation-rate", "2000", "--initial-budget", "0.5",
+            "--frames", "0", "--out", str(out)]
+    assert main(args + ["--no-share-sensing"]) == 0
+    assert json.loads((out / "summary.json").read_text())["share_sensing"] is False
+    assert "share_sensing = false" in (out / "scenario.toml").read_text()
+    capsys.readouterr()
+    assert main(args + ["--no-share-sensing", "--polyline", "--out", str(tmp_path / "p")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--no-share-sensing" in err[0] and not (tmp_path / "p").exists()
