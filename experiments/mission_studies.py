@@ -94,9 +94,8 @@ class Study:
             raise ValueError(f"switches: unknown {unknown}; known (off by default): {', '.join(off)}")
 
 
-#: The switches of the candidate next default mission: the three of issue 11's last rounds
-#: (its stores were flown with these; ``share_sensing`` is studied on its own).
-CANDIDATE = ("give_way", "base_flown_tubes", "improve_flight")
+#: The switches of the candidate next default mission: the two still off by default.
+CANDIDATE = ("give_way", "base_flown_tubes")
 
 
 #: The studies issue 11 asks for.
@@ -113,8 +112,6 @@ STUDIES = {
         Study("rate5000-candidate", tuple(range(100)), rate=5000.0, planners=(MISSION_PLANNER, "pso+nlp"), switches=CANDIDATE),
         Study("rate50000-candidate", tuple(range(100)), rate=50000.0, switches=CANDIDATE),
         Study("scale-candidate", (0,), sizes=(10, 20, 50, 100), switches=CANDIDATE),
-        Study("rate50000-improve", tuple(range(100)), rate=50000.0, switches=("improve_flight",)),
-        Study("rate5000-improve", tuple(range(100)), rate=5000.0, switches=("improve_flight",)),
     )
 }
 

@@ -54,10 +54,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--base-flown-tubes", action="store_true",
                    help="flyable missions: at the base, plan around the other UAVs' plans as flown (first turn "
                    "included) instead of their waypoint polylines (MissionConfig.base_flown_tubes; off by default)")
-    p.add_argument("--improve-flight", action="store_true",
-                   help="flyable missions: while the flight of the adopted path passes closer than the standoff to a "
-                   "known obstacle, keep replanning and take a path that flies farther (MissionConfig.improve_flight; "
-                   "off by default)")
+    p.add_argument("--no-improve-flight", action="store_true",
+                   help="flyable missions: keep an adopted path whose flight passes closer than the standoff to a known "
+                   "obstacle (by default the UAV keeps replanning and takes a path that flies farther: "
+                   "MissionConfig.improve_flight)")
     p.add_argument("--no-share-sensing", action="store_true",
                    help="flyable missions: each UAV knows only the pop-ups and moving obstacles it senses itself, as "
                    "in the paper (by default a UAV tells those within communication range: MissionConfig.share_sensing)")

@@ -264,7 +264,7 @@ class MissionConfig:
         the standoff to a known obstacle (a replan that found nothing better), keep
         replanning (``resume_budget_s`` each, at the checks) and adopt a path only when it
         flies farther, at least the standoff, with a fallback the UAV can hold on it
-        (:meth:`~experiments.mission.planning.Planning.improve`). Off by default (see ``give_way``).
+        (:meth:`~experiments.mission.planning.Planning.improve`). On by default.
     share_sensing : bool
         Flyable missions: a UAV that senses a pop-up or moving obstacle tells the flying
         UAVs within ``comm_range`` (as it shares its plan with them); they know it from
@@ -309,7 +309,7 @@ class MissionConfig:
     turn_radius: float | None = None
     give_way: bool = False
     base_flown_tubes: bool = False
-    improve_flight: bool = False
+    improve_flight: bool = True
     share_sensing: bool = True
 
     def __post_init__(self) -> None:

@@ -33,7 +33,7 @@ class UAVSpec:
 
 #: The switches of a flyable mission in ``[mission]`` (the ``MissionMode`` and
 #: ``MissionConfig`` fields of those names) and their defaults.
-MISSION_DEFAULTS = {"give_way": False, "base_flown_tubes": False, "improve_flight": False, "share_sensing": True}
+MISSION_DEFAULTS = {"give_way": False, "base_flown_tubes": False, "improve_flight": True, "share_sensing": True}
 #: Their names.
 MISSION_SWITCHES = tuple(MISSION_DEFAULTS)
 
@@ -66,7 +66,7 @@ class MissionMode:
     turn_radius: float | None = None
     give_way: bool = False
     base_flown_tubes: bool = False
-    improve_flight: bool = False
+    improve_flight: bool = True
     share_sensing: bool = True
 
 

@@ -97,8 +97,8 @@ def test_improve_flight_replans_only_a_flight_under_the_standoff():
     from experiments.mission import MissionSim
     from experiments.scenarios import paper
 
-    on = MissionSim(paper(0), "pso", seed=0, evaluation_rate=500.0, initial_budget_s=0.2, improve_flight=True)
-    off = MissionSim(paper(0), "pso", seed=0, evaluation_rate=500.0, initial_budget_s=0.2)
+    on = MissionSim(paper(0), "pso", seed=0, evaluation_rate=500.0, initial_budget_s=0.2)  # on by default
+    off = MissionSim(paper(0), "pso", seed=0, evaluation_rate=500.0, initial_budget_s=0.2, improve_flight=False)
     on.step()
     off.step()
     u, v = on.uavs[0], off.uavs[0]
@@ -116,8 +116,7 @@ def test_improve_flight_takes_seed_31_at_50000_per_second_over_the_standoff():
     from experiments.mission import run_mission
     from experiments.scenarios import paper
 
-    log = run_mission(paper(31), "pso-paper-params", seed=31, evaluation_rate=50000.0, initial_budget_s=10.0,
-                      improve_flight=True)
+    log = run_mission(paper(31), "pso-paper-params", seed=31, evaluation_rate=50000.0, initial_budget_s=10.0)
     s = log.summary
     assert s["clean"] and s["improve_flight"] and s["min_clearance_m"] >= 5.0
     assert log.events["detail"].str.startswith("improve:").any()
