@@ -112,11 +112,13 @@ def test_improve_flight_replans_only_a_flight_under_the_standoff():
 
 @pytest.mark.slow
 def test_improve_flight_takes_seed_31_at_50000_per_second_over_the_standoff():
-    # its replan for pop-up 2 found only a path at half the clearance, flown 4.53 m from it
+    # its replan for pop-up 2 found only a path at half the clearance, flown 4.53 m from it (the
+    # mission without shared sensing: with it, the default, uav0 is told of pop-up 2 earlier)
     from experiments.mission import run_mission
     from experiments.scenarios import paper
 
-    log = run_mission(paper(31), "pso-paper-params", seed=31, evaluation_rate=50000.0, initial_budget_s=10.0)
+    log = run_mission(paper(31), "pso-paper-params", seed=31, evaluation_rate=50000.0, initial_budget_s=10.0,
+                      share_sensing=False)
     s = log.summary
     assert s["clean"] and s["improve_flight"] and s["min_clearance_m"] >= 5.0
     assert log.events["detail"].str.startswith("improve:").any()
