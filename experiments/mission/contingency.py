@@ -6,9 +6,9 @@ or climbing), re-checked at every check and after every detection, branching off
 flight as late as possible (:meth:`Contingency.hold`); it flies it when no replan is
 feasible and flown clear, or when T_m <= 0 (:meth:`Contingency._commit`). When the other
 UAVs' plans take the room of every loiter on its flight ahead, it holds the one clear of
-the obstacles that intrudes least on those plans (a loss of separation the other UAV can
-still avoid, where a stretch entered without any fallback may end in a collision); that
-one is not flown at T_m <= 0 against another UAV. When it holds
+the obstacles that intrudes least on those plans (a risk of a loss of separation, since a
+higher-priority UAV does not plan around it, where a stretch entered without any fallback
+may end in a collision); that one is not flown at T_m <= 0 against another UAV. When it holds
 none in an unavoidable situation, a last-resort loiter with a narrower clearance, or clear
 of the obstacles alone, is tried before a best-effort path (:meth:`Contingency._last_resort`).
 

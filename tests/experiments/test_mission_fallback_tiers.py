@@ -1,7 +1,7 @@
 """The held fallback's second tier: when no branch point ahead has a loiter clear of both the
-obstacles and the other UAVs' plans, the UAV holds one clear of the obstacles alone (a loss
-of separation can be avoided by the other UAV, which replans around it; a corridor entered
-without any fallback cannot be left), and does not fly it against another UAV."""
+obstacles and the other UAVs' plans, the UAV holds one clear of the obstacles alone (it risks
+a loss of separation; a corridor entered without any fallback may not be left), and does not
+fly it against another UAV."""
 
 from __future__ import annotations
 
