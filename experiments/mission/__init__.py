@@ -124,7 +124,14 @@ every obstacle by a whole turn radius. With ``flyable=True``:
   ``2 R + clearance``, else a *defect*, with its reason (event detail; summary
   ``unavoidable_forced``, ``unavoidable_defects``); each is recorded with the facts
   that explain it and its mechanism (:mod:`~experiments.mission.unavoidable`,
-  ``MissionLog.unavoidable``, ``unavoidable.csv``).
+  ``MissionLog.unavoidable``, ``unavoidable.csv``);
+* a UAV that finds no feasible path at the base, from its heading or lined up with its
+  plan (a base crowded by the other UAVs' departures), waits there, on the ground and
+  out of the airspace (``UAVStatus.WAITING``), for the first departure time
+  ``k x 2.5 s`` up to ``max_departure_delay_s`` (20 s) at which a plan made at the
+  base is feasible against the other UAVs' tubes at that time; it departs then
+  (event ``departure``; summary ``departure_time_s``, its arrival time counted from
+  t = 0), and the UAVs of lower priority plan around its plan from its departure on.
 
 Clocks
 ------

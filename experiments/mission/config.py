@@ -215,6 +215,14 @@ class MissionConfig:
         At the base a UAV plans around the plans of the UAVs with a lower index in
         communication range and around the departures of the others (their first
         ``departure_s`` seconds straight toward their goals, not planned yet).
+    max_departure_delay_s : float, s
+        Flyable missions: a UAV that finds no feasible path at the base, from its heading
+        or lined up with its plan, waits there (on the ground, out of the airspace) and
+        departs later: its plan is made at the base for the first departure time
+        ``k DEPARTURE_STEP_S`` (k = 1, 2, ...; :data:`experiments.mission.planning.DEPARTURE_STEP_S`)
+        up to this delay with a feasible path against the other UAVs' tubes at that
+        time. 0 (or no such time) launches it at once along the first segment of its
+        infeasible plan, as the polyline mission does.
     flyable : bool
         Plan and fly the path as flown: every plan is a :class:`planners.Problem` with
         ``turn_radius = R`` and ``start_heading`` (the initial one at the base from the
@@ -297,6 +305,7 @@ class MissionConfig:
     max_turn_deg: float | None = None
     slope_fraction: float | None = None
     departure_s: float = 5.0
+    max_departure_delay_s: float = 20.0
     flyable: bool = True
     turn_radius_factor: float = TURN_RADIUS_FACTOR
     standoff_m: float = 5.0
@@ -320,6 +329,8 @@ class MissionConfig:
             raise ValueError(f"evaluation_rate: must be a finite number > 0, got {r!r}")
         if not (math.isfinite(self.departure_s) and self.departure_s >= 0):
             raise ValueError(f"departure_s: must be a finite number >= 0, got {self.departure_s!r}")
+        if not (math.isfinite(self.max_departure_delay_s) and self.max_departure_delay_s >= 0):
+            raise ValueError(f"max_departure_delay_s: must be a finite number >= 0, got {self.max_departure_delay_s!r}")
         if self.max_turn_deg is not None and not (0 < self.max_turn_deg <= 180):
             raise ValueError(f"max_turn_deg: must be in (0, 180], got {self.max_turn_deg!r}")
         if self.slope_fraction is not None and not (0 < self.slope_fraction <= 1):

@@ -93,7 +93,7 @@ def _at_base(u: UAVState, o: UAVState, sc: "Scenario", settings: "MissionSetting
         # base_flown_tubes: the plan as the in-flight checks see it (its flown geometry, the
         # first turn from the heading at the base included); else its waypoint polyline
         plan = shared_plan(o, 0.0, settings.maneuver_radius) if settings.config.base_flown_tubes else o.path
-        return hazards(Threat(ThreatKind.UAV_PLAN, o.idx), path_tube(plan, sc.speed, 0.0, sc.separation))
+        return hazards(Threat(ThreatKind.UAV_PLAN, o.idx), path_tube(plan, sc.speed, o.depart_t, sc.separation))
     if o.idx > u.idx and departure_s > 0:
         # not planned yet: keep clear of its departure (straight toward its goal for
         # departure_s), which it could not get out of otherwise
@@ -110,16 +110,22 @@ def other_uavs(
 
     At the base (``initial``): the plans of the UAVs with a lower index and the
     departures of the others, within communication range. In flight: the shared plans
-    of the UAVs with a lower index within communication range, and the UAVs sensed
-    outside it (their current velocity for ``horizon_s``).
+    of the UAVs with a lower index within communication range (of one waiting at the
+    base, from its departure time), and the UAVs sensed outside it (their current
+    velocity for ``horizon_s``).
     """
     cfg = settings.config
     out: list[Hazard] = []
     for o in uavs:
-        if o is u or not o.flying:
+        if o is u or not (o.flying or o.waiting):
             continue
         if initial:
             out += _at_base(u, o, sc, settings)
+            continue
+        if o.waiting:  # on the ground: its plan from its departure on, shared from the base
+            if o.idx < u.idx and float(np.linalg.norm(o.start - u.pos)) <= sc.comm_range:
+                tube = path_tube(shared_plan(o, t, settings.maneuver_radius), sc.speed, max(t, o.depart_t), sc.separation)
+                out += hazards(Threat(ThreatKind.UAV_SHARED, o.idx), tube)
             continue
         dist = float(np.linalg.norm(o.pos - u.pos))
         if dist <= sc.comm_range:

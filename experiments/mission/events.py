@@ -46,6 +46,7 @@ class EventKind(Enum):
     MARGIN = "margin"
     FALLBACK = "fallback"
     PATH_UPDATE = "path_update"
+    DEPARTURE = "departure"
     ARRIVAL = "arrival"
     COLLISION = "collision"
     SEPARATION_LOSS = "separation_loss"
@@ -60,6 +61,7 @@ class UAVStatus(Enum):
     """Where a UAV is in its mission (``summary.json``: the value)."""
 
     FLYING = "flying"
+    WAITING = "waiting"  # at the base, for a later departure (no feasible path at t = 0)
     ARRIVED = "arrived"
     COLLIDED = "collided"
 

@@ -22,7 +22,7 @@ from planners import Budget, PlanResult, Problem
 
 from .config import Clock
 from .conflicts import known_moving, other_uavs
-from .events import Event, EventKind
+from .events import Event, EventKind, UAVStatus
 from .flight import Flight, better_candidate, better_flight, fly, flight_contact
 from .geometry import ARC_TOL, dedupe
 from .obstacles import Threat, drop_containing, known_world, shrunk
@@ -34,7 +34,12 @@ if TYPE_CHECKING:
     from ..scenarios import Scenario
     from .config import MissionSettings, PlannerFactory
 
-__all__ = ["Planning", "Prediction", "initial_heading"]
+__all__ = ["Planning", "Prediction", "initial_heading", "DEPARTURE_STEP_S"]
+
+#: Steps (s) of the departure times tried by a UAV with no feasible path at the base
+#: (:attr:`~experiments.mission.config.MissionConfig.max_departure_delay_s`): half the
+#: default ``departure_s``, the time the other UAVs take to fly 30 m out of its way.
+DEPARTURE_STEP_S = 2.5
 
 
 def initial_heading(u: UAVState) -> float:
@@ -180,19 +185,14 @@ class Planning(Contingency):
         A flyable mission plans from the UAV's initial heading (toward its goal); if no
         attempt finds a feasible path from it (an obstacle right in front of the base),
         it plans again, with another initial budget, without a start heading: the UAV is
-        then launched along its plan's first segment (as in the polyline mission).
+        then launched along its plan's first segment (as in the polyline mission). If
+        that is not feasible either (the base crowded by the other UAVs' departures),
+        the UAV waits at the base and departs later (:meth:`_delayed_departure`).
         """
         st = self.settings
-        heading = initial_heading(u) if st.turn_radius is not None else None
-        s, follower_for, others = self._initial_solve(u, uavs, heading)
-        note = ""
-        if heading is not None and not s.result.feasible:
-            wall = s.wall_s
-            s, follower_for, others = self._initial_solve(u, uavs, None)
-            s = replace(s, wall_s=s.wall_s + wall)
-            note = "; no feasible path from the heading toward the goal: launched along the first segment of its plan"
+        s, follower_for, others, note = self._base_solve(u, uavs)
         self.planner_wall += s.wall_s
-        u.flight_contact = flight_contact(s.flight, 0.0)
+        u.flight_contact = flight_contact(s.flight, u.depart_t)
         u.flight_margin = s.flight.margin
         u.path = np.array(s.result.path, dtype=float)
         u.follower = follower_for(u.path)
@@ -203,13 +203,58 @@ class Planning(Contingency):
         return [Event(0.0, u.idx, EventKind.PLAN, detail, budget_s=st.config.initial_budget_s, planner_s=s.wall_s,
                       cost=s.result.cost)]
 
-    def _initial_solve(self, u: UAVState, uavs: Sequence[UAVState], heading: float | None):
-        """The flight-checked plan at the base from ``heading`` (None: lined up with the first segment)."""
+    def _base_solve(self, u: UAVState, uavs: Sequence[UAVState]):
+        """The plan at the base as ``(solved, follower_for, others, note)``, in the order of
+        :meth:`initial_plan` (a delayed departure sets ``u.depart_t`` and ``u.status``)."""
+        st = self.settings
+        heading = initial_heading(u) if st.turn_radius is not None else None
+        s, follower_for, others = self._initial_solve(u, uavs, heading)
+        if heading is None or s.result.feasible:
+            return s, follower_for, others, ""
+        wall = s.wall_s
+        s, follower_for, others = self._initial_solve(u, uavs, None)
+        s = replace(s, wall_s=s.wall_s + wall)
+        note = "; no feasible path from the heading toward the goal: launched along the first segment of its plan"
+        if s.result.feasible:
+            return s, follower_for, others, note
+        delayed, wall = self._delayed_departure(u, uavs, heading)
+        wall += s.wall_s
+        if delayed is not None:
+            s, follower_for, others, u.depart_t = delayed
+            u.status = UAVStatus.WAITING
+            note = (f"; no feasible path at t = 0: waits at the base and departs at t = {u.depart_t:g} s "
+                    "from its heading toward the goal")
+        elif st.config.max_departure_delay_s >= DEPARTURE_STEP_S:
+            note += f" (no feasible departure within {st.config.max_departure_delay_s:g} s either)"
+        return replace(s, wall_s=wall), follower_for, others, note
+
+    def _delayed_departure(self, u: UAVState, uavs: Sequence[UAVState], heading: float):
+        """The first departure time ``t = k DEPARTURE_STEP_S`` (k >= 1, up to
+        ``max_departure_delay_s``) with a feasible plan from ``heading`` at the base.
+
+        Returns ``((solved, follower_for, others, t) or None, wall_s)``: None when no time
+        has one, and the planner wall time of every attempt (each an initial budget, at t = 0).
+        """
+        limit = self.settings.config.max_departure_delay_s
+        wall = 0.0
+        k = 1
+        while k * DEPARTURE_STEP_S <= limit + 1e-9:
+            t_dep = k * DEPARTURE_STEP_S
+            s, follower_for, others = self._initial_solve(u, uavs, heading, t_dep)
+            wall += s.wall_s
+            if s.result.feasible:
+                return (replace(s, wall_s=0.0), follower_for, others, t_dep), wall
+            k += 1
+        return None, wall
+
+    def _initial_solve(self, u: UAVState, uavs: Sequence[UAVState], heading: float | None, t_start: float = 0.0):
+        """The flight-checked plan at the base from ``heading`` (None: lined up with the first
+        segment), departing at ``t_start``."""
         sc, st = self.scenario, self.settings
         others = [h.timed for h in other_uavs(u, uavs, 0.0, sc, st, initial=True)]
 
         def make_problem(factor: float, n: int) -> Problem:
-            return self._problem(u, u.start, n, factor * st.clearance, others, 0.0, heading)
+            return self._problem(u, u.start, n, factor * st.clearance, others, t_start, heading)
 
         def follower_for(path: np.ndarray) -> PathFollower:
             if heading is not None:  # flyable: the UAV starts level on its initial heading

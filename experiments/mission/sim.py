@@ -150,8 +150,9 @@ class MissionSim:
         w0 = time.perf_counter()
         pw0 = self.planning.planner_wall
         t0 = self.t
+        ev = self._depart(t0, dt)
         flying = [u for u in self.uavs if u.flying]
-        ev = self._fly(flying, t0, dt)
+        ev += self._fly(flying, t0, dt)
         self._check_separation(flying, ev)
         flying = [u for u in self.uavs if u.flying]
         self._apply_pending(flying, ev)
@@ -168,6 +169,17 @@ class MissionSim:
         self._sim_wall += time.perf_counter() - w0 - (self.planning.planner_wall - pw0)
         self._update_status(ev)
         self._events += ev
+        return ev
+
+    def _depart(self, t0: float, dt: float) -> list[Event]:
+        """The UAVs waiting at the base whose departure time has come take off (from ``t0``)."""
+        ev: list[Event] = []
+        for u in self.uavs:
+            if u.waiting and t0 >= u.depart_t - 0.5 * dt:
+                u.status = UAVStatus.FLYING
+                self._record(u, np.array([0.0, 1.0]))
+                ev.append(Event(t0, u.idx, EventKind.DEPARTURE,
+                                f"departs from the base (its plan there was made for t = {u.depart_t:g} s)"))
         return ev
 
     def _fly(self, flying: list[UAVState], t0: float, dt: float) -> list[Event]:
@@ -340,14 +352,15 @@ class MissionSim:
         return True
 
     def _update_status(self, ev: list[Event]) -> None:
-        if all(not u.flying for u in self.uavs):
+        if not any(u.flying or u.waiting for u in self.uavs):
             collided = any(u.status is UAVStatus.COLLIDED for u in self.uavs)
             self.status = MissionStatus.COLLIDED if collided else MissionStatus.COMPLETED
         elif self.t >= self.time_limit - 1e-9:
             self.status = MissionStatus.TIME_LIMIT
             for u in self.uavs:
-                if u.flying:
-                    ev.append(Event(self.t, u.idx, EventKind.TIME_LIMIT, f"still flying at the time limit {self.time_limit:.1f} s"))
+                if u.flying or u.waiting:
+                    where = "flying" if u.flying else "at the base"
+                    ev.append(Event(self.t, u.idx, EventKind.TIME_LIMIT, f"still {where} at the time limit {self.time_limit:.1f} s"))
 
     # -- results ------------------------------------------------------------------------------
     def log(self) -> MissionLog:
@@ -409,6 +422,7 @@ def _uav_summary(u: UAVState) -> dict:
         "status": u.status.value,
         "reached_goal": u.status is UAVStatus.ARRIVED,
         "arrival_time_s": u.arrival_t if math.isfinite(u.arrival_t) else None,
+        "departure_time_s": u.depart_t,
         "path_length_m": u.length,
         "replans": len(u.replans),
         "replan_budgets_s": [r["budget_s"] for r in u.replans],

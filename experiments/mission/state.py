@@ -146,6 +146,8 @@ class UAVState:
     follower: PathFollower | None = None
     path: np.ndarray = field(default=None)  # type: ignore[assignment]  # waypoints handed to the follower
     status: UAVStatus = UAVStatus.FLYING
+    # when it leaves the base (s): later than 0 while it waits there (UAVStatus.WAITING)
+    depart_t: float = 0.0
     known_popups: set[int] = field(default_factory=set)
     known_moving: set[int] = field(default_factory=set)
     pending: list[Pending] = field(default_factory=list)  # in order of t_apply
@@ -201,3 +203,8 @@ class UAVState:
     @property
     def flying(self) -> bool:
         return self.status is UAVStatus.FLYING
+
+    @property
+    def waiting(self) -> bool:
+        """Whether it waits at the base (out of the airspace) for its departure at ``depart_t``."""
+        return self.status is UAVStatus.WAITING

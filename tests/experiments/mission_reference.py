@@ -85,6 +85,8 @@ def as_now(ref: dict) -> dict:
     events = [[*r[:col], _UAV_NAME.sub(r"uav\1", r[col]), *r[col + 1:]] for r in ref["events"]]
     # later summary fields: the classification of unavoidable situations (flyable missions only)
     summary = {**ref["summary"], **{k: None for k in _LATER_SUMMARY}, **{k: False for k in _LATER_SWITCHES}}
+    # a later per-UAV field: the departure time (0: every UAV of those missions left at once)
+    summary["uavs"] = [{**u, "departure_time_s": 0.0} for u in summary["uavs"]]
     return {**ref, "events": events, "summary": summary}
 
 
@@ -93,6 +95,7 @@ def digest(out: dict) -> dict:
     out = normalise(out)
     # the digest was recorded before the later summary fields (see as_now): left out of its hash
     sm = {k: v for k, v in out["summary"].items() if k not in _LATER_SUMMARY + _LATER_SWITCHES}
+    sm["uavs"] = [{k: v for k, v in u.items() if k != "departure_time_s"} for u in sm["uavs"]]
 
     def sha(x) -> str:
         return hashlib.sha256(json.dumps(x, sort_keys=True).encode()).hexdigest()
