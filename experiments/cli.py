@@ -7,19 +7,25 @@ provides ``add_parser(subparsers) -> argparse.ArgumentParser`` whose parser has 
 as :class:`experiments.io.OutputError` for an unwritable ``--out``) exits with status 2
 and one line on standard error, ``uavplan COMMAND: error: ...``, never a traceback. A
 folder that a failing command created for ``--out`` and left empty is removed.
+Stopped by ``SIGTERM`` (``kill``, a CI timeout) a command ends as on Ctrl-C: the file
+being written is removed (:func:`experiments.io.atomic_path`), one line
+``uavplan COMMAND: terminated``, exit status 143 (128 + 15).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
+import signal
 import sys
-from typing import Sequence
+import threading
+from typing import Iterator, Sequence
 
 from .io import first_missing, remove_if_left_empty
 
-__all__ = ["main", "build_parser", "COMMANDS", "UsageError"]
+__all__ = ["main", "build_parser", "COMMANDS", "UsageError", "Terminated", "terminate_as_exception"]
 
 #: sub-command name -> module under experiments.commands
 COMMANDS = {
@@ -45,6 +51,29 @@ class UsageError(ValueError):
     def __init__(self, message: str, prog: str = "uavplan") -> None:
         super().__init__(message)
         self.prog = prog
+
+
+class Terminated(BaseException):
+    """``SIGTERM`` received: raised in the main thread so that files being written are
+    removed on the way out (a ``BaseException``, like ``KeyboardInterrupt``, so that no
+    ``except Exception`` swallows it)."""
+
+
+@contextlib.contextmanager
+def terminate_as_exception() -> Iterator[None]:
+    """Within the block, ``SIGTERM`` raises :class:`Terminated` in the main thread (elsewhere: unchanged)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: object) -> None:
+        raise Terminated(signum)
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -89,7 +118,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.print_help(sys.stderr)
             return 2
         prog = f"{parser.prog} {args.command}"
-        return _run(args)
+        with terminate_as_exception():
+            return _run(args)
     except UsageError as exc:
         print(f"{exc.prog}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
@@ -102,6 +132,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print(f"{prog}: terminated", file=sys.stderr)
+        return 143
 
 
 def _run(args: argparse.Namespace) -> int:
