@@ -1,7 +1,7 @@
 """The mission studies of issue 11, run outside ``uavplan report`` into a store the report reads.
 
 ``python -m experiments.mission_studies STUDY [--workers N] [--seeds A-B] [--planners P,Q]
-[--resume] [--out DIR]``
+[--resume [--redo SEEDS]] [--out DIR]``
 runs one named study (:data:`STUDIES`) and writes ``DIR/STUDY.csv`` (one row per
 mission, :data:`COLUMNS`) and ``DIR/STUDY.json`` (the command line, git commit, date,
 wall time, and whether the study is complete), atomically through :mod:`experiments.io`
@@ -208,18 +208,27 @@ def _stored_rows(frame: pd.DataFrame, study: Study, tasks: list[tuple]) -> dict[
 
 
 def run_study(study: Study, out_dir: Path, *, workers: int = 1, seeds: Sequence[int] | None = None,
-              argv: Sequence[str] = (), resume: bool = False) -> pd.DataFrame:
+              argv: Sequence[str] = (), resume: bool = False, redo: Sequence[int] = ()) -> pd.DataFrame:
     """Run ``study`` (its missions in ``workers`` processes) and write its store files.
 
     With ``resume``, the missions already in the store (same planner, seed, run, size,
     clock and rate) are kept and only the others are flown; the sidecar then records
-    how many were reused and the commit of the store they came from.
+    how many were reused and the commit of the store they came from. The seeds in
+    ``redo`` are flown again even when stored (every planner, run and size of them: a
+    change of the code that reaches only those missions), and the sidecar lists them.
+
+    Raises
+    ------
+    ValueError
+        If ``redo`` is given without ``resume``.
 
     Returns
     -------
     pandas.DataFrame
         One row per mission (:data:`COLUMNS`), in the order of the tasks.
     """
+    if redo and not resume:
+        raise ValueError("redo: only with resume (the other missions are kept from the store)")
     tasks = study_tasks(study, seeds)
     meta = {"study": study.name, "command": " ".join(["python -m experiments.mission_studies", *argv]),
             "commit": git_commit(), "started": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
@@ -228,9 +237,11 @@ def run_study(study: Study, out_dir: Path, *, workers: int = 1, seeds: Sequence[
     store = Path(out_dir) / f"{study.name}.csv"
     if resume and store.is_file():
         frame, stored_meta = read_study(store)
-        rows = _stored_rows(frame, study, tasks)
+        rows = {k: r for k, r in _stored_rows(frame, study, tasks).items() if int(tasks[k][2]) not in set(redo)}
         if rows:
             meta["reused"] = {"missions": len(rows), "from_commit": stored_meta.get("commit", "unknown")}
+        if redo:
+            meta["redone_seeds"] = sorted(int(s) for s in redo)
     todo = [(k, t) for k, t in enumerate(tasks) if k not in rows]
     w0 = time.perf_counter()
 
@@ -294,9 +305,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("results/mission/studies"))
     ap.add_argument("--resume", action="store_true",
                     help="keep the missions already in the store (same planner, seed, run, size, clock, rate)")
+    ap.add_argument("--redo", type=_seeds, default=(),
+                    help="with --resume: fly these seeds again even when stored (A-B or a,b,c)")
     args = ap.parse_args(argv)
     if args.workers < 1:
         ap.error("--workers: must be >= 1")
+    if args.redo and not args.resume:
+        ap.error("--redo: only with --resume")
     study = STUDIES[args.study]
     if args.planners is not None:
         from planners.registry import available
@@ -307,7 +322,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             ap.error(f"--planners: unknown planner(s) {unknown or args.planners!r}; known: {', '.join(available())}")
         study = dataclasses.replace(study, planners=names)
     args.out.mkdir(parents=True, exist_ok=True)
-    frame = run_study(study, args.out, workers=args.workers, seeds=args.seeds, argv=argv, resume=args.resume)
+    frame = run_study(study, args.out, workers=args.workers, seeds=args.seeds, argv=argv, resume=args.resume,
+                      redo=args.redo)
     print(summarise(frame).to_string(index=False))
     return 0
 

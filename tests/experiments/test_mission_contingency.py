@@ -236,6 +236,31 @@ def test_a_resumed_study_keeps_its_stored_missions_and_flies_the_rest(tmp_path):
     assert summarise(both)["planner"].tolist() == ["pso", "pso-paper-params"]
 
 
+def test_redo_flies_the_named_seeds_again_and_keeps_the_others(tmp_path):
+    import json
+
+    import pandas as pd
+
+    from experiments.mission_studies import Study, run_study
+
+    study = Study("tiny", (1, 2), rate=500.0, initial_budget_s=0.5, planners=("pso",), sizes=(2,))
+    first = run_study(study, tmp_path, argv=["tiny"])
+    # a marker in the stored row of seed 2: kept by a plain resume, replaced by a redo
+    stored = pd.read_csv(tmp_path / "tiny.csv")
+    stored.loc[stored["seed"] == 2, "wall_s"] = -1.0
+    stored.to_csv(tmp_path / "tiny.csv", index=False)
+    kept = run_study(study, tmp_path, argv=["tiny", "--resume"], resume=True)
+    assert kept.iloc[1]["wall_s"] == -1.0
+    again = run_study(study, tmp_path, argv=["tiny", "--resume", "--redo", "2"], resume=True, redo=[2])
+    meta = json.loads((tmp_path / "tiny.json").read_text())
+    assert meta["redone_seeds"] == [2] and meta["reused"]["missions"] == 1 and meta["complete"]
+    assert again.iloc[0]["wall_s"] == first.iloc[0]["wall_s"]  # seed 1: the stored row
+    assert again.iloc[1]["wall_s"] > 0  # seed 2: flown again ...
+    assert again.iloc[1].drop(["wall_s", "wall_per_sim_s"]).equals(first.iloc[1].drop(["wall_s", "wall_per_sim_s"]))  # ... the same
+    with pytest.raises(ValueError, match="resume"):
+        run_study(study, tmp_path, redo=[2])
+
+
 def test_a_study_names_each_planner_once():
     from experiments.mission_studies import STUDIES, Study
 
