@@ -171,9 +171,25 @@ def _read_mission(folder: Path) -> Source:
                 routes[f"uav{i}_initial"] = _points(rows, f"{plans_csv} (uav {i})")
         routes[f"uav{i}_flown"] = simplify(_points(g, f"{traj_csv} (uav {i})"), FLOWN_TOLERANCE_M)
     summary = folder / "summary.json"
-    radius = _turn_radius(_json(summary), str(summary)) if summary.is_file() else None
+    radius = None
+    if summary.is_file():
+        data = _json(summary)
+        radius = _turn_radius(data, str(summary))
+        notes += _departure_notes(data)
     planned = frozenset(n for n in routes if n.endswith("_initial"))
     return Source(folder, sc, origin, routes, radius, planned, tuple(notes))
+
+
+def _departure_notes(summary: Mapping[str, Any]) -> list[str]:
+    """A note per UAV that waited at the base in the mission (``departure_time_s`` > 0): its
+    initial plan was made for that departure, which a waypoint file does not carry."""
+    out = []
+    for u in summary.get("uavs", []) if isinstance(summary, Mapping) else []:
+        t = u.get("departure_time_s") if isinstance(u, Mapping) else None
+        if isinstance(t, (int, float)) and t > 0:
+            out.append(f"uav{u.get('uav')} waited at the base in the mission: start uav{u.get('uav')}_initial "
+                       f"{t:g} s after the others (its plan was made for that departure)")
+    return out
 
 
 def read_folder(folder: str | Path) -> Source:

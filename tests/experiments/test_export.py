@@ -257,6 +257,16 @@ def test_mission_without_plans_csv_exports_the_flown_routes_and_says_so(tmp_path
     assert sorted(p.stem for p in (tmp_path / "out").glob("*.plan")) == ["uav0_flown", "uav1_flown"]
 
 
+def test_a_uav_that_waited_at_the_base_is_exported_with_its_departure_time(tmp_path, capsys):
+    d = mission_folder(tmp_path)
+    (d / "summary.json").write_text(json.dumps({"uavs": [{"uav": 0, "departure_time_s": 0.0},
+                                                         {"uav": 1, "departure_time_s": 2.5}]}))
+    rc, out = export(["--from", d, "--out", tmp_path / "out"], capsys)
+    assert rc == 0
+    assert "uav1 waited at the base in the mission: start uav1_initial 2.5 s after the others" in out.out
+    assert "uav0 waited" not in out.out
+
+
 # --- geometry ----------------------------------------------------------------------------------
 
 
