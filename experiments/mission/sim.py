@@ -120,7 +120,8 @@ class MissionSim:
         for u in self.uavs:
             new += self.planning.initial_plan(u, self.uavs)
         for u in self.uavs:
-            self._record(u, np.array([0.0, 1.0]))
+            if not u.waiting:  # one waiting at the base is recorded from its departure on
+                self._record(u, np.array([0.0, 1.0]))
         self._events += new
         return new
 

@@ -70,8 +70,9 @@ def test_it_is_out_of_the_airspace_until_it_departs(crowded):
     assert u.flying
     traj = sim.log().trajectories
     mine = traj[traj["uav"] == k]
-    # recorded at the base at t = 0, then from its departure on; nothing in between
-    assert not ((mine["t"] > 1e-9) & (mine["t"] < u.depart_t - 1e-9)).any()
+    # recorded from its departure on (at the base then), nothing before: the trajectory is the flight
+    assert mine["t"].min() == pytest.approx(u.depart_t)
+    assert np.allclose(mine[mine["t"] == mine["t"].min()][["x", "y", "z"]].to_numpy()[0], u.start)
     assert np.linalg.norm(mine[mine["t"] > u.depart_t + 0.5][["x", "y", "z"]].to_numpy()[0] - u.start) > 1.0
     s = sim.log().summary
     assert s["uavs"][k]["departure_time_s"] == pytest.approx(u.depart_t)
