@@ -184,7 +184,9 @@ def test_a_stored_study_is_flown_again_exactly_and_its_situations_explained(tmp_
     from experiments.mission_studies import run_study
     from experiments.report_mission import unavoidable_section
 
-    study = Study("tiny", (6,), rate=500.0, initial_budget_s=0.5)  # seed 6 at 500/s has an unavoidable situation
+    # seed 6 at 500/s has an unavoidable situation with `pso` (with the default planner, none:
+    # its uav3 waits 2.5 s at the base for a feasible plan)
+    study = Study("tiny", (6,), rate=500.0, initial_budget_s=0.5, planners=("pso",))
     stored = run_study(study, tmp_path).iloc[0]
     out = mission_explain.explain_study(study, tmp_path, argv=["tiny"])
     assert stored["unavoidable"] >= 1 and out["situations"].sum() == stored["unavoidable"]
