@@ -237,7 +237,8 @@ def run_study(study: Study, out_dir: Path, *, workers: int = 1, seeds: Sequence[
     store = Path(out_dir) / f"{study.name}.csv"
     if resume and store.is_file():
         frame, stored_meta = read_study(store)
-        rows = {k: r for k, r in _stored_rows(frame, study, tasks).items() if int(tasks[k][2]) not in set(redo)}
+        again = {int(s) for s in redo}
+        rows = {k: r for k, r in _stored_rows(frame, study, tasks).items() if int(tasks[k][2]) not in again}
         if rows:
             meta["reused"] = {"missions": len(rows), "from_commit": stored_meta.get("commit", "unknown")}
         if redo:

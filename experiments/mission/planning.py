@@ -235,16 +235,13 @@ class Planning(Contingency):
         Returns ``((solved, follower_for, others, t) or None, wall_s)``: None when no time
         has one, and the planner wall time of every attempt (each an initial budget, at t = 0).
         """
-        limit = self.settings.config.max_departure_delay_s
         wall = 0.0
-        k = 1
-        while k * DEPARTURE_STEP_S <= limit + 1e-9:
+        for k in range(1, int(self.settings.config.max_departure_delay_s / DEPARTURE_STEP_S + 1e-9) + 1):
             t_dep = k * DEPARTURE_STEP_S
             s, follower_for, others = self._initial_solve(u, uavs, heading, t_dep)
             wall += s.wall_s
             if s.result.feasible:
-                return (replace(s, wall_s=0.0), follower_for, others, t_dep), wall
-            k += 1
+                return (s, follower_for, others, t_dep), wall
         return None, wall
 
     def _initial_solve(self, u: UAVState, uavs: Sequence[UAVState], heading: float | None, t_start: float = 0.0):
