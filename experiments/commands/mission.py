@@ -14,8 +14,8 @@ import time
 
 from ..io import ensure_out_dir
 from ..mission.config import MISSION_PLANNER
-from ..scenarios import MISSION_DEFAULTS, MISSION_SWITCHES
-from .common import budget_seconds, nonneg_int, pos_float, pos_int, scenario_help
+from ..scenarios import MAX_DEPARTURE_DELAY_S, MISSION_DEFAULTS, MISSION_SWITCHES
+from .common import budget_seconds, nonneg_float, nonneg_int, pos_float, pos_int, scenario_help
 
 __all__ = ["add_parser", "run"]
 
@@ -61,6 +61,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--no-share-sensing", action="store_true",
                    help="flyable missions: each UAV knows only the pop-ups and moving obstacles it senses itself, as "
                    "in the paper (by default a UAV tells those within communication range: MissionConfig.share_sensing)")
+    p.add_argument("--max-departure-delay", type=nonneg_float, default=None, metavar="S",
+                   help="flyable missions: the longest wait at the base of a UAV without a feasible plan there; it "
+                   "departs at the first multiple of 2.5 s with one (0: launched at once along its infeasible plan; "
+                   f"default: the scenario.toml's [mission] max_departure_delay_s, else {MAX_DEPARTURE_DELAY_S:g})")
     p.add_argument("--initial-budget", type=budget_seconds, default=10.0,
                    help="budget of each initial plan at the base in seconds (paper: 60; default: 10)")
     p.add_argument("--dt", type=pos_float, default=0.1, help="simulation step in seconds (default: 0.1)")
@@ -99,10 +103,15 @@ def run(args: argparse.Namespace) -> int:
         recorded = getattr(mode, key) if mode is not None else default  # a scenario.toml's [mission]
         on = (recorded and not getattr(args, flag)) if default else (recorded or getattr(args, flag))
         switches[key] = flyable and on
+    if args.max_departure_delay is not None and not flyable:
+        raise ValueError("--max-departure-delay: only for the flyable mission (not with --polyline or a polyline scenario.toml)")
+    delay = args.max_departure_delay
+    if delay is None:
+        delay = mode.max_departure_delay_s if mode is not None else MAX_DEPARTURE_DELAY_S
     config = MissionConfig(evaluation_rate=args.evaluation_rate, initial_budget_s=args.initial_budget, dt=args.dt,
                            time_limit=args.time_limit, clock=None if args.clock is None else Clock(args.clock),
                            flyable=flyable, turn_radius=mode.turn_radius if flyable and mode is not None else None,
-                           **switches)
+                           max_departure_delay_s=delay, **switches)
     out = ensure_out_dir(args.out)  # writable, before the mission flies
     log = run_mission(sc, planner, seed=args.seed, config=config)
     files = write_mission_files(out, log, frames=args.frames)

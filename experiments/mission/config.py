@@ -14,7 +14,7 @@ from guidance import Gains, UAVParams, deviation_margin
 from planners import Planner, available, make
 from planners.flyable import min_turn_radius
 
-from ..scenarios.model import MISSION_DEFAULTS, MISSION_SWITCHES
+from ..scenarios.model import MAX_DEPARTURE_DELAY_S, MISSION_DEFAULTS, MISSION_SWITCHES
 
 if TYPE_CHECKING:
     from ..scenarios import Scenario
@@ -220,9 +220,10 @@ class MissionConfig:
         or lined up with its plan, waits there (on the ground, out of the airspace) and
         departs later: its plan is made at the base for the first departure time
         ``k DEPARTURE_STEP_S`` (k = 1, 2, ...; :data:`experiments.mission.planning.DEPARTURE_STEP_S`)
-        up to this delay with a feasible path against the other UAVs' tubes at that
-        time. 0 (or no such time) launches it at once along the first segment of its
-        infeasible plan, as the polyline mission does.
+        up to this delay (default :data:`experiments.scenarios.MAX_DEPARTURE_DELAY_S`, 20 s)
+        with a feasible path against the other UAVs' tubes at that time. 0 (or no such
+        time) launches it at once along the first segment of its infeasible plan, as the
+        polyline mission does.
     flyable : bool
         Plan and fly the path as flown: every plan is a :class:`planners.Problem` with
         ``turn_radius = R`` and ``start_heading`` (the initial one at the base from the
@@ -305,7 +306,7 @@ class MissionConfig:
     max_turn_deg: float | None = None
     slope_fraction: float | None = None
     departure_s: float = 5.0
-    max_departure_delay_s: float = 20.0
+    max_departure_delay_s: float = MAX_DEPARTURE_DELAY_S
     flyable: bool = True
     turn_radius_factor: float = TURN_RADIUS_FACTOR
     standoff_m: float = 5.0

@@ -33,18 +33,21 @@ def events_table(events: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def scenario_as_flown(scenario: Scenario, clearance: float, turn_radius: float | None = None, **switches: bool) -> str:
+def scenario_as_flown(scenario: Scenario, clearance: float, turn_radius: float | None = None,
+                      max_departure_delay_s: float | None = None, **switches: bool) -> str:
     """``scenario.toml`` text with the clearance the mission flew (``summary["clearance_m"]``)
     and its mode (a ``[mission]`` table: ``flyable``, the ``turn_radius`` R flown,
-    ``summary["turn_radius_m"]``, None for the polyline mission, and the switches set,
-    ``summary[name]`` for ``name`` in :data:`experiments.scenarios.MISSION_SWITCHES`).
+    ``summary["turn_radius_m"]``, None for the polyline mission, the switches set,
+    ``summary[name]`` for ``name`` in :data:`experiments.scenarios.MISSION_SWITCHES`, and
+    ``summary["max_departure_delay_s"]``, None for the default).
 
     Read back, the scenario gives the mission the same clearance and mode again. If a start or
     goal lies within that clearance of an obstacle the reader would refuse the file;
     then the scenario's own clearance is kept and a comment gives the flown one.
     """
+    delay = {} if max_departure_delay_s is None or turn_radius is None else {"max_departure_delay_s": float(max_departure_delay_s)}
     mode = MissionMode(turn_radius is not None, None if turn_radius is None else float(turn_radius),
-                       **{k: bool(v) for k, v in switches.items()})
+                       **{k: bool(v) for k, v in switches.items()}, **delay)
     scenario = replace(scenario, mission=mode)
     text = to_toml(replace(scenario, clearance=float(clearance)))
     try:
@@ -76,6 +79,7 @@ def write_mission_files(out: Path, log: MissionLog, *, frames: int = 60) -> list
 
     out = Path(out)
     write_text(out / "scenario.toml", scenario_as_flown(log.scenario, log.summary["clearance_m"], log.summary["turn_radius_m"],
+                                                       log.summary.get("max_departure_delay_s"),
                                                        **{k: log.summary.get(k, MISSION_DEFAULTS[k])
                                                           for k in MISSION_SWITCHES}))
     write_csv(out / "trajectories.csv", log.trajectories)

@@ -387,6 +387,8 @@ class MissionSim:
             "clearance_m": self.clearance,
             "turn_radius_m": self.settings.turn_radius,
             **self.settings.switches,
+            # only a flyable mission waits at the base
+            "max_departure_delay_s": float(cfg.max_departure_delay_s) if self.settings.turn_radius is not None else None,
             "separation_m": sc.separation,
             "sensor_range_m": sc.sensor_range,
             "comm_range_m": sc.comm_range,

@@ -20,13 +20,14 @@ from __future__ import annotations
 from .catalog import BUILTIN_NAMES, load, names, packaged, packaged_names, packaged_path
 from .families import FAMILIES, SUITE, Family, family_names, instance, instances
 from .generate import paper
-from .model import MISSION_DEFAULTS, MISSION_SWITCHES, Knowledge, MissionMode, Scenario, ScenarioError, UAVSpec, with_uavs
+from .model import MAX_DEPARTURE_DELAY_S, MISSION_DEFAULTS, MISSION_SWITCHES, Knowledge, MissionMode, Scenario, ScenarioError, UAVSpec, with_uavs
 from .reader import from_dict
 from .writer import to_toml
 
 __all__ = [
     "MISSION_DEFAULTS",
     "MISSION_SWITCHES",
+    "MAX_DEPARTURE_DELAY_S",
     "MissionMode",
     "Scenario",
     "UAVSpec",

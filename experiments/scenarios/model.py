@@ -36,6 +36,9 @@ class UAVSpec:
 MISSION_DEFAULTS = {"give_way": False, "base_flown_tubes": False, "improve_flight": True, "share_sensing": True}
 #: Their names.
 MISSION_SWITCHES = tuple(MISSION_DEFAULTS)
+#: The longest wait at the base of a flyable mission's UAV without a feasible plan there,
+#: seconds (``[mission] max_departure_delay_s``, ``MissionConfig.max_departure_delay_s``).
+MAX_DEPARTURE_DELAY_S = 20.0
 
 
 @dataclass(frozen=True)
@@ -60,6 +63,9 @@ class MissionMode:
     share_sensing : bool
         Whether its UAVs told those within communication range of the obstacles they sensed
         (``MissionConfig.share_sensing``).
+    max_departure_delay_s : float, s
+        The longest wait at the base of a UAV without a feasible plan there
+        (``MissionConfig.max_departure_delay_s``).
     """
 
     flyable: bool
@@ -68,6 +74,7 @@ class MissionMode:
     base_flown_tubes: bool = False
     improve_flight: bool = True
     share_sensing: bool = True
+    max_departure_delay_s: float = MAX_DEPARTURE_DELAY_S
 
 
 def _plural(n: int, word: str) -> str:

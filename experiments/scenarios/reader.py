@@ -14,7 +14,7 @@ from typing import Any, Iterable, Mapping
 from planners import MAX_WAYPOINTS, Box, CostModel, MovingBox, World
 
 from ..geodetic import parse_origin
-from .model import MISSION_DEFAULTS, MISSION_SWITCHES, MissionMode, Scenario, ScenarioError, UAVSpec
+from .model import MAX_DEPARTURE_DELAY_S, MISSION_DEFAULTS, MISSION_SWITCHES, MissionMode, Scenario, ScenarioError, UAVSpec
 
 __all__ = ["from_dict", "TOP_KEYS", "DEFAULTS"]
 
@@ -196,20 +196,21 @@ def _uavs(r: _Reader, raw: list, world: World, clearance: float) -> list[UAVSpec
 
 def _mission(r: _Reader, data: Mapping[str, Any]) -> MissionMode | None:
     """The optional ``[mission]`` table: ``flyable`` (bool) and, when flyable, ``turn_radius``
-    (m, > 0) and the switches :data:`MISSION_SWITCHES` (bool)."""
+    (m, > 0), the switches :data:`MISSION_SWITCHES` (bool) and ``max_departure_delay_s`` (s, >= 0)."""
     if "mission" not in data:
         return None
     t = data["mission"]
     if not isinstance(t, dict):
         raise r.fail("mission", f"expected a table, got {t!r}")
-    unknown = sorted(set(t) - {"flyable", "turn_radius", *MISSION_SWITCHES})
+    flyable_keys = ("turn_radius", *MISSION_SWITCHES, "max_departure_delay_s")
+    unknown = sorted(set(t) - {"flyable", *flyable_keys})
     if unknown:
-        raise r.fail(f"mission.{unknown[0]}", "unknown key (allowed: flyable, turn_radius, " + ", ".join(MISSION_SWITCHES) + ")")
+        raise r.fail(f"mission.{unknown[0]}", "unknown key (allowed: flyable, " + ", ".join(flyable_keys) + ")")
     flyable = t.get("flyable")
     if not isinstance(flyable, bool):
         raise r.fail("mission.flyable", f"expected true or false, got {flyable!r}")
     if not flyable:
-        for key in ("turn_radius", *MISSION_SWITCHES):
+        for key in flyable_keys:
             if key in t:
                 raise r.fail(f"mission.{key}", f"only a flyable mission has {key}")
         return MissionMode(False)
@@ -217,7 +218,10 @@ def _mission(r: _Reader, data: Mapping[str, Any]) -> MissionMode | None:
     for key in MISSION_SWITCHES:
         if not isinstance(t.get(key, False), bool):
             raise r.fail(f"mission.{key}", f"expected true or false, got {t[key]!r}")
-    return MissionMode(True, radius, **{k: t.get(k, MISSION_DEFAULTS[k]) for k in MISSION_SWITCHES})
+    delay = (r.number(t["max_departure_delay_s"], "mission.max_departure_delay_s", nonneg=True)
+             if "max_departure_delay_s" in t else MAX_DEPARTURE_DELAY_S)
+    return MissionMode(True, radius, **{k: t.get(k, MISSION_DEFAULTS[k]) for k in MISSION_SWITCHES},
+                       max_departure_delay_s=delay)
 
 
 def from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Scenario:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from planners import Box
 
-from .model import MISSION_DEFAULTS, MISSION_SWITCHES, Scenario
+from .model import MAX_DEPARTURE_DELAY_S, MISSION_DEFAULTS, MISSION_SWITCHES, Scenario
 
 __all__ = ["to_toml"]
 
@@ -47,6 +47,8 @@ def to_toml(sc: Scenario) -> str:
         if sc.mission.flyable:  # the switches that differ from their defaults
             lines += [f"{k} = {'true' if getattr(sc.mission, k) else 'false'}" for k in MISSION_SWITCHES
                       if getattr(sc.mission, k) != MISSION_DEFAULTS[k]]
+            if sc.mission.max_departure_delay_s != MAX_DEPARTURE_DELAY_S:
+                lines.append(f"max_departure_delay_s = {_fmt(sc.mission.max_departure_delay_s)}")
     for u in sc.uavs:
         lines += ["", "[[uav]]", "start = [" + ", ".join(_fmt(c) for c in u.start) + "]", "goal = [" + ", ".join(_fmt(c) for c in u.goal) + "]"]
     return "\n".join(lines) + "\n"

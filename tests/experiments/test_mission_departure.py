@@ -89,3 +89,46 @@ def test_without_a_delay_it_is_launched_at_once_as_before():
 def test_a_bad_delay_is_refused(bad):
     with pytest.raises(ValueError, match="max_departure_delay_s"):
         MissionConfig(max_departure_delay_s=bad)
+
+
+def _cli_mission(tmp_path, name: str, *extra: str) -> dict:
+    import json
+
+    from experiments.cli import main
+
+    out = tmp_path / name
+    # the initial plans decide the departures; one simulated second is enough to see them
+    argv = ["mission", "--evaluation-rate", "5000", "--time-limit", "1", "--frames", "0", "--out", str(out), *extra]
+    assert main(argv) == 1  # nobody home after 1 s
+    return json.loads((out / "summary.json").read_text())
+
+
+def test_the_cli_sets_the_longest_wait_records_it_and_a_replay_flies_it(tmp_path):
+    import tomllib
+
+    default = _cli_mission(tmp_path, "default", "--seed", str(SEED))
+    assert default["max_departure_delay_s"] == 20.0
+    assert any(u["departure_time_s"] > 0 for u in default["uavs"])
+    assert "max_departure_delay_s" not in (tmp_path / "default" / "scenario.toml").read_text()  # the default is not written
+    none = _cli_mission(tmp_path, "none", "--seed", str(SEED), "--max-departure-delay", "0")
+    assert none["max_departure_delay_s"] == 0.0 and all(u["departure_time_s"] == 0 for u in none["uavs"])
+    toml = tmp_path / "none" / "scenario.toml"
+    assert tomllib.loads(toml.read_text())["mission"]["max_departure_delay_s"] == 0.0
+    replay = _cli_mission(tmp_path, "replay", "--scenario", str(toml), "--seed", str(SEED))
+    assert replay["max_departure_delay_s"] == 0.0 and replay["uavs"] == none["uavs"]
+
+
+def test_mission_key_max_departure_delay_s_is_read_and_checked():
+    import tomllib
+
+    from experiments.mission.files import scenario_as_flown
+    from experiments.scenarios import ScenarioError, from_dict
+
+    sc = paper(0)
+    data = tomllib.loads(scenario_as_flown(sc, 8.3, 17.6, 7.5))
+    assert data["mission"]["max_departure_delay_s"] == 7.5
+    assert from_dict(data, "scenario.toml").mission.max_departure_delay_s == 7.5
+    for bad in ({"flyable": True, "max_departure_delay_s": -1}, {"flyable": True, "max_departure_delay_s": "5"},
+                {"flyable": True, "max_departure_delay_s": True}, {"flyable": False, "max_departure_delay_s": 5}):
+        with pytest.raises(ScenarioError, match="mission.max_departure_delay_s"):
+            from_dict({**data, "mission": bad}, "scenario.toml")
