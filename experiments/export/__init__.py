@@ -3,8 +3,14 @@
 For every route of an output folder (:func:`~experiments.export.source.read_folder`) it
 writes ``NAME.plan`` (QGroundControl), ``NAME.waypoints`` (MAVLink ``QGC WPL 110``) and
 ``NAME.geojson`` (the route and the world's boxes), all in WGS-84 through the world's
-geodetic origin (:mod:`experiments.geodetic`). Everything is computed before anything is
-written, so bad input leaves ``--out`` untouched.
+geodetic origin (:mod:`experiments.geodetic`); for a mission also ``departures.csv``
+(:data:`DEPARTURES_FILE`: when each route starts, seconds after the mission's start).
+Everything is computed before anything is written, so bad input leaves ``--out`` untouched.
+
+A route's start time is not a mission item: a MAVLink ``NAV_DELAY`` before the takeoff
+would not hold a fixed-wing aircraft on both firmwares (ArduPlane's ``verify_nav_delay``
+ends the delay at once while the aircraft is armed), so the operator launches each UAV
+at its time.
 """
 
 from __future__ import annotations
@@ -25,10 +31,12 @@ from .qgc import plan_dict
 from .source import Source, read_folder
 from .waypoints import waypoints_text
 
-__all__ = ["Export", "prepare", "write", "geo_route", "FIRMWARES", "read_folder"]
+__all__ = ["Export", "prepare", "write", "geo_route", "FIRMWARES", "read_folder", "DEPARTURES_FILE"]
 
 #: rounded corners (``turn_radius``) are exported as chords within this distance of the arc (metres)
 ARC_TOLERANCE_M = 0.5
+#: a mission's route start times: columns ``route``, ``start_after_s`` (s after the mission's start)
+DEPARTURES_FILE = "departures.csv"
 
 
 @dataclass(frozen=True)
@@ -74,6 +82,9 @@ def prepare(src: Source, *, origin: Origin | None = None, firmware: Firmware = F
         files[f"{name}.plan"] = _dumps(plan_dict(route, firmware, polygons))
         files[f"{name}.waypoints"] = waypoints_text(route, firmware)
         files[f"{name}.geojson"] = _dumps(feature_collection(route, boxes))
+    if src.start_after_s:
+        rows = "".join(f"{name},{src.start_after_s[name]!r}\n" for name in src.routes)
+        files[DEPARTURES_FILE] = "route,start_after_s\n" + rows
     return Export(files, org, src.notes)
 
 

@@ -53,6 +53,9 @@ class Source:
         Heading at the start (rad) of a plan made with ``start_heading`` (its first turn).
     notes : tuple of str
         What could not be exported and why (printed by the command).
+    start_after_s : dict of str to float
+        A mission's routes: when each starts, seconds after the mission's start (a UAV that
+        waited at the base departs late, ``summary.json``'s ``departure_time_s``); empty for a plan.
     """
 
     folder: Path
@@ -63,6 +66,7 @@ class Source:
     planned: frozenset[str] = frozenset()
     notes: tuple[str, ...] = field(default=())
     start_heading: float | None = None
+    start_after_s: Mapping[str, float] = field(default_factory=dict)
 
 
 def _scenario(text: str, source: str) -> tuple[Scenario, Origin | None]:
@@ -157,38 +161,51 @@ def _read_mission(folder: Path) -> Source:
     sc, origin = _scenario(text, str(toml))
     traj_csv = folder / "trajectories.csv"
     traj = _csv(traj_csv, ("t", "uav", "x", "y", "z"))
+    summary = folder / "summary.json"
+    data = _json(summary) if summary.is_file() else {}
+    departures = _departures(data, str(summary))
     routes: dict[str, np.ndarray] = {}
+    start_after: dict[str, float] = {}
     notes: list[str] = []
     plans_csv = folder / "plans.csv"
     initial = _csv(plans_csv, PLANS_COLUMNS) if plans_csv.is_file() else None
     if initial is None:
         notes.append(f"{plans_csv} is missing: the initial plans (uav{{i}}_initial) are not exported")
-    for uav, g in traj.sort_values(["uav", "t"], kind="stable").groupby("uav", sort=True):
-        i = int(uav)
-        if initial is not None:
-            rows = initial[(initial["uav"] == i) & (initial["kind"] == INITIAL_KIND)].sort_values("k", kind="stable")
+    flown = dict(tuple(traj.sort_values(["uav", "t"], kind="stable").groupby("uav", sort=True)))
+    planned_at_base = initial[initial["kind"] == INITIAL_KIND] if initial is not None else None
+    # a UAV still waiting at the base when the mission ended has an initial plan but no track
+    uavs = sorted({int(u) for u in flown} | ({int(u) for u in planned_at_base["uav"]} if initial is not None else set()))
+    for i in uavs:
+        t_dep = departures.get(i, 0.0)
+        if planned_at_base is not None:
+            rows = planned_at_base[planned_at_base["uav"] == i].sort_values("k", kind="stable")
             if len(rows):
                 routes[f"uav{i}_initial"] = _points(rows, f"{plans_csv} (uav {i})")
-        routes[f"uav{i}_flown"] = simplify(_points(g, f"{traj_csv} (uav {i})"), FLOWN_TOLERANCE_M)
-    summary = folder / "summary.json"
-    radius = None
-    if summary.is_file():
-        data = _json(summary)
-        radius = _turn_radius(data, str(summary))
-        notes += _departure_notes(data)
+                start_after[f"uav{i}_initial"] = t_dep
+        if i in flown:
+            routes[f"uav{i}_flown"] = simplify(_points(flown[i], f"{traj_csv} (uav {i})"), FLOWN_TOLERANCE_M)
+            start_after[f"uav{i}_flown"] = t_dep
+        if t_dep > 0:
+            notes.append(f"uav{i} waited at the base in the mission: start uav{i}_initial {t_dep:g} s after the others "
+                         "(its plan was made for that departure; departures.csv)")
     planned = frozenset(n for n in routes if n.endswith("_initial"))
-    return Source(folder, sc, origin, routes, radius, planned, tuple(notes))
+    return Source(folder, sc, origin, routes, _turn_radius(data, str(summary)), planned, tuple(notes),
+                  start_after_s=start_after)
 
 
-def _departure_notes(summary: Mapping[str, Any]) -> list[str]:
-    """A note per UAV that waited at the base in the mission (``departure_time_s`` > 0): its
-    initial plan was made for that departure, which a waypoint file does not carry."""
-    out = []
-    for u in summary.get("uavs", []) if isinstance(summary, Mapping) else []:
+def _departures(summary: Mapping[str, Any], source: str) -> dict[int, float]:
+    """Each UAV's ``departure_time_s`` (s after the mission's start; > 0 for one that waited
+    at the base, whose initial plan was made for that departure), by UAV index."""
+    out: dict[int, float] = {}
+    uavs = summary.get("uavs", [])
+    for u in uavs if isinstance(uavs, list) else []:
         t = u.get("departure_time_s") if isinstance(u, Mapping) else None
-        if isinstance(t, (int, float)) and t > 0:
-            out.append(f"uav{u.get('uav')} waited at the base in the mission: start uav{u.get('uav')}_initial "
-                       f"{t:g} s after the others (its plan was made for that departure)")
+        if t is None:
+            continue
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t < 0:
+            raise ValueError(f"{source}: uav {u.get('uav')!r}: departure_time_s: expected a number >= 0, got {t!r}")
+        if isinstance(u.get("uav"), int) and not isinstance(u.get("uav"), bool):
+            out[u["uav"]] = float(t)
     return out
 
 

@@ -240,7 +240,7 @@ def test_mission_folder_gives_initial_and_flown_routes(tmp_path, capsys):
     assert rc == 0
     names = sorted(p.name for p in (tmp_path / "out").iterdir())
     stems = {"uav0_initial", "uav0_flown", "uav1_initial", "uav1_flown"}
-    assert names == sorted(f"{s}.{e}" for s in stems for e in ("plan", "waypoints", "geojson"))
+    assert names == sorted([f"{s}.{e}" for s in stems for e in ("plan", "waypoints", "geojson")] + ["departures.csv"])
     loader = mavwp.MAVWPLoader()
     assert loader.load(str(tmp_path / "out" / "uav0_initial.waypoints")) == 1 + len(PATH) + 1  # not the replan
     src = read_folder(tmp_path / "mission")
@@ -265,6 +265,29 @@ def test_a_uav_that_waited_at_the_base_is_exported_with_its_departure_time(tmp_p
     assert rc == 0
     assert "uav1 waited at the base in the mission: start uav1_initial 2.5 s after the others" in out.out
     assert "uav0 waited" not in out.out
+    starts = pd.read_csv(tmp_path / "out" / "departures.csv").set_index("route")["start_after_s"].to_dict()
+    assert starts == {"uav0_initial": 0.0, "uav0_flown": 0.0, "uav1_initial": 2.5, "uav1_flown": 2.5}
+
+
+def test_a_uav_still_waiting_when_the_mission_ended_exports_its_initial_plan(tmp_path, capsys):
+    d = mission_folder(tmp_path)
+    traj = pd.read_csv(d / "trajectories.csv")
+    traj[traj["uav"] == 0].to_csv(d / "trajectories.csv", index=False)  # uav1 never left the base
+    (d / "summary.json").write_text(json.dumps({"uavs": [{"uav": 0, "departure_time_s": 0.0},
+                                                         {"uav": 1, "departure_time_s": 5.0}]}))
+    rc, out = export(["--from", d, "--out", tmp_path / "out"], capsys)
+    assert rc == 0
+    assert sorted(p.stem for p in (tmp_path / "out").glob("*.plan")) == ["uav0_flown", "uav0_initial", "uav1_initial"]
+    assert "uav1_initial,5.0" in (tmp_path / "out" / "departures.csv").read_text().splitlines()
+
+
+@pytest.mark.parametrize("bad", [-1.0, "2.5", True])
+def test_a_bad_departure_time_exits_2_and_writes_nothing(tmp_path, capsys, bad):
+    d = mission_folder(tmp_path)
+    (d / "summary.json").write_text(json.dumps({"uavs": [{"uav": 0, "departure_time_s": bad}]}))
+    rc, out = export(["--from", d, "--out", tmp_path / "out"], capsys)
+    assert rc == 2 and "departure_time_s" in out.err and len(out.err.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
 
 
 # --- geometry ----------------------------------------------------------------------------------
