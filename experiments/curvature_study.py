@@ -41,7 +41,8 @@ import numpy as np
 from .flown_spec import FlownSpec
 from .harness import ExperimentConfig, ProblemSpec, file_problems, paper_problems
 
-__all__ = ["FlownSpec", "VANA_OWEN", "FLYABLE", "REFERENCE", "study_problems", "summarize", "markdown", "main"]
+__all__ = ["FlownSpec", "VANA_OWEN", "FLYABLE", "REFERENCE", "COMMAND", "study_problems", "summarize", "markdown",
+           "report_markdown", "main"]
 
 #: OMPL's curvature-constrained planners (Vana-Owen state space).
 VANA_OWEN = ("ompl-vo:RRTstar", "ompl-vo:BITstar")
@@ -49,6 +50,8 @@ VANA_OWEN = ("ompl-vo:RRTstar", "ompl-vo:BITstar")
 FLYABLE = ("pso", "pso+nlp")
 #: The reference planner, on the polyline problem at the largest budget.
 REFERENCE = "pso+nlp"
+#: The study as the report quotes it (``--out`` appended).
+COMMAND = "python -m experiments.curvature_study --seeds 3 --budgets 2,5 --workers 2"
 
 
 def _scenario_path(name: str) -> str:
@@ -138,6 +141,28 @@ def markdown(table) -> str:
             f"| `{r.planner}` | {r.model} | {r.budget_s:g} | {r.runs} | {r.solved} | {r.success_pct:.0f} % | {med} | {worst} |"
         )
     return "\n".join(lines) + "\n"
+
+
+def report_markdown(root: str | Path) -> str:
+    """The report's side-by-side table, made from the study's store ``root/study.sqlite``
+    (the runs, the commands that made them, commit, machine and workers), or how to run it."""
+    from .store import ResultsStore
+
+    path = Path(root) / "study.sqlite"
+    if not path.exists():
+        return f"_Not run: `{COMMAND} --out {root}`._\n"
+    with ResultsStore(path) as store:
+        frame, sweeps = store.frame(), store.sweeps()
+    budgets = sorted(set(frame.loc[~frame["problem"].str.endswith("-poly"), "budget"].astype(float)))
+    last = sweeps.iloc[-1]
+    cmds = "; ".join(f"`{c}`" for c in dict.fromkeys(sweeps["command"]))
+    head = (f"On the same problems, budgets and seeds ({len(frame)} runs, {cmds}; last: commit "
+            f"`{str(last['git_commit'])[:10]}`, {last['machine']}, {last['cores']} cores, {last['workers']} workers, "
+            f"finished {last['finished_at']}): OMPL's planners in the Vana-Owen state space and the flyable model, "
+            "turn radius 20 m, pitch <= 40 deg, boxes grown by 3 m, the start heading toward the goal; every cost "
+            "rated against the best unconstrained polyline of its problem (`pso+nlp` without a turn radius at the "
+            "largest budget, best of its seeds). The budgets are wall-clock seconds.\n\n")
+    return head + markdown(summarize(frame, budgets))
 
 
 def _floats(text: str, flag: str) -> list[float]:

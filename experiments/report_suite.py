@@ -59,6 +59,9 @@ SWEEP_SEEDS = {"auto": 5, "rival": 5}
 #: Sweep name -> the store (directory) it adds to, where not its own: the rival's seeds 3-4
 #: join its seeds 0-2 of the polyline sweep.
 SWEEP_DIR = {"rival": "polyline"}
+#: The directory under the suite's root of the curvature study's store
+#: (:mod:`experiments.curvature_study`, run outside the report and read by it).
+CURVATURE_DIR = "curvature"
 #: Row labels of the sweeps beside the planner name.
 VARIANT = {"polyline": "", "auto": " (waypoints: auto)", "flown": " (as flown)", "flown-auto": " (as flown, waypoints: auto)"}
 #: The candidates of the targets (the default planner and the hybrid, choosing their waypoints).
@@ -274,17 +277,19 @@ def write_suite_section(out: str | Path, *, quick: bool = False) -> str:
     """The report's suite section: the tables of the stores under ``out/suite``, its anytime
     curves per family and its statistics (written beside the stores). No sweep is ever run
     by the report (``quick`` changes nothing)."""
+    from .curvature_study import report_markdown
+
     del quick
     root = Path(out) / "suite"
     md = suite_markdown(root)
     df = load_suite(root)
-    if df is None:
-        return md
-    files = write_suite_figures(df, root)
-    md += ("\nStatistics per family and budget (bootstrap and Wilson intervals, Friedman and Holm-corrected "
-           "Wilcoxon tests): [suite/statistics.md](suite/statistics.md).\n\n")
-    md += "\n".join(f"![anytime {f[8:-4]}](suite/{f})" for f in files if f.endswith(".png")) + "\n"
-    return md
+    if df is not None:
+        files = write_suite_figures(df, root)
+        md += ("\nStatistics per family and budget (bootstrap and Wilson intervals, Friedman and Holm-corrected "
+               "Wilcoxon tests): [suite/statistics.md](suite/statistics.md).\n\n")
+        md += "\n".join(f"![anytime {f[8:-4]}](suite/{f})" for f in files if f.endswith(".png")) + "\n"
+    return md + ("\n### Side by side with OMPL's curvature-constrained planners (issue 11)\n\n"
+                 + report_markdown(root / CURVATURE_DIR))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

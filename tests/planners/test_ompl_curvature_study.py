@@ -57,6 +57,15 @@ def test_runs_end_to_end(tmp_path, capsys):
     assert len(runs) == 5 and (runs.status != "error").all()
     assert "median cost / best polyline" in (out / "table.md").read_text()
     assert "ompl-vo:BITstar" in capsys.readouterr().out
+    # the report makes the same table from the store, with the command that filled it
+    md = study.report_markdown(out)
+    assert md.endswith((out / "table.md").read_text())
+    assert "5 runs" in md and "`python -m experiments.curvature_study --paper-seeds 0" in md
+
+
+def test_the_report_says_how_to_run_a_missing_study(tmp_path):
+    md = study.report_markdown(tmp_path / "none")
+    assert md.startswith("_Not run: `python -m experiments.curvature_study --seeds 3") and str(tmp_path / "none") in md
 
 
 @pytest.mark.parametrize(
