@@ -16,26 +16,26 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import importlib
 import os
 import signal
 import sys
 import threading
 from typing import Iterator, Sequence
 
+from .commands import bench, compare, export, guidance, mission, plan, report
 from .io import first_missing, remove_if_left_empty
 
 __all__ = ["main", "build_parser", "COMMANDS", "UsageError", "Terminated", "terminate_as_exception"]
 
-#: sub-command name -> module under experiments.commands
+#: sub-command name -> its module under experiments.commands, in the order of ``--help``
 COMMANDS = {
-    "plan": "plan",
-    "compare": "compare",
-    "guidance": "guidance",
-    "mission": "mission",
-    "bench": "bench",
-    "report": "report",
-    "export": "export",
+    "plan": plan,
+    "compare": compare,
+    "guidance": guidance,
+    "mission": mission,
+    "bench": bench,
+    "report": report,
+    "export": export,
 }
 
 
@@ -91,20 +91,14 @@ def _one_line(exc: BaseException) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The full argument parser (sub-commands whose module is missing are skipped)."""
+    """The full argument parser, one sub-command per module of :data:`COMMANDS`."""
     parser = _Parser(
         prog="uavplan",
         description="Anytime multi-UAV path planning, guidance and planner comparison.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for name, module in COMMANDS.items():
-        try:
-            mod = importlib.import_module(f"experiments.commands.{module}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"experiments.commands.{module}":
-                continue
-            raise
-        mod.add_parser(sub)
+    for module in COMMANDS.values():
+        module.add_parser(sub)
     return parser
 
 

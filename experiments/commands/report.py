@@ -7,7 +7,7 @@ problems; `uavplan compare --seeds N` gives more), one run for deterministic pla
 then the consistency study (50 seeds per planner at 0.2 s on one problem). With the
 nine planners of the default list that is 20 x 9 x 2.6 s + 8 x 50 x 0.2 s, about 550
 CPU seconds, under 5 minutes of wall time on 2 workers (plus process overhead), then
-the guidance and mission sections (about 6 minutes) when their modules exist: about
+the guidance, mission and suite sections (about 6 minutes): about
 11 minutes on 2 cores in all; and writes ``OUT/REPORT.md`` with the tables,
 figures, the exact command, versions, git commit, machine, cores, workers and wall
 times. Sweep results live in ``OUT/compare/`` and ``OUT/consistency/`` (each with its
@@ -18,18 +18,17 @@ tiny evaluation-budget version for tests.
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from ..stats import stats_markdown
 from .common import name_list, pos_int
 
-__all__ = ["add_parser", "run", "default_setup", "optional_section", "consistency_markdown"]
+__all__ = ["add_parser", "run", "default_setup", "SECTIONS", "section_markdown", "consistency_markdown"]
 
 #: Problem of the consistency study: paper scenario seed 2, UAV 2, whose straight line
 #: crosses 6 obstacles (the most of the 20 problems), so the route is a real choice.
@@ -37,11 +36,30 @@ __all__ = ["add_parser", "run", "default_setup", "optional_section", "consistenc
 CONSISTENCY_PROBLEM = "paper-s2-u2"
 
 
-#: Sections provided by other modules: name -> (module, function).
-SECTIONS = {
-    "guidance": ("experiments.report_guidance", "write_guidance_section"),
-    "mission": ("experiments.report_mission", "write_mission_section"),
-    "suite": ("experiments.report_suite", "write_suite_section"),
+def _guidance_section(out: Path, *, quick: bool) -> str:
+    from ..report_guidance import write_guidance_section
+
+    return write_guidance_section(out, quick=quick)
+
+
+def _mission_section(out: Path, *, quick: bool) -> str:
+    from ..report_mission import write_mission_section
+
+    return write_mission_section(out, quick=quick)
+
+
+def _suite_section(out: Path, *, quick: bool) -> str:
+    from ..report_suite import write_suite_section
+
+    return write_suite_section(out, quick=quick)
+
+
+#: The sections written by other modules (imported when the section runs): name -> writer
+#: ``(out, *, quick) -> Markdown``.
+SECTIONS: dict[str, Callable[..., str]] = {
+    "guidance": _guidance_section,
+    "mission": _mission_section,
+    "suite": _suite_section,
 }
 
 
@@ -112,27 +130,12 @@ def default_setup(quick: bool) -> dict:
     }
 
 
-def optional_section(module: str, function: str, out: Path, *, quick: bool) -> tuple[str, bool]:
-    """Markdown of a section provided by another module, imported lazily.
-
-    Returns
-    -------
-    (str, bool)
-        The Markdown and whether it failed. A missing module gives "not yet
-        available"; an exception inside the provider is reported in the section (and
-        counted as a failure), never replaced by made-up content.
-    """
+def section_markdown(write: Callable[..., str], out: Path, *, quick: bool) -> tuple[str, bool]:
+    """The Markdown of a section (``write(out, quick=quick)``) and whether it failed: an
+    exception inside the writer is reported in the section (and counted as a failure),
+    never replaced by made-up content."""
     try:
-        mod = importlib.import_module(module)
-    except ModuleNotFoundError as exc:
-        if exc.name == module:
-            return f"_Not yet available: `{module}` is not part of this installation._\n", False
-        raise
-    fn = getattr(mod, function, None)
-    if fn is None:
-        return f"_Not yet available: `{module}` has no `{function}`._\n", False
-    try:
-        return str(fn(out, quick=quick)), False
+        return str(write(out, quick=quick)), False
     except Exception as exc:  # reported, not hidden
         return f"_This section failed: `{type(exc).__name__}: {exc}`._\n", True
 
@@ -355,7 +358,7 @@ def _other_sections(names: list[str], out: Path, *, quick: bool) -> tuple[list[t
             other.append((title, "_Not included in this run (`--sections`)._\n"))
             continue
         t_sec = time.perf_counter()
-        md, fail = optional_section(*SECTIONS[name], out, quick=quick)
+        md, fail = section_markdown(SECTIONS[name], out, quick=quick)
         print(f"uavplan report: {name} section {time.perf_counter() - t_sec:.0f} s", file=sys.stderr)
         other.append((title, md))
         if fail:

@@ -156,28 +156,18 @@ def test_report_quick(tmp_path, capsys):
     assert "Not included in this run" in text.split("## Guidance", 1)[1]
 
 
-def test_optional_sections(tmp_path, monkeypatch):
-    import types
+def test_a_section_that_fails_is_reported_in_it(tmp_path):
+    from experiments.commands.report import section_markdown
 
-    from experiments.commands.report import optional_section
-
-    md, failed = optional_section("experiments.no_such_section_module", "write", tmp_path, quick=True)
-    assert "Not yet available" in md and not failed
-    good = types.ModuleType("fake_good_section")
-    good.write = lambda out, *, quick=False: f"section in {out.name}, quick={quick}"
-    bad = types.ModuleType("fake_bad_section")
+    def good(out, *, quick=False):
+        return f"section in {out.name}, quick={quick}"
 
     def boom(out, *, quick=False):
         raise RuntimeError("provider broke")
 
-    bad.write = boom
-    monkeypatch.setitem(sys.modules, "fake_good_section", good)
-    monkeypatch.setitem(sys.modules, "fake_bad_section", bad)
-    assert optional_section("fake_good_section", "write", tmp_path, quick=True) == (f"section in {tmp_path.name}, quick=True", False)
-    md, failed = optional_section("fake_bad_section", "write", tmp_path, quick=False)
+    assert section_markdown(good, tmp_path, quick=True) == (f"section in {tmp_path.name}, quick=True", False)
+    md, failed = section_markdown(boom, tmp_path, quick=False)
     assert failed and "provider broke" in md and "failed" in md
-    md, failed = optional_section("fake_good_section", "missing_function", tmp_path, quick=False)
-    assert "Not yet available" in md and not failed
 
 
 def test_report_bad_arguments(tmp_path, capsys):
