@@ -37,18 +37,21 @@ CONSISTENCY_PROBLEM = "paper-s2-u2"
 
 
 def _guidance_section(out: Path, *, quick: bool) -> str:
+    """The guidance section (:func:`experiments.report_guidance.write_guidance_section`)."""
     from ..report_guidance import write_guidance_section
 
     return write_guidance_section(out, quick=quick)
 
 
 def _mission_section(out: Path, *, quick: bool) -> str:
+    """The mission section (:func:`experiments.report_mission.write_mission_section`)."""
     from ..report_mission import write_mission_section
 
     return write_mission_section(out, quick=quick)
 
 
 def _suite_section(out: Path, *, quick: bool) -> str:
+    """The suite section (:func:`experiments.report_suite.write_suite_section`)."""
     from ..report_suite import write_suite_section
 
     return write_suite_section(out, quick=quick)

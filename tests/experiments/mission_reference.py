@@ -72,9 +72,9 @@ def normalise(out: dict) -> dict:
 #: reference recorded before them: UAVs are named ``uav0``, ``uav1``, ... in event
 #: details (they were ``UAV 0``). Nothing else of an outcome may differ.
 _UAV_NAME = re.compile(r"UAV (\d+)")
-#: Summary fields added later (the classification of unavoidable situations and the turn radius, None in the
-#: polyline mission).
-_LATER_SUMMARY = ("unavoidable_forced", "unavoidable_defects", "turn_radius_m")
+#: Summary fields added later (the classification of unavoidable situations, the turn radius and the longest
+#: wait at the base, None in the polyline mission).
+_LATER_SUMMARY = ("unavoidable_forced", "unavoidable_defects", "turn_radius_m", "max_departure_delay_s")
 #: The mission switches recorded in the summary later (False: off, as every mission then flew).
 _LATER_SWITCHES = ("give_way", "base_flown_tubes", "improve_flight", "share_sensing")
 
