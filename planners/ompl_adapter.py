@@ -695,6 +695,11 @@ class VanaOwenPlanner(OMPLPlanner):
                 def motionCost(self, s1, s2):  # noqa: N802 - OMPL's name
                     return ob.Cost(si.distance(s1, s2))
 
+                def motionCostHeuristic(self, s1, s2):  # noqa: N802 - OMPL's name
+                    # the motion's own length: admissible (OMPL's default, zero, leaves
+                    # BIT*'s search uninformed)
+                    return ob.Cost(si.distance(s1, s2))
+
             objective = CurveLength(si)
         else:
             objective = ob.PathLengthOptimizationObjective(si)
