@@ -159,3 +159,20 @@ def test_vana_owen_contract(name):
     assert not zero.feasible and math.isinf(zero.cost) and zero.evaluations == 0
     stopped = make(name, seed=0).solve(problem, VO_BUDGET, callback=lambda r: True)
     assert stopped.status is PlanStatus.STOPPED_BY_CALLBACK and stopped.iterations == 1
+
+
+@pytest.mark.ompl
+def test_the_informed_planners_objective_has_the_curve_length_as_its_motion_heuristic():
+    """OMPL's default motion-cost heuristic is zero, which leaves BIT*'s search uninformed
+    (before this test it solved 22 % of the curvature study's problems at 2 s, 68 % after)."""
+    from planners.ompl_adapter import VanaOwenPlanner, _Checks
+
+    planner = make("ompl-vo:BITstar", seed=0)
+    assert isinstance(planner, VanaOwenPlanner)
+    ob, _, keep = planner._setup(easy_problem(), _Checks(math.inf))
+    objective, si = keep["objective"], keep["si"]
+    a, b = keep["states"][0], keep["states"][1]  # the start and a goal state
+    length = si.distance(a, b)
+    assert length > 0
+    assert objective.motionCostHeuristic(a, b).value() == pytest.approx(length)
+    assert objective.motionCost(a, b).value() == pytest.approx(length)
