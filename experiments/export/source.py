@@ -171,11 +171,11 @@ def _read_mission(folder: Path) -> Source:
     initial = _csv(plans_csv, PLANS_COLUMNS) if plans_csv.is_file() else None
     if initial is None:
         notes.append(f"{plans_csv} is missing: the initial plans (uav{{i}}_initial) are not exported")
-    flown = dict(tuple(traj.sort_values(["uav", "t"], kind="stable").groupby("uav", sort=True)))
+    flown = {int(u): g for u, g in traj.sort_values(["uav", "t"], kind="stable").groupby("uav")}
     planned_at_base = initial[initial["kind"] == INITIAL_KIND] if initial is not None else None
     # a UAV still waiting at the base when the mission ended has an initial plan but no track
-    uavs = sorted({int(u) for u in flown} | ({int(u) for u in planned_at_base["uav"]} if initial is not None else set()))
-    for i in uavs:
+    base_uavs = set() if planned_at_base is None else {int(u) for u in planned_at_base["uav"]}
+    for i in sorted(flown.keys() | base_uavs):
         t_dep = departures.get(i, 0.0)
         if planned_at_base is not None:
             rows = planned_at_base[planned_at_base["uav"] == i].sort_values("k", kind="stable")
