@@ -12,7 +12,8 @@ Every mission is the default flyable mission (initial budget 10 s) of ``paper(se
 with the planner seeded by ``seed``, flown with the mission's planner
 (:data:`experiments.mission.config.MISSION_PLANNER`) or, in the ``planners`` study,
 with each of several; the scale studies fly
-:func:`experiments.report_mission.scaled_scenario` for 60 simulated seconds. A study with
+:func:`experiments.report_mission.scaled_scenario` to the end (every UAV home, or the
+mission's own time limit), so their rows are clean only when the whole mission is. A study with
 ``switches`` turns those :class:`~experiments.mission.MissionConfig` fields on (the
 ``-candidate`` studies: every switch, the candidate next default mission).
 """
@@ -135,8 +136,6 @@ def fly_task(task: tuple):
     else:
         kw["clock"] = Clock(clock)
     sc = scaled_scenario(int(n_uavs), int(seed)) if n_uavs else paper(int(seed))
-    if n_uavs:
-        kw["time_limit"] = 60.0
     return run_mission(sc, planner, seed=int(seed), **kw)
 
 
