@@ -223,9 +223,11 @@ def test_a_resumed_study_keeps_its_stored_missions_and_flies_the_rest(tmp_path):
 
     from experiments.mission_studies import Study, run_study, summarise
 
-    # two UAVs for 60 s (a scale-like study): the cheapest missions that replan
+    # two UAVs (a scale-like study): the cheapest missions that replan
     study = Study("tiny", (1,), rate=500.0, initial_budget_s=0.5, planners=("pso",), sizes=(2,))
     first = run_study(study, tmp_path, argv=["tiny"])
+    # a scale mission is flown to its end, not cut at a fixed time: its row can be clean
+    assert first.iloc[0]["status"] == "completed" and first.iloc[0]["sim_s"] > 60.0 and first.iloc[0]["clean"]
     grown = Study("tiny", (1,), rate=500.0, initial_budget_s=0.5, planners=("pso", "pso-paper-params"), sizes=(2,))
     both = run_study(grown, tmp_path, argv=["tiny", "--resume"], resume=True)
     meta = json.loads((tmp_path / "tiny.json").read_text())
