@@ -35,6 +35,7 @@ from planners import Box, World
 from .io import ensure_out_dir, save_figure, write_csv, write_json, write_text
 from .mission import INITIAL_BUDGET_S, MISSION_PLANNER
 from .scenarios import Scenario, UAVSpec, paper
+from .scenarios.generate import POPUP_CLEAR, clear_of_nominal
 
 __all__ = ["write_mission_section", "scaled_scenario", "consistency_study", "scale_study", "studies_section", "unavoidable_section", "DEFAULT_RATE"]
 
@@ -58,7 +59,10 @@ def scaled_scenario(n_uavs: int, seed: int = 0) -> Scenario:
     The world is ``1000 sqrt(n/5)`` m wide with ``3 n`` static boxes and ``n`` pop-ups;
     UAVs start evenly spread along the west edge and fly to goals spread along the east
     edge (a random permutation), pop-ups appear on their straight routes 12-25 s before
-    the UAV would get there.
+    the UAV would get there, and, as in :func:`~experiments.scenarios.paper`, never within
+    :data:`~experiments.scenarios.generate.POPUP_CLEAR` (100 m) of any UAV's nominal position
+    (its straight line at 12 m/s, allowing a lag of 30 %): a pop-up is sensed and avoided,
+    not dropped onto a UAV.
 
     Parameters
     ----------
@@ -72,7 +76,7 @@ def scaled_scenario(n_uavs: int, seed: int = 0) -> Scenario:
     Raises
     ------
     ValueError
-        If ``n_uavs`` < 1 or ``seed`` < 0.
+        If ``n_uavs`` < 1 or ``seed`` < 0, or the pop-ups find no room (far more UAVs than studied).
     """
     if isinstance(n_uavs, bool) or not isinstance(n_uavs, (int, np.integer)) or n_uavs < 1:
         raise ValueError(f"n_uavs: expected an integer >= 1, got {n_uavs!r}")
@@ -102,7 +106,12 @@ def scaled_scenario(n_uavs: int, seed: int = 0) -> Scenario:
         if clear(b):
             statics.append(b)
     popups: list[tuple[float, Box]] = []
+    tries = 0
     while len(popups) < n_popups:
+        tries += 1
+        if tries > 1000 * n_popups:  # about half the draws qualify at 100 UAVs
+            raise ValueError(f"scaled_scenario({n_uavs}, {seed}): no room for {n_popups} pop-ups "
+                             f"{POPUP_CLEAR:g} m from every UAV's nominal position")
         i = int(rng.integers(n_uavs))
         frac = rng.uniform(0.25, 0.75)
         s, g = np.array(starts[i]), np.array(goals[i])
@@ -110,7 +119,7 @@ def scaled_scenario(n_uavs: int, seed: int = 0) -> Scenario:
         w, l = rng.uniform(40.0, 90.0, size=2)
         b = Box.from_footprint(float(c[0]), float(c[1]), float(w), float(l), float(rng.uniform(250.0, 450.0)))
         t = float(max(5.0, frac * float(np.linalg.norm(g - s)) / 12.0 - rng.uniform(12.0, 25.0)))
-        if clear(b):
+        if clear(b) and clear_of_nominal(b, starts, goals, t, 12.0, POPUP_CLEAR):
             popups.append((round(t, 2), b))
     world = World(bounds, statics, popups=sorted(popups, key=lambda p: p[0]))
     return Scenario(name=f"scaled-{n_uavs}", world=world, uavs=tuple(UAVSpec(s, g) for s, g in zip(starts, goals)),
@@ -532,9 +541,9 @@ def _scale_section(root: Path, rel, planner: str, clr: float, scale_sizes: Seque
         "after the initial plans (simulation + replans); `sim_ms_per_uav_step` the simulation's own cost per UAV per "
         "0.1 s step (guidance, sensing, plan sharing and conflict checks, which are pairwise within communication "
         "range, and the exact collision check). The pop-ups appear from about 15 s on, so the replans in these "
-        "first two minutes are part of the cost; a collision or loss of separation in a row is a real one. Unlike `paper()`, "
-        "`scaled_scenario` does not keep its pop-ups 100 m from every UAV's nominal position (with 50 UAVs the "
-        "starts are 57 m apart, so almost no place would qualify).",
+        "first two minutes are part of the cost; a collision or loss of separation in a row is a real one. As in `paper()`, "
+        "no pop-up appears within 100 m of any UAV's nominal position (its straight line at 12 m/s, allowing a lag "
+        "of 30 %).",
         "",
         _md_table(scale, ".2f"),
         "",
@@ -599,10 +608,11 @@ def unavoidable_section(store: Path) -> list[str]:
         frame = pd.read_csv(p)
         meta = json.loads(p.with_suffix(".json").read_text())
         notes.append(f"- `{meta['study']}`: `{meta['command']}` at {meta['commit'][:10]} (store at "
-                     f"{meta['store_commit'][:10]}), {meta['date']}: {meta['missions']} missions flown again"
-                     + ("" if "update" not in meta else
-                        f" ({meta['changed']} ended otherwise and replaced their stored rows)" if meta["update"] else
-                        ", as stored"))
+                     f"{meta['store_commit'][:10]}), {meta['date']}: {meta['missions']} missions "
+                     + ("explained as the study flew them" if meta.get("with_study") else "flown again"
+                        + ("" if "update" not in meta else
+                           f" ({meta['changed']} ended otherwise and replaced their stored rows)" if meta["update"] else
+                           ", as stored")))
         if frame.empty:
             continue
         g = frame.groupby(["planner", "mechanism"], sort=True)
@@ -618,7 +628,8 @@ def unavoidable_section(store: Path) -> list[str]:
         "",
         "Each study mission with an unavoidable situation or a check without a held fallback flown again "
         "(`python -m experiments.mission_explain STUDY`; "
-        "it must end exactly as stored, or with `--update-store` its outcome replaces the stored one), its situations merged into episodes (the same UAV and threat on consecutive "
+        "it must end exactly as stored, or with `--update-store` its outcome replaces the stored one; a study run with "
+        "`--explain` explains its missions as it flies them), its situations merged into episodes (the same UAV and threat on consecutive "
         "checks) and each episode given the mechanism its recorded facts show (`experiments.mission.unavoidable`: "
         "`planned_inside` = the UAV's path was planned from inside the other UAV's grown tube, which that plan "
         "ignores; `newer_plan` = the other UAV's plan is newer than the one this UAV planned around; "

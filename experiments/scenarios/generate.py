@@ -10,12 +10,15 @@ from planners import Box, World
 
 from .model import Scenario, UAVSpec
 
-__all__ = ["paper"]
+__all__ = ["paper", "clear_of_nominal", "POPUP_CLEAR"]
+
+#: How far (m) a pop-up appears from every UAV's nominal position: the sensor range of the paper.
+POPUP_CLEAR = 100.0
 
 
 def paper(
     seed: int = 0, *, n_static: int = 15, n_popups: int = 5, n_uavs: int = 5, size: float = 1000.0,
-    popup_clear: float = 100.0,
+    popup_clear: float = POPUP_CLEAR,
 ) -> Scenario:
     """The paper's scenario (Section V), generated from ``seed``.
 
@@ -81,7 +84,7 @@ def paper(
         # appear a little before the UAV would get there on its straight line
         t_arrive = f * float(np.linalg.norm(g - s)) / 12.0
         t = float(max(5.0, t_arrive - rng.uniform(12.0, 25.0)))
-        if clear_of_uavs(b) and _clear_of_nominal(b, starts, goals, t, 12.0, popup_clear):
+        if clear_of_uavs(b) and clear_of_nominal(b, starts, goals, t, 12.0, popup_clear):
             popups.append((round(t, 2), b))
     world = World(bounds, statics, popups=sorted(popups, key=lambda p: p[0]))
     return Scenario(
@@ -93,7 +96,7 @@ def paper(
     )
 
 
-def _clear_of_nominal(b: Box, starts: Sequence, goals: Sequence, t: float, speed: float, dist: float) -> bool:
+def clear_of_nominal(b: Box, starts: Sequence, goals: Sequence, t: float, speed: float, dist: float) -> bool:
     """Whether box ``b`` is at least ``dist`` from every UAV's nominal position at time
     ``t``: anywhere on its straight start-goal line between where it would be at 70 %
     and at 100 % of the distance flown at ``speed`` (a UAV detouring around the static

@@ -251,6 +251,10 @@ def test_report_mission_section_quick(tmp_path):
     assert len(big.uavs) == 50 and len(big.world.obstacles) == 150 and len(big.world.popups) == 50
     for u in big.uavs:
         assert big.world.contains(u.start) and big.world.contains(u.goal)
+    # as in paper(): no pop-up is dropped onto a UAV's nominal position (100 m, a 30 % lag allowed)
+    from experiments.scenarios.generate import POPUP_CLEAR, clear_of_nominal
+    starts, goals = [u.start for u in big.uavs], [u.goal for u in big.uavs]
+    assert all(clear_of_nominal(b, starts, goals, t, 12.0, POPUP_CLEAR) for t, b in big.world.popups)
     with pytest.raises(ValueError, match="n_uavs"):
         scaled_scenario(0)
 
