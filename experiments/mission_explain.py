@@ -28,10 +28,10 @@ from typing import Sequence
 import pandas as pd
 
 from .io import write_csv, write_json
-from .mission.unavoidable import EPISODE_COLUMNS, episodes
-from .mission_studies import STUDIES, Study, fly_task, git_commit, read_study, study_tasks, task_row
+from .mission.unavoidable import EPISODE_COLUMNS
+from .mission_studies import STUDIES, Study, explained_row, git_commit, read_study, study_tasks
 
-__all__ = ["explain_task", "explain_study", "REPRODUCED", "KEY_COLUMNS", "SUFFIX", "StoreMismatch", "main"]
+__all__ = ["explain_task", "explain_study", "acted", "write_explanation", "REPRODUCED", "KEY_COLUMNS", "SUFFIX", "StoreMismatch", "main"]
 
 #: The store columns a mission flown again must reproduce exactly (everything but timings).
 REPRODUCED = ("status", "clean", "collisions", "separation_losses", "out_of_bounds_m", "min_clearance_m", "replans",
@@ -49,8 +49,13 @@ class StoreMismatch(RuntimeError):
 def explain_task(task: tuple) -> tuple[dict, pd.DataFrame]:
     """Fly one study mission (``task`` as in :func:`experiments.mission_studies.mission_row`):
     its study row and its episodes of unavoidable situations."""
-    log = fly_task(task)
-    return task_row(task, log), episodes(log.unavoidable, log.trajectories, log.scenario)
+    return explained_row(task)
+
+
+def acted(row: dict) -> bool:
+    """Whether the contingency acted in a study mission (its row): an unavoidable situation
+    or a check at which the UAV held no fallback. These are the missions explained."""
+    return int(row["unavoidable"]) > 0 or int(row["no_fallback"]) > 0
 
 
 def _same(a, b) -> bool:
@@ -76,7 +81,7 @@ def _flown_again(study: Study, frame: pd.DataFrame) -> list[tuple[tuple, dict]]:
     out = []
     for task in study_tasks(study):
         r = stored.get(_task_key(task))
-        if r is not None and (int(r["unavoidable"]) > 0 or int(r["no_fallback"]) > 0):
+        if r is not None and acted(r):
             out.append((task, r))
     return out
 
@@ -109,27 +114,39 @@ def explain_study(study: Study, out_dir: Path, *, workers: int = 1, argv: Sequen
     todo = _flown_again(study, frame)
     w0 = time.perf_counter()
     results = _fly_all([t for t, _ in todo], workers)
-    parts = []
     changed = 0
-    for (task, stored), (row, ep) in zip(todo, results):
+    for (task, stored), (row, _) in zip(todo, results):
         diff = [c for c in REPRODUCED if not _same(row[c], stored[c])]
         changed += bool(diff)
         if diff and not update:
             raise StoreMismatch(f"{study.name}: {task[1]} seed {task[2]} (n_uavs {task[6]}) does not end as stored in "
                                 f"{', '.join(f'{c} ({row[c]!r} != {stored[c]!r})' for c in diff)}: rerun the study")
+    if update:
+        _update_store(store, frame, stored_meta, study, todo, [row for row, _ in results], changed)
+    return write_explanation(out_dir, study, [(task, row, ep) for (task, _), (row, ep) in zip(todo, results)],
+                             command=" ".join(["python -m experiments.mission_explain", *argv]),
+                             store_commit=stored_meta.get("commit", "unknown"), wall_s=time.perf_counter() - w0,
+                             update=update, changed=changed)
+
+
+def write_explanation(out_dir: Path, study: Study, explained: Sequence[tuple[tuple, dict, pd.DataFrame]], *,
+                      command: str, store_commit: str, wall_s: float, update: bool = False, changed: int = 0,
+                      with_study: bool = False) -> pd.DataFrame:
+    """Write ``DIR/STUDY-unavoidable.csv`` (the episodes of the ``explained`` missions, each
+    ``(task, row, episodes)``, keyed by :data:`KEY_COLUMNS`) and its sidecar ``.json``
+    (``command``, commit, ``store_commit``, date, missions, ``update``, ``changed``,
+    ``with_study``: explained as the study flew them, not flown again); returns the episodes."""
+    parts = []
+    for task, row, ep in explained:
         keys = dict(zip(KEY_COLUMNS, (task[1], int(task[2]), int(task[3]), int(row["n_uavs"]))))
         parts.append(ep.assign(**keys)[list(KEY_COLUMNS) + list(EPISODE_COLUMNS)])
     out = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=list(KEY_COLUMNS) + list(EPISODE_COLUMNS))
-    if update:
-        _update_store(store, frame, stored_meta, study, todo, [row for row, _ in results], changed)
     write_csv(Path(out_dir) / f"{study.name}{SUFFIX}.csv", out)
     write_json(Path(out_dir) / f"{study.name}{SUFFIX}.json", {
-        "study": study.name, "command": " ".join(["python -m experiments.mission_explain", *argv]), "commit": git_commit(),
-        "store_commit": stored_meta.get("commit", "unknown"),
-        "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"), "missions": len(todo),
-        "update": bool(update), "changed": int(changed),
-        "episodes": len(out), "situations": int(out["situations"].sum()) if len(out) else 0,
-        "wall_s": time.perf_counter() - w0})
+        "study": study.name, "command": command, "commit": git_commit(), "store_commit": store_commit,
+        "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"), "missions": len(explained),
+        "update": bool(update), "changed": int(changed), "with_study": bool(with_study),
+        "episodes": len(out), "situations": int(out["situations"].sum()) if len(out) else 0, "wall_s": float(wall_s)})
     return out
 
 

@@ -1,11 +1,14 @@
 """The mission studies of issue 11, run outside ``uavplan report`` into a store the report reads.
 
 ``python -m experiments.mission_studies STUDY [--workers N] [--seeds A-B] [--planners P,Q]
-[--resume [--redo SEEDS]] [--out DIR]``
+[--resume [--redo SEEDS] | --explain] [--out DIR]``
 runs one named study (:data:`STUDIES`) and writes ``DIR/STUDY.csv`` (one row per
 mission, :data:`COLUMNS`) and ``DIR/STUDY.json`` (the command line, git commit, date,
 wall time, and whether the study is complete), atomically through :mod:`experiments.io`
 after every mission (a study cut short leaves the missions done, ``complete: false``).
+With ``--explain`` it also writes, once complete, the explanation files of
+:mod:`experiments.mission_explain` from the missions as they were flown (one flight per
+mission instead of a second one: for the long scale missions).
 ``DIR`` defaults to ``results/mission/studies``. :func:`read_study` reads a study back.
 
 Every mission is the default flyable mission (initial budget 10 s) of ``paper(seed)``
@@ -39,7 +42,7 @@ from .io import write_csv, write_json
 from .mission.config import MISSION_PLANNER
 from .scenarios import MISSION_DEFAULTS, MISSION_SWITCHES
 
-__all__ = ["Study", "STUDIES", "COLUMNS", "LEGACY_PLANNER", "mission_row", "fly_task", "task_row", "study_tasks", "git_commit", "run_study",
+__all__ = ["Study", "STUDIES", "COLUMNS", "LEGACY_PLANNER", "mission_row", "explained_row", "fly_task", "task_row", "study_tasks", "git_commit", "run_study",
            "read_study", "summarise", "main"]
 
 #: The columns of a study's CSV (scale rows also fill ``n_uavs``, ``sim_s``, ``wall_per_sim_s``).
@@ -121,6 +124,15 @@ def mission_row(task: tuple) -> dict:
     """Fly one mission of a study (a picklable task ``(study name, planner, seed, run, clock,
     rate, n_uavs, initial budget, switches)``, ``n_uavs`` 0 for the paper's mission) and return its row (:data:`COLUMNS`)."""
     return task_row(task, fly_task(task))
+
+
+def explained_row(task: tuple) -> tuple[dict, pd.DataFrame]:
+    """Fly one mission of a study (``task`` as in :func:`mission_row`): its row and its
+    episodes of unavoidable situations (:func:`experiments.mission.unavoidable.episodes`)."""
+    from .mission.unavoidable import episodes
+
+    log = fly_task(task)
+    return task_row(task, log), episodes(log.unavoidable, log.trajectories, log.scenario)
 
 
 def fly_task(task: tuple):
@@ -207,7 +219,8 @@ def _stored_rows(frame: pd.DataFrame, study: Study, tasks: list[tuple]) -> dict[
 
 
 def run_study(study: Study, out_dir: Path, *, workers: int = 1, seeds: Sequence[int] | None = None,
-              argv: Sequence[str] = (), resume: bool = False, redo: Sequence[int] = ()) -> pd.DataFrame:
+              argv: Sequence[str] = (), resume: bool = False, redo: Sequence[int] = (),
+              explain: bool = False) -> pd.DataFrame:
     """Run ``study`` (its missions in ``workers`` processes) and write its store files.
 
     With ``resume``, the missions already in the store (same planner, seed, run, size,
@@ -215,11 +228,14 @@ def run_study(study: Study, out_dir: Path, *, workers: int = 1, seeds: Sequence[
     how many were reused and the commit of the store they came from. The seeds in
     ``redo`` are flown again even when stored (every planner, run and size of them: a
     change of the code that reaches only those missions), and the sidecar lists them.
+    With ``explain``, the complete study also writes the files of
+    :func:`experiments.mission_explain.write_explanation` from the missions as flown.
 
     Raises
     ------
     ValueError
-        If ``redo`` is given without ``resume``.
+        If ``redo`` is given without ``resume``, or ``explain`` with ``resume`` (the kept
+        missions were not flown here: explain them with :mod:`experiments.mission_explain`).
 
     Returns
     -------
@@ -228,6 +244,9 @@ def run_study(study: Study, out_dir: Path, *, workers: int = 1, seeds: Sequence[
     """
     if redo and not resume:
         raise ValueError("redo: only with resume (the other missions are kept from the store)")
+    if explain and resume:
+        raise ValueError("explain: not with resume (the kept missions are not flown here; "
+                         "run python -m experiments.mission_explain after the study)")
     tasks = study_tasks(study, seeds)
     meta = {"study": study.name, "command": " ".join(["python -m experiments.mission_studies", *argv]),
             "commit": git_commit(), "started": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
@@ -243,7 +262,15 @@ def run_study(study: Study, out_dir: Path, *, workers: int = 1, seeds: Sequence[
         if redo:
             meta["redone_seeds"] = sorted(int(s) for s in redo)
     todo = [(k, t) for k, t in enumerate(tasks) if k not in rows]
+    episodes: dict[int, pd.DataFrame] = {}
+    fly = explained_row if explain else mission_row
     w0 = time.perf_counter()
+
+    def done(k: int, result) -> None:
+        if explain:
+            rows[k], episodes[k] = result
+        else:
+            rows[k] = result
 
     def save(complete: bool) -> pd.DataFrame:
         frame = pd.DataFrame([rows[k] for k in sorted(rows)], columns=list(COLUMNS))
@@ -254,16 +281,23 @@ def run_study(study: Study, out_dir: Path, *, workers: int = 1, seeds: Sequence[
 
     if workers == 1 or len(todo) <= 1:
         for k, task in todo:
-            rows[k] = mission_row(task)
+            done(k, fly(task))
             save(False)
     else:
         ctx = multiprocessing.get_context("spawn")
         with cf.ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx) as pool:
-            futures = {pool.submit(mission_row, task): k for k, task in todo}
+            futures = {pool.submit(fly, task): k for k, task in todo}
             for fut in cf.as_completed(futures):
-                rows[futures[fut]] = fut.result()
+                done(futures[fut], fut.result())
                 save(False)
-    return save(True)
+    frame = save(True)
+    if explain:
+        from .mission_explain import acted, write_explanation
+
+        explained = [(tasks[k], rows[k], episodes[k]) for k in sorted(rows) if acted(rows[k])]
+        write_explanation(out_dir, study, explained, command=meta["command"], store_commit=meta["commit"],
+                          wall_s=time.perf_counter() - w0, with_study=True)
+    return frame
 
 
 #: The planner of the stores written before studies named their planner (the mission's
@@ -307,11 +341,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="keep the missions already in the store (same planner, seed, run, size, clock, rate)")
     ap.add_argument("--redo", type=_seeds, default=(),
                     help="with --resume: fly these seeds again even when stored (A-B or a,b,c)")
+    ap.add_argument("--explain", action="store_true",
+                    help="also write STUDY-unavoidable.csv (python -m experiments.mission_explain) from the missions "
+                    "as flown, instead of flying them again (not with --resume)")
     args = ap.parse_args(argv)
     if args.workers < 1:
         ap.error("--workers: must be >= 1")
     if args.redo and not args.resume:
         ap.error("--redo: only with --resume")
+    if args.explain and args.resume:
+        ap.error("--explain: not with --resume (the kept missions are not flown; run mission_explain after)")
     study = STUDIES[args.study]
     if args.planners is not None:
         from planners.registry import available
@@ -323,7 +362,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         study = dataclasses.replace(study, planners=names)
     args.out.mkdir(parents=True, exist_ok=True)
     frame = run_study(study, args.out, workers=args.workers, seeds=args.seeds, argv=argv, resume=args.resume,
-                      redo=args.redo)
+                      redo=args.redo, explain=args.explain)
     print(summarise(frame).to_string(index=False))
     return 0
 

@@ -3,6 +3,7 @@ recorded, episodes with their flown outcome, and the study explainer's check of 
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -196,3 +197,26 @@ def test_a_stored_study_is_flown_again_exactly_and_its_situations_explained(tmp_
     assert "Unavoidable situations explained" in text and "`tiny`" in text and "1 missions flown again, as stored" in text
     header = next(line for line in text.splitlines() if line.startswith("| study"))
     assert "| fallback_flown | kept |" in header
+
+
+def test_a_study_run_with_explain_writes_the_explanation_of_its_missions_as_flown(tmp_path):
+    from experiments.mission_studies import main, run_study
+
+    # the mission of the test above, explained as the study flies it: the same episodes
+    study = Study("tiny", (6,), rate=500.0, initial_budget_s=0.5, planners=("pso",))
+    first = run_study(study, tmp_path / "a")
+    again = mission_explain.explain_study(study, tmp_path / "a")
+    run_study(study, tmp_path / "b", explain=True, argv=["tiny", "--explain"])
+    once = pd.read_csv(tmp_path / "b" / "tiny-unavoidable.csv")
+    assert first.iloc[0]["unavoidable"] >= 1 and len(once) == len(again) > 0
+    pd.testing.assert_frame_equal(once, pd.read_csv(tmp_path / "a" / "tiny-unavoidable.csv"))
+    meta = json.loads((tmp_path / "b" / "tiny-unavoidable.json").read_text())
+    assert meta["with_study"] and meta["missions"] == 1 and meta["command"].endswith("mission_studies tiny --explain")
+    from experiments.report_mission import unavoidable_section
+
+    assert "1 missions explained as the study flew them" in "\n".join(unavoidable_section(tmp_path / "b"))
+    with pytest.raises(ValueError, match="explain"):
+        run_study(study, tmp_path / "b", resume=True, explain=True)
+    with pytest.raises(SystemExit) as exc:
+        main(["rate5000", "--resume", "--explain", "--out", str(tmp_path)])
+    assert exc.value.code == 2
