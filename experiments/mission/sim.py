@@ -207,8 +207,7 @@ class MissionSim:
             if hits[k].any():
                 j = int(np.argmax(hits[k]))
                 u.status = UAVStatus.COLLIDED
-                ev.append(Event(t1, u.idx, EventKind.COLLISION,
-                                f"hit {_obstacle_name(self.obstacles.ids[j])} between t = {t0:.2f} s and {t1:.2f} s"))
+                ev.append(Event(t1, u.idx, EventKind.COLLISION, self._collision_detail(self.obstacles.ids[j], t0, t1)))
                 continue
             if u.follower.done and u.on_fallback:
                 # the laps are flown: the next ones from here (a climbing helix climbs on)
@@ -219,6 +218,17 @@ class MissionSim:
                 u.arrival_t = t1
                 ev.append(Event(t1, u.idx, EventKind.ARRIVAL, f"reached the goal, flown {u.length:.1f} m, {len(u.replans)} replans"))
         return ev
+
+    def _collision_detail(self, threat: Threat, t0: float, t1: float) -> str:
+        """The event detail of a collision with ``threat`` in the step from ``t0`` to ``t1``;
+        a pop-up that appeared within that step is named as forced: it appeared on the
+        UAV's flight of the step, where no plan or sensing could have seen it first."""
+        text = f"hit {_obstacle_name(threat)} between t = {t0:.2f} s and {t1:.2f} s"
+        if threat.kind is ThreatKind.POPUP:
+            appeared = float(self.scenario.world.popups[threat.index][0])
+            if appeared > t0:
+                text += f": forced, it appeared at t = {appeared:.2f} s on the UAV's flight of this step"
+        return text
 
     def _check_separation(self, flying: list[UAVState], ev: list[Event]) -> None:
         """Separation between UAV pairs at the step end: one event when a pair gets closer than the separation."""

@@ -220,3 +220,13 @@ def test_a_study_run_with_explain_writes_the_explanation_of_its_missions_as_flow
     with pytest.raises(SystemExit) as exc:
         main(["rate5000", "--resume", "--explain", "--out", str(tmp_path)])
     assert exc.value.code == 2
+
+
+def test_a_popup_appearing_around_a_flying_uav_is_a_forced_collision():
+    # a pop-up appears at 20.05 s across the straight route, where the UAV then is (~290 m)
+    sc = scenario([((50, 500, 60), (950, 500, 60))],
+                  popups=[{"t": 20.05, "x": 300, "y": 500, "w": 200, "l": 200, "h": 300}])
+    log = run_mission(sc, "pso", seed=0, evaluation_rate=RATE, initial_budget_s=1.0, time_limit=40.0)
+    hit = log.events[log.events["kind"] == "collision"]
+    assert log.summary["collisions"] == 1 and len(hit) == 1 and hit["t"].iloc[0] == pytest.approx(20.1)
+    assert "hit pop-up 0" in hit["detail"].iloc[0] and "forced, it appeared at t = 20.05 s" in hit["detail"].iloc[0]
