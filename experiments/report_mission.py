@@ -593,6 +593,18 @@ def studies_section(store: Path) -> list[str]:
     ]
 
 
+def _explained_how(meta: dict) -> str:
+    """How an explanation sidecar's missions were explained: as the study flew them, or
+    flown again (as stored, or replacing the stored rows; older sidecars say neither)."""
+    if meta.get("with_study"):
+        return "explained as the study flew them"
+    if "update" not in meta:
+        return "flown again"
+    if meta["update"]:
+        return f"flown again ({meta['changed']} ended otherwise and replaced their stored rows)"
+    return "flown again, as stored"
+
+
 def unavoidable_section(store: Path) -> list[str]:
     """The unavoidable situations of the studies, explained (``STUDY-unavoidable.csv`` of
     :mod:`experiments.mission_explain`): per study, planner and mechanism, the episodes,
@@ -608,11 +620,7 @@ def unavoidable_section(store: Path) -> list[str]:
         frame = pd.read_csv(p)
         meta = json.loads(p.with_suffix(".json").read_text())
         notes.append(f"- `{meta['study']}`: `{meta['command']}` at {meta['commit'][:10]} (store at "
-                     f"{meta['store_commit'][:10]}), {meta['date']}: {meta['missions']} missions "
-                     + ("explained as the study flew them" if meta.get("with_study") else "flown again"
-                        + ("" if "update" not in meta else
-                           f" ({meta['changed']} ended otherwise and replaced their stored rows)" if meta["update"] else
-                           ", as stored")))
+                     f"{meta['store_commit'][:10]}), {meta['date']}: {meta['missions']} missions {_explained_how(meta)}")
         if frame.empty:
             continue
         g = frame.groupby(["planner", "mechanism"], sort=True)
