@@ -344,12 +344,12 @@ class Contingency:
         u.fallback_kind = h.kind
         u.flight_margin = math.inf
         clr = self.settings.fallback_clearance if clearance is None else clearance
-        u.basis = PlanBasis(t, clr, h.ignored, fallback=True)
+        basis = PlanBasis(t, clr, h.ignored, fallback=True)
         u.pending = [p for p in u.pending if p.t_apply < h.t_branch - 1e-9]
         from planners.flyable import flyable_path
 
         flown = flyable_path(h.path, self.settings.turn_radius, h.heading).densify(ARC_TOL)
-        u.pending.append(Pending(h.t_branch, h.path, h.times, h.points, flown, fallback=True))
+        u.pending.append(Pending(h.t_branch, h.path, h.times, h.points, flown, fallback=True, basis=basis))
         u.flight_contact = None
         self.plans.append({"uav": u.idx, "t": t, "kind": EventKind.FALLBACK.value, "path": h.path.copy(),
                            "start": h.start.copy()})

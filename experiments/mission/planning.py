@@ -369,11 +369,15 @@ class Planning(Contingency):
 
     def _unavoidable(self, u: UAVState, uavs: Sequence[UAVState], t: float, threat: Threat, t_collide: float,
                      t_maneuver: float, flies_fallback: bool) -> Unavoidable:
-        """The record of an unavoidable situation: the facts that explain it (:mod:`.unavoidable`)."""
+        """The record of an unavoidable situation: the facts that explain it (:mod:`.unavoidable`),
+        read from the paths flown where the conflict lies (at ``t + t_collide``): a pending
+        path explains it only from its hand-over on."""
         seen = u.first_seen.get(threat)
-        basis = u.basis
+        at = t + t_collide if math.isfinite(t_collide) and t_collide > 0.0 else t
+        basis = u.basis_at(at)
         other = next((o for o in uavs if o.idx == threat.index), None) if threat.is_uav else None
-        other_t = other.basis.t if other is not None and other.basis is not None else math.nan
+        other_basis = other.basis_at(at) if other is not None else None
+        other_t = other_basis.t if other_basis is not None else math.nan
         plan_t = basis.t if basis is not None else math.nan
         clearance = basis.clearance if basis is not None else math.nan
         mech = mechanism_of(threat, forced=seen is not None and seen < self._turn_away_m, seen=seen is not None,
@@ -566,9 +570,9 @@ class Planning(Contingency):
         # a later pending path was planned from a state this one changes: superseded
         u.pending = [p for p in u.pending if p.t_apply < pred.t_apply - 1e-9]
         flown = s.problem.flown(new)
-        u.basis = PlanBasis(t, float(s.problem.clearance), ignored)
+        basis = PlanBasis(t, float(s.problem.clearance), ignored)
         u.pending.append(Pending(pred.t_apply, new, pred.times, pred.points,
-                                 None if flown is None else flown.densify(ARC_TOL)))
+                                 None if flown is None else flown.densify(ARC_TOL), basis=basis))
         self.plans.append({"uav": u.idx, "t": t, "kind": kind.value, "path": new.copy(), "start": pred.tail[0].copy()})
 
     def _adopt(self, u: UAVState, s: _Solved, pred: Prediction, unavoidable: bool) -> tuple[bool, str]:

@@ -254,6 +254,7 @@ class MissionSim:
             while u.pending and u.pending[0].t_apply <= self.t + 1e-9:
                 p = u.pending.pop(0)
                 u.path = p.path
+                u.basis = p.basis if p.basis is not None else u.basis
                 u.on_fallback = p.fallback
                 u.resume_failures = 0
                 u.follower.set_path(p.path)

@@ -66,6 +66,8 @@ class Pending:
         None for a polyline (the path itself is flown).
     fallback : bool
         Whether the path is the UAV's fallback (a loiter, :mod:`experiments.mission.fallback`).
+    basis : PlanBasis, optional
+        What it was planned against; it becomes the UAV's ``basis`` when it is handed over.
     """
 
     t_apply: float
@@ -74,6 +76,7 @@ class Pending:
     points: np.ndarray
     flown: np.ndarray | None = None
     fallback: bool = False
+    basis: PlanBasis | None = None
 
 
 @dataclass(frozen=True)
@@ -187,7 +190,8 @@ class UAVState:
     held: Held | None = None
     fallback_kind: object = None
     no_fallback: int = 0
-    # what the path it flies was planned against, and its unavoidable situations (flyable missions)
+    # what the path it flies now was planned against (a pending path's from its hand-over),
+    # and its unavoidable situations (flyable missions)
     basis: PlanBasis | None = None
     unavoidable_log: list = field(default_factory=list)
 
@@ -199,6 +203,12 @@ class UAVState:
     def pos(self) -> np.ndarray:
         """Current position (3,), metres."""
         return np.asarray(self.follower.state, dtype=float)[:3]
+
+    def basis_at(self, t: float) -> PlanBasis | None:
+        """What the path it flies at time ``t`` (s) was planned against: the last pending
+        path handed to the guidance by then, else the path it flies now."""
+        handed = [p.basis for p in self.pending if p.t_apply <= t + 1e-9 and p.basis is not None]
+        return handed[-1] if handed else self.basis
 
     @property
     def flying(self) -> bool:

@@ -64,7 +64,7 @@ def test_a_loiter_only_the_emergency_clearance_admits_is_taken_and_flown_clear()
     assert sim.planning.fallback_from(u, u.pos, float(u.follower.state[3]), sim.t, []) is None
     assert events and events[-1].kind.value == "fallback" and "clearance" in events[-1].detail
     p = u.pending[-1]
-    assert p.fallback and u.basis.fallback and u.basis.clearance == pytest.approx(st.emergency_clearance)
+    assert p.fallback and p.basis.fallback and p.basis.clearance == pytest.approx(st.emergency_clearance)
     walls = sim.scenario.world.box_array
     room = distance_to_boxes(p.path, u.held.heading, walls)
     assert st.emergency_clearance - 0.1 <= room < st.fallback_clearance

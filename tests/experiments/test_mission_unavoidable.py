@@ -15,7 +15,7 @@ from experiments.commands.mission import _mechanisms
 from experiments.mission import MissionSim, run_mission
 from experiments.mission.files import write_mission_files
 from experiments.mission.obstacles import Threat, ThreatKind
-from experiments.mission.state import PlanBasis
+from experiments.mission.state import Pending, PlanBasis
 from experiments.mission.unavoidable import EPISODE_COLUMNS, STANDOFF_M, Mechanism, Unavoidable, episodes, mechanism_of
 from experiments.mission_studies import STUDIES, Study
 from experiments.scenarios import from_dict
@@ -75,6 +75,25 @@ def test_the_record_reads_what_each_path_was_planned_against():
     b.first_seen[popup] = 30.0
     r = p._unavoidable(b, sim.uavs, 8.0, popup, 1.0, -1.0, False)
     assert r.mechanism is Mechanism.FORCED and r.seen_m == 30.0 and math.isnan(r.other_plan_t)
+
+
+def test_a_pending_path_explains_a_conflict_only_from_its_hand_over():
+    # the 100-UAV scale mission's case: the path flown was planned inside the other UAV's
+    # tube, a newer plan (which ignored nothing) is pending when the check meets that tube
+    sc = scenario([((50, 500, 100), (950, 500, 100)), ((50, 300, 100), (950, 300, 100))])
+    sim = MissionSim(sc, "pso", seed=0, evaluation_rate=RATE, initial_budget_s=1.0, flyable=True)
+    p, (a, b) = sim.planning, sim.uavs
+    full = sim.settings.clearance
+    flown, newer = PlanBasis(4.0, full, frozenset({SHARED})), PlanBasis(6.0, full)
+    b.basis = flown
+    b.pending = [Pending(9.0, b.path.copy(), np.array([7.0, 9.0]), b.path[:1].repeat(2, axis=0), basis=newer)]
+    now = p._unavoidable(b, sim.uavs, 7.0, SHARED, 0.0, -0.1, False)  # on the path still flown
+    assert now.mechanism is Mechanism.PLANNED_INSIDE and now.plan_t == 4.0
+    later = p._unavoidable(b, sim.uavs, 7.0, SHARED, 3.0, -0.1, False)  # at 10 s: on the pending path
+    assert later.plan_t == 6.0 and later.mechanism is Mechanism.UNEXPLAINED
+    sim.t = 9.0
+    sim._apply_pending([b], [])  # handed over: it is now what the UAV flies
+    assert b.basis == newer and not b.pending and b.basis_at(20.0) == newer
 
 
 def _traj(rows):
