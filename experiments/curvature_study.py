@@ -38,6 +38,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .script_args import ScriptParser
 from .flown_spec import FlownSpec
 from .harness import ExperimentConfig, ProblemSpec, file_problems, paper_problems
 
@@ -186,7 +187,7 @@ def _ints(text: str, flag: str) -> list[int]:
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m experiments.curvature_study", description=__doc__,
+    ap = ScriptParser(prog="python -m experiments.curvature_study", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", required=True, help="output directory")
     ap.add_argument("--seeds", type=int, default=3, help="planner seeds per problem and budget (default 3)")

@@ -21,7 +21,6 @@ The machine's load changes the numbers: say so when quoting them.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import statistics
@@ -29,6 +28,8 @@ import subprocess
 import sys
 from pathlib import Path
 from typing import Sequence
+
+from .script_args import ScriptParser
 
 __all__ = ["default_planners", "remove_compiled_caches", "measure", "table", "main"]
 
@@ -135,7 +136,7 @@ def table(rows: dict[str, list[dict]], cached: dict[str, list[dict]], budget_s: 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command-line entry point; prints the table."""
-    ap = argparse.ArgumentParser(prog="python -m experiments.first_call", description=__doc__.splitlines()[0])
+    ap = ScriptParser(prog="python -m experiments.first_call", description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=5, help="fresh processes per planner (default 5)")
     ap.add_argument("--budget", type=float, default=0.3, help="seconds budget of each solve (default 0.3)")
     ap.add_argument("--planners", default=None, help="comma-separated names (default: every built-in)")

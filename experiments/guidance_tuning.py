@@ -7,7 +7,6 @@ atomically through :mod:`experiments.io` after the inputs were validated.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -32,6 +31,7 @@ from guidance.tuning import (
 from guidance.laws import PursuitLOSBatch
 from guidance.tuning import default_turn_radius, evaluate_tracking, flyable_corner_set
 
+from .script_args import ScriptParser
 from .io import ensure_out_dir, save_figure, write_csv, write_json, write_text
 
 __all__ = [
@@ -383,7 +383,7 @@ def run_compare(out: Path, gains: Gains = Gains(), params: UAVParams = UAVParams
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m experiments.guidance_tuning --out DIR [--quick]``: Fig. 3, sweep and law comparison."""
-    p = argparse.ArgumentParser(prog="python -m experiments.guidance_tuning", description=__doc__.splitlines()[0])
+    p = ScriptParser(prog="python -m experiments.guidance_tuning", description=__doc__.splitlines()[0])
     p.add_argument("--out", default="out/guidance", help="output directory (default: out/guidance)")
     p.add_argument("--quick", action="store_true", help="small sweep grid (seconds)")
     args = p.parse_args(argv)

@@ -15,7 +15,6 @@ mission explains its own situations in its ``unavoidable.csv`` (``uavplan missio
 
 from __future__ import annotations
 
-import argparse
 import concurrent.futures as cf
 import datetime as _dt
 import math
@@ -27,6 +26,7 @@ from typing import Sequence
 
 import pandas as pd
 
+from .script_args import ScriptParser
 from .io import write_csv, write_json
 from .mission.unavoidable import EPISODE_COLUMNS
 from .mission_studies import STUDIES, Study, explained_row, git_commit, read_study, study_tasks
@@ -176,7 +176,7 @@ def _fly_all(tasks: list[tuple], workers: int) -> list[tuple[dict, pd.DataFrame]
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    ap = argparse.ArgumentParser(prog="python -m experiments.mission_explain", description=__doc__.splitlines()[0])
+    ap = ScriptParser(prog="python -m experiments.mission_explain", description=__doc__.splitlines()[0])
     ap.add_argument("study", choices=sorted(STUDIES))
     ap.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     ap.add_argument("--out", type=Path, default=Path("results/mission/studies"), help="the store directory")

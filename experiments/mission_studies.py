@@ -38,6 +38,7 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
+from .script_args import ScriptParser
 from .io import write_csv, write_json
 from .mission.config import MISSION_PLANNER
 from .scenarios import MISSION_DEFAULTS, MISSION_SWITCHES
@@ -331,7 +332,7 @@ def _seeds(text: str) -> list[int]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    ap = argparse.ArgumentParser(prog="python -m experiments.mission_studies", description=__doc__.splitlines()[0])
+    ap = ScriptParser(prog="python -m experiments.mission_studies", description=__doc__.splitlines()[0])
     ap.add_argument("study", choices=sorted(STUDIES))
     ap.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     ap.add_argument("--seeds", type=_seeds, default=None, help="seeds instead of the study's own (A-B or a,b,c)")

@@ -28,6 +28,7 @@ import pandas as pd
 from planners import Budget
 from planners.pso import PSOConfig, PSOPlanner
 
+from .script_args import ScriptParser
 from .scenarios import paper
 
 VARIANTS: dict[str, dict] = {
@@ -73,7 +74,7 @@ def problems():
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = ScriptParser(prog="python -m experiments.pso_tuning", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--budgets", default="5000,60000,250000")
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--variants", default=";".join(VARIANTS), help="variant names separated by ;")

@@ -31,6 +31,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from .script_args import ScriptParser
+
 __all__ = [
     "REFERENCE_DIR", "NEAR", "best_known", "best_costs", "reference_entry", "stored_hardness", "hardness_frame", "route_classes",
     "reference_record", "run_reference", "main",
@@ -275,7 +277,7 @@ def run_reference(family: str, planners: Sequence[str], seeds: Sequence[int], ev
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m experiments.reference_costs", description=__doc__.split("\n\n")[0])
+    p = ScriptParser(prog="python -m experiments.reference_costs", description=__doc__.split("\n\n")[0])
     p.add_argument("--families", required=True, help="comma-separated family names (or 'suite')")
     p.add_argument("--out", required=True, type=Path, help="directory of the {family}.json files")
     p.add_argument("--planners", default="pso,pso+nlp,de,nlp,ompl:InformedRRTstar")

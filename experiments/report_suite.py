@@ -24,7 +24,6 @@ writes the tables; :func:`target_table` checks issue 12's targets per family.
 
 from __future__ import annotations
 
-import argparse
 import math
 import re
 import sys
@@ -33,6 +32,8 @@ from typing import Sequence
 
 import numpy as np
 import pandas as pd
+
+from .script_args import ScriptParser
 
 __all__ = [
     "PLANNERS", "BUDGETS", "SEEDS", "SWEEPS", "SWEEP_SEEDS", "SWEEP_DIR", "sweep_argv", "load_suite", "family_table", "target_table",
@@ -296,7 +297,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``python -m experiments.report_suite``: run the suite's sweeps (what is missing)."""
     from .cli import main as cli_main
 
-    p = argparse.ArgumentParser(prog="python -m experiments.report_suite", description=__doc__.split("\n")[0])
+    p = ScriptParser(prog="python -m experiments.report_suite", description=__doc__.split("\n")[0])
     p.add_argument("--out", default="results/suite", help="directory of the sweeps' stores (default: results/suite)")
     p.add_argument("--sweeps", default=",".join(SWEEPS), help=f"comma-separated, of {', '.join(SWEEPS)} (default: all)")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default: 1, fair wall-clock budgets)")
