@@ -103,19 +103,16 @@ def clear_of_nominal(b: Box, starts: Sequence, goals: Sequence, t: float, speed:
     obstacles lags behind its straight-line schedule)."""
     lo = np.array(b.as_array()[:3])
     hi = np.array(b.as_array()[3:])
-    for s, g in zip(starts, goals):
-        s, g = np.asarray(s, float), np.asarray(g, float)
-        length = float(np.linalg.norm(g - s))
-        if length == 0.0:
-            continue
-        f1 = min(1.0, speed * t / length)
-        f0 = 0.7 * f1
-        for f in np.linspace(f0, f1, 16):
-            p = s + f * (g - s)
-            d = np.maximum(0.0, np.maximum(lo - p, p - hi))
-            if float(np.sqrt((d * d).sum())) < dist:
-                return False
-    return True
+    s = np.asarray(starts, float).reshape(-1, 3)
+    g = np.asarray(goals, float).reshape(-1, 3)
+    length = np.linalg.norm(g - s, axis=1)
+    moves = length != 0.0
+    s, g, length = s[moves], g[moves], length[moves]
+    f1 = np.minimum(1.0, speed * t / length)
+    f = np.linspace(0.7 * f1, f1, 16, axis=1)  # (n, 16): 70 % to 100 % of the distance flown
+    p = s[:, None, :] + f[:, :, None] * (g - s)[:, None, :]
+    d = np.maximum(0.0, np.maximum(lo - p, p - hi))
+    return not bool((np.sqrt((d * d).sum(axis=2)) < dist).any())
 
 
 def _spread(v: np.ndarray, gap: float, lo: float, hi: float) -> np.ndarray:
