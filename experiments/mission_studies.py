@@ -15,7 +15,7 @@ Every mission is the default flyable mission (initial budget 10 s) of ``paper(se
 with the planner seeded by ``seed``, flown with the mission's planner
 (:data:`experiments.mission.config.MISSION_PLANNER`) or, in the ``planners`` study,
 with each of several; the scale studies fly
-:func:`experiments.report_mission.scaled_scenario` to the end (every UAV home, or the
+:func:`experiments.scenarios.scaled_scenario` to the end (every UAV home, or the
 mission's own time limit), so their rows are clean only when the whole mission is. A study with
 ``switches`` turns those :class:`~experiments.mission.MissionConfig` fields on (the
 ``-candidate`` studies: every switch, the candidate next default mission).
@@ -139,8 +139,7 @@ def explained_row(task: tuple) -> tuple[dict, pd.DataFrame]:
 def fly_task(task: tuple):
     """The :class:`~experiments.mission.MissionLog` of one mission of a study (``task`` as in :func:`mission_row`)."""
     from .mission import Clock, run_mission
-    from .report_mission import scaled_scenario
-    from .scenarios import paper
+    from .scenarios import paper, scaled_scenario
 
     name, planner, seed, run, clock, rate, n_uavs, initial_s, switches = task
     kw: dict = {"initial_budget_s": float(initial_s), **{k: True for k in switches}}

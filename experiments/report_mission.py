@@ -10,7 +10,7 @@
    goal with no collision and no loss of separation, and the spread of arrival times
    and path lengths (the paper's 50 runs);
 3. the scale table: the same kind of mission with 10, 20 and 50 UAVs in larger worlds
-   (:func:`scaled_scenario`), flown for a fixed simulated time, to show how the cost
+   (:func:`~experiments.scenarios.scaled_scenario`), flown for a fixed simulated time, to show how the cost
    of a simulated second grows with the number of UAVs and obstacles;
 
 and returns the Markdown text (links relative to ``out_dir``). Everything is written
@@ -30,14 +30,11 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from planners import Box, World
-
 from .io import ensure_out_dir, save_figure, write_csv, write_json, write_text
 from .mission import INITIAL_BUDGET_S, MISSION_PLANNER
-from .scenarios import Scenario, UAVSpec, paper
-from .scenarios.generate import POPUP_CLEAR, clear_of_nominal
+from .scenarios import paper, scaled_scenario
 
-__all__ = ["write_mission_section", "scaled_scenario", "consistency_study", "scale_study", "studies_section", "unavoidable_section", "DEFAULT_RATE"]
+__all__ = ["write_mission_section", "consistency_study", "scale_study", "studies_section", "unavoidable_section", "DEFAULT_RATE"]
 
 #: Evaluations per simulated second of budget for the reproducible clock. The PSO
 #: evaluates about 5e5 paths per second on one core of the reference machine, so 5000
@@ -50,80 +47,6 @@ DEFAULT_RATE = 5000.0
 #: no path around the other's plan at the base (47-49 of 50 clean, depending on the
 #: planner); with 10 s all 50 are clean.
 DEFAULT_INITIAL_S = INITIAL_BUDGET_S
-
-
-def scaled_scenario(n_uavs: int, seed: int = 0) -> Scenario:
-    """The paper's mission scaled to ``n_uavs`` UAVs: the same density of UAVs, static
-    and pop-up obstacles per square kilometre as the 5-UAV, 1 km^2 default.
-
-    The world is ``1000 sqrt(n/5)`` m wide with ``3 n`` static boxes and ``n`` pop-ups;
-    UAVs start evenly spread along the west edge and fly to goals spread along the east
-    edge (a random permutation), pop-ups appear on their straight routes 12-25 s before
-    the UAV would get there, and, as in :func:`~experiments.scenarios.paper`, never within
-    :data:`~experiments.scenarios.generate.POPUP_CLEAR` (100 m) of any UAV's nominal position
-    (its straight line at 12 m/s, allowing a lag of 30 %): a pop-up is sensed and avoided,
-    not dropped onto a UAV.
-
-    Parameters
-    ----------
-    n_uavs : int, >= 1
-    seed : int, >= 0
-
-    Returns
-    -------
-    Scenario
-
-    Raises
-    ------
-    ValueError
-        If ``n_uavs`` < 1 or ``seed`` < 0, or the pop-ups find no room (far more UAVs than studied).
-    """
-    if isinstance(n_uavs, bool) or not isinstance(n_uavs, (int, np.integer)) or n_uavs < 1:
-        raise ValueError(f"n_uavs: expected an integer >= 1, got {n_uavs!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed: expected an integer >= 0, got {seed!r}")
-    rng = np.random.default_rng(np.random.SeedSequence([20260101, int(n_uavs), int(seed)]))
-    f = n_uavs / 5.0
-    size = 1000.0 * math.sqrt(f)
-    n_static, n_popups = int(round(15 * f)), int(round(5 * f))
-    bounds = ((0.0, size), (0.0, size), (0.0, 600.0))
-    slots = (np.arange(n_uavs) + 0.5) / n_uavs * 0.9 * size + 0.05 * size
-    jit = 0.2 * 0.9 * size / n_uavs
-    ys = slots + rng.uniform(-jit, jit, n_uavs)
-    yg = rng.permutation(slots + rng.uniform(-jit, jit, n_uavs))
-    starts = [(float(rng.uniform(20, 60)), float(y), float(rng.uniform(40, 100))) for y in ys]
-    goals = [(float(size - rng.uniform(20, 60)), float(y), float(rng.uniform(40, 100))) for y in yg]
-    keep = [np.array(p) for p in starts + goals]
-
-    def clear(b: Box) -> bool:
-        return all(not b.inflated(30.0).contains(p) for p in keep)
-
-    statics: list[Box] = []
-    while len(statics) < n_static:
-        x, y = rng.uniform(0.12, 0.88, size=2) * size
-        w, l = rng.uniform(50.0, 150.0, size=2)
-        b = Box.from_footprint(float(x), float(y), float(w), float(l), float(rng.uniform(80.0, 500.0)))
-        if clear(b):
-            statics.append(b)
-    popups: list[tuple[float, Box]] = []
-    tries = 0
-    while len(popups) < n_popups:
-        tries += 1
-        if tries > 1000 * n_popups:  # about half the draws qualify at 100 UAVs
-            raise ValueError(f"scaled_scenario({n_uavs}, {seed}): no room for {n_popups} pop-ups "
-                             f"{POPUP_CLEAR:g} m from every UAV's nominal position")
-        i = int(rng.integers(n_uavs))
-        frac = rng.uniform(0.25, 0.75)
-        s, g = np.array(starts[i]), np.array(goals[i])
-        c = s + frac * (g - s) + np.array([*rng.normal(0.0, 25.0, size=2), 0.0])
-        w, l = rng.uniform(40.0, 90.0, size=2)
-        b = Box.from_footprint(float(c[0]), float(c[1]), float(w), float(l), float(rng.uniform(250.0, 450.0)))
-        t = float(max(5.0, frac * float(np.linalg.norm(g - s)) / 12.0 - rng.uniform(12.0, 25.0)))
-        if clear(b) and clear_of_nominal(b, starts, goals, t, 12.0, POPUP_CLEAR):
-            popups.append((round(t, 2), b))
-    world = World(bounds, statics, popups=sorted(popups, key=lambda p: p[0]))
-    return Scenario(name=f"scaled-{n_uavs}", world=world, uavs=tuple(UAVSpec(s, g) for s, g in zip(starts, goals)),
-                    seed=int(seed), source=f"scaled ({n_uavs} UAVs, seed {seed})")
 
 
 def _clearance(flyable: bool | None = None) -> float:
@@ -228,7 +151,7 @@ def scale_study(
     """Cost of a simulated second against the number of UAVs (evaluation clock).
 
     Each mission is flown for ``sim_seconds`` of simulated time (the time limit) in
-    :func:`scaled_scenario`; the wall time is split into the simulation itself
+    :func:`~experiments.scenarios.scaled_scenario`; the wall time is split into the simulation itself
     (guidance steps, sensing, conflict checks, exact collision checks) and the planner.
     ``flyable`` flies the flyable mission (``MissionConfig.flyable``, derived clearance).
 
@@ -536,7 +459,7 @@ def _scale_section(root: Path, rel, planner: str, clr: float, scale_sizes: Seque
         "### Scale",
         "",
         "The same mission with more UAVs in a larger world at the same density of UAVs and obstacles "
-        f"(`experiments.report_mission.scaled_scenario`), flown for {scale['sim_s'].max():.0f} simulated seconds each "
+        f"(`experiments.scenarios.scaled_scenario`), flown for {scale['sim_s'].max():.0f} simulated seconds each "
         f"({scale_wall:.0f} s of wall time for the table). `wall_per_sim_s` is the wall time per simulated second "
         "after the initial plans (simulation + replans); `sim_ms_per_uav_step` the simulation's own cost per UAV per "
         "0.1 s step (guidance, sensing, plan sharing and conflict checks, which are pairwise within communication "

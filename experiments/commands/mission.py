@@ -75,7 +75,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--popups", type=nonneg_int, default=None, help="with --scenario paper: pop-up obstacles (default: 5)")
     p.add_argument("--scaled", type=pos_int, default=None, metavar="N",
                    help="the paper's mission scaled to N UAVs in a larger world at the same density of UAVs and "
-                   "obstacles (experiments.report_mission.scaled_scenario; the scale study uses 10, 20, 50)")
+                   "obstacles (experiments.scenarios.scaled_scenario; the scale study uses 10, 20, 50)")
     p.add_argument("--frames", type=nonneg_int, default=60, help="frames of mission.gif (0: no animation; default: 60)")
     p.add_argument("--out", default="out/mission", help="output directory (default: out/mission)")
     p.set_defaults(func=run)
@@ -131,7 +131,7 @@ def _scenario(args: argparse.Namespace):
     if args.scaled is not None:
         if gen or args.scenario != "paper":
             raise ValueError("--scaled N replaces --scenario/--uavs/--size/--static/--popups: give it alone")
-        from ..report_mission import scaled_scenario
+        from ..scenarios import scaled_scenario
 
         sc = scaled_scenario(args.scaled, args.seed)
     elif gen:

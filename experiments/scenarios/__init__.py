@@ -9,7 +9,7 @@ format of ``experiments/scenarios/README.md``. Every problem with a file exits t
 
 Modules: :mod:`.model` (:class:`Scenario`, :class:`UAVSpec`, :class:`Knowledge`, and
 :meth:`Scenario.problem`, the one builder of a UAV's planning problem),
-:mod:`.generate` (:func:`paper`), :mod:`.reader` (:func:`from_dict`: validation),
+:mod:`.generate` (:func:`paper`, :func:`scaled_scenario`), :mod:`.reader` (:func:`from_dict`: validation),
 :mod:`.writer` (:func:`to_toml`), :mod:`.catalog` (:func:`load`: names and paths),
 :mod:`.families` (the seeded problem families ``walls``, ``city``, ... and ``suite``:
 :data:`FAMILIES`, :func:`instance`).
@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from .catalog import BUILTIN_NAMES, load, names, packaged, packaged_names, packaged_path
 from .families import FAMILIES, SUITE, Family, family_names, instance, instances
-from .generate import paper
+from .generate import paper, scaled_scenario
 from .model import MAX_DEPARTURE_DELAY_S, MISSION_DEFAULTS, MISSION_SWITCHES, Knowledge, MissionMode, Scenario, ScenarioError, UAVSpec, with_uavs
 from .reader import from_dict
 from .writer import to_toml
@@ -35,6 +35,7 @@ __all__ = [
     "ScenarioError",
     "load",
     "paper",
+    "scaled_scenario",
     "from_dict",
     "to_toml",
     "with_uavs",

@@ -1,7 +1,9 @@
-"""The paper's seeded world generator (Section V): :func:`paper`."""
+"""The paper's seeded world generator (Section V): :func:`paper`, and the same mission scaled
+to more UAVs at the same density (:func:`scaled_scenario`)."""
 
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
@@ -10,7 +12,7 @@ from planners import Box, World
 
 from .model import Scenario, UAVSpec
 
-__all__ = ["paper", "clear_of_nominal", "POPUP_CLEAR"]
+__all__ = ["paper", "scaled_scenario", "clear_of_nominal", "POPUP_CLEAR"]
 
 #: How far (m) a pop-up appears from every UAV's nominal position: the sensor range of the paper.
 POPUP_CLEAR = 100.0
@@ -124,3 +126,77 @@ def _spread(v: np.ndarray, gap: float, lo: float, hi: float) -> np.ndarray:
     if over > 0:
         v -= over
     return v
+
+
+def scaled_scenario(n_uavs: int, seed: int = 0) -> Scenario:
+    """The paper's mission scaled to ``n_uavs`` UAVs: the same density of UAVs, static
+    and pop-up obstacles per square kilometre as the 5-UAV, 1 km^2 default.
+
+    The world is ``1000 sqrt(n/5)`` m wide with ``3 n`` static boxes and ``n`` pop-ups;
+    UAVs start evenly spread along the west edge and fly to goals spread along the east
+    edge (a random permutation), pop-ups appear on their straight routes 12-25 s before
+    the UAV would get there, and, as in :func:`paper`, never within
+    :data:`POPUP_CLEAR` (100 m) of any UAV's nominal position
+    (its straight line at 12 m/s, allowing a lag of 30 %): a pop-up is sensed and avoided,
+    not dropped onto a UAV.
+
+    Parameters
+    ----------
+    n_uavs : int, >= 1
+    seed : int, >= 0
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ValueError
+        If ``n_uavs`` < 1 or ``seed`` < 0, or the pop-ups find no room (far more UAVs than studied).
+    """
+    if isinstance(n_uavs, bool) or not isinstance(n_uavs, (int, np.integer)) or n_uavs < 1:
+        raise ValueError(f"n_uavs: expected an integer >= 1, got {n_uavs!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed: expected an integer >= 0, got {seed!r}")
+    rng = np.random.default_rng(np.random.SeedSequence([20260101, int(n_uavs), int(seed)]))
+    f = n_uavs / 5.0
+    size = 1000.0 * math.sqrt(f)
+    n_static, n_popups = int(round(15 * f)), int(round(5 * f))
+    bounds = ((0.0, size), (0.0, size), (0.0, 600.0))
+    slots = (np.arange(n_uavs) + 0.5) / n_uavs * 0.9 * size + 0.05 * size
+    jit = 0.2 * 0.9 * size / n_uavs
+    ys = slots + rng.uniform(-jit, jit, n_uavs)
+    yg = rng.permutation(slots + rng.uniform(-jit, jit, n_uavs))
+    starts = [(float(rng.uniform(20, 60)), float(y), float(rng.uniform(40, 100))) for y in ys]
+    goals = [(float(size - rng.uniform(20, 60)), float(y), float(rng.uniform(40, 100))) for y in yg]
+    keep = [np.array(p) for p in starts + goals]
+
+    def clear(b: Box) -> bool:
+        return all(not b.inflated(30.0).contains(p) for p in keep)
+
+    statics: list[Box] = []
+    while len(statics) < n_static:
+        x, y = rng.uniform(0.12, 0.88, size=2) * size
+        w, l = rng.uniform(50.0, 150.0, size=2)
+        b = Box.from_footprint(float(x), float(y), float(w), float(l), float(rng.uniform(80.0, 500.0)))
+        if clear(b):
+            statics.append(b)
+    popups: list[tuple[float, Box]] = []
+    tries = 0
+    while len(popups) < n_popups:
+        tries += 1
+        if tries > 1000 * n_popups:  # about half the draws qualify at 100 UAVs
+            raise ValueError(f"scaled_scenario({n_uavs}, {seed}): no room for {n_popups} pop-ups "
+                             f"{POPUP_CLEAR:g} m from every UAV's nominal position")
+        i = int(rng.integers(n_uavs))
+        frac = rng.uniform(0.25, 0.75)
+        s, g = np.array(starts[i]), np.array(goals[i])
+        c = s + frac * (g - s) + np.array([*rng.normal(0.0, 25.0, size=2), 0.0])
+        w, l = rng.uniform(40.0, 90.0, size=2)
+        b = Box.from_footprint(float(c[0]), float(c[1]), float(w), float(l), float(rng.uniform(250.0, 450.0)))
+        t = float(max(5.0, frac * float(np.linalg.norm(g - s)) / 12.0 - rng.uniform(12.0, 25.0)))
+        if clear(b) and clear_of_nominal(b, starts, goals, t, 12.0, POPUP_CLEAR):
+            popups.append((round(t, 2), b))
+    world = World(bounds, statics, popups=sorted(popups, key=lambda p: p[0]))
+    return Scenario(name=f"scaled-{n_uavs}", world=world, uavs=tuple(UAVSpec(s, g) for s, g in zip(starts, goals)),
+                    seed=int(seed), source=f"scaled ({n_uavs} UAVs, seed {seed})")

@@ -236,7 +236,8 @@ def test_bad_options_raise_clear_errors():
 
 
 def test_report_mission_section_quick(tmp_path):
-    from experiments.report_mission import scaled_scenario, write_mission_section
+    from experiments.report_mission import write_mission_section
+    from experiments.scenarios import scaled_scenario
 
     text = write_mission_section(tmp_path, quick=True)
     assert "mission.html" in text  # the interactive view is linked from the report
