@@ -42,7 +42,13 @@ reproducible.
 
 The planner runs in slices (repeated ``solve`` calls continue the same tree or
 roadmap): a slice ends every ``slice_checks`` segment checks, and for BIT* at every
-improvement of its solution (``setStopOnSolnImprovement``). After each slice the
+improvement of its solution (``setStopOnSolnImprovement``). After
+:data:`IDLE_SLICES` slices in a row that the planner ended by itself without a check or
+a new solution, the planning ends: BIT* returns so once no sample can improve its
+solution, and an evaluation budget alone would otherwise never end. A path longer than
+:data:`SIMPLIFY_MAX_VERTICES` loses its redundant vertices (OMPL's ``reduceVertices``,
+counted checks) before OMPL's ``simplify``, which compares all pairs of vertices per step
+without looking at the budget. After each slice the
 current solution is evaluated through the shared model (not counted as an
 evaluation: it only reports) and offered to the :class:`~planners.base.Run`, which
 keeps the incumbent and the anytime trace, and the callback is called (one slice is
@@ -226,6 +232,17 @@ class OMPLConfig:
 
 #: Planners that look for solutions in a second thread (timing-dependent results).
 _THREADED = ("PRMstar", "LazyPRMstar")
+#: Slices in a row that a planner ends by itself without a segment check or a new
+#: solution, after which it has nothing left to do: BIT* returns so at once, again and
+#: again, once no sample can improve its solution (a free straight line, or in the
+#: Vana-Owen space the direct curve), which an evaluation budget alone would never end.
+IDLE_SLICES = 10
+#: The most vertices a path handed to OMPL's ``PathSimplifier.simplify`` has: its
+#: ``collapseCloseVertices`` compares every pair of vertices per step without looking at
+#: the termination condition, so the 1424-vertex straight path Informed RRT* grows on a
+#: free line kept it busy for minutes past the budget. A longer path first loses its
+#: redundant vertices (:meth:`OMPLPlanner._reduce`).
+SIMPLIFY_MAX_VERTICES = 200
 
 
 class _Checks:
@@ -382,11 +399,27 @@ class OMPLPlanner(PlannerBase):
         checks.slice_end = checks.count + max_checks
         checks.ptc = ptc
         try:
-            og.PathSimplifier(si, keep["pdef"].getGoal(), keep["objective"]).simplify(path, ptc)
+            simplifier = og.PathSimplifier(si, keep["pdef"].getGoal(), keep["objective"])
+            if path.getStateCount() > SIMPLIFY_MAX_VERTICES:
+                self._reduce(simplifier, path, ptc)
+            if path.getStateCount() <= SIMPLIFY_MAX_VERTICES:
+                simplifier.simplify(path, ptc)
         finally:
             checks.ptc = None
             checks.slice_end = end
         return self._points(path)
+
+    @staticmethod
+    def _reduce(simplifier, path, ptc) -> None:
+        """Remove redundant vertices of a long ``path`` (OMPL's ``reduceVertices``, each
+        step one counted segment check between two vertices, a range of them replaced by
+        the segment when it is free) until it has at most :data:`SIMPLIFY_MAX_VERTICES`
+        or a round removes none; stops with ``ptc`` (the budget)."""
+        while not ptc.eval() and path.getStateCount() > SIMPLIFY_MAX_VERTICES:
+            before = path.getStateCount()
+            simplifier.reduceVertices(path)
+            if path.getStateCount() >= before:
+                return
 
     # -- solve -----------------------------------------------------------------------------
     def search(self, run: Run, rng: np.random.Generator, initial: np.ndarray | None) -> PlanResult | None:
@@ -421,21 +454,27 @@ class OMPLPlanner(PlannerBase):
             slices = 0
             last_pts = np.empty((0, 3))
             solved = False
+            idle, solution = 0, None
             while True:
                 remaining = plan_seconds - run.elapsed()
-                if checks.count >= checks.limit or remaining <= 0 or run.should_stop():
+                if checks.count >= checks.limit or remaining <= 0 or run.should_stop() or idle >= IDLE_SLICES:
                     break
                 checks.slice_end = checks.count + cfg.slice_checks
                 ptc = ob.timedPlannerTerminationCondition(min(remaining, 1e6))
                 checks.ptc = ptc
+                before = checks.count
                 status = planner.solve(ptc)
                 checks.ptc = None
+                by_itself = checks.count == before and not ptc.eval()
                 status_text = str(status.asString()) if hasattr(status, "asString") else str(status)
                 slices += 1
                 sync()
-                if pdef.hasExactSolution():
+                pts = self._points(pdef.getSolutionPath(), keep) if pdef.hasExactSolution() else None
+                same = (pts is None) == (solution is None) and (pts is None or np.array_equal(pts, solution))
+                idle = idle + 1 if by_itself and same else 0
+                solution = pts
+                if pts is not None:
                     solved = True
-                    pts = self._points(pdef.getSolutionPath(), keep)
                     self._offer(run, judge, pts)
                     if cfg.simplify and cfg.simplify_each and not np.array_equal(pts, last_pts):
                         # a quick simplification of each new solution, inside the planning budget

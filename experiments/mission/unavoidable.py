@@ -4,8 +4,9 @@ When a check finds a conflict with ``T_m <= 0`` (too close to turn or climb away
 mission counts an unavoidable situation (:meth:`~experiments.mission.planning.Planning.replan`)
 and records an :class:`Unavoidable`: the facts known at that moment (what the UAV's
 path was planned against, :class:`~experiments.mission.state.PlanBasis`, and for
-another UAV the age of that UAV's plan) and the :class:`Mechanism` they show. Nothing
-here changes what the mission does.
+another UAV the age of that UAV's plan; both of the paths flown where the conflict lies,
+a pending path's only from its hand-over to the guidance) and the :class:`Mechanism` they
+show. Nothing here changes what the mission does.
 
 A check repeats every ``check_period`` while the conflict lasts, so one episode
 (the same UAV and threat on consecutive checks) counts several situations;

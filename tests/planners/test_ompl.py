@@ -135,3 +135,53 @@ def test_plan_command_end_to_end(tmp_path):
     rows = (out / "path.csv").read_text().strip().splitlines()
     assert rows[0] == "index,x,y,z" and len(rows) - 1 == len(info["path"]) >= 2
     assert main(["plan", "--planner", "ompl:NoSuch", "--budget", "0.1", "--out", str(tmp_path / "bad")]) == 2
+
+
+def _free_line_problem() -> Problem:
+    """One box far off the straight line from start to goal: the straight line is free."""
+    return Problem(World(BOUNDS, [Box.from_footprint(500, 200, 80, 80, 300)]), (200, 500, 60), (800, 520, 90))
+
+
+@pytest.mark.ompl
+def test_bitstar_ends_an_evaluation_budget_once_it_has_nothing_left_to_do():
+    """Once no sample can improve the straight line, OMPL's BIT* returns at once from every
+    solve without checking a motion: without the idle rule the adapter called it again and
+    again (thousands of slices until the seconds ran out; forever under an evaluation
+    budget alone)."""
+    problem = _free_line_problem()
+    budget = Budget(evaluations=2000, seconds=60.0)  # the seconds only guard against a regression
+    a = make("ompl:BITstar", seed=5).solve(problem, budget)
+    b = make("ompl:BITstar", seed=5).solve(problem, budget)
+    assert a.feasible and a.evaluations < 2000
+    assert a.extras["slices"] <= 5 + ompl_adapter.IDLE_SLICES
+    assert np.array_equal(a.path, b.path) and a.cost == b.cost
+
+
+@pytest.mark.ompl
+def test_a_long_path_loses_its_redundant_vertices_before_ompls_simplifier(monkeypatch):
+    """Informed RRT* grows more than a thousand vertices along a free straight line; OMPL's
+    simplifier compares all pairs of them per step without looking at its termination
+    condition (minutes past the budget), so it is only handed short paths."""
+    from ompl import geometric as og
+
+    real = og.PathSimplifier
+    reduced, simplified = [], []
+
+    class Spy:
+        def __init__(self, *args):
+            self.inner = real(*args)
+
+        def reduceVertices(self, path):  # noqa: N802 - OMPL's name
+            reduced.append(path.getStateCount())
+            return self.inner.reduceVertices(path)
+
+        def simplify(self, path, ptc):
+            simplified.append(path.getStateCount())
+            return self.inner.simplify(path, ptc)
+
+    monkeypatch.setattr(og, "PathSimplifier", Spy)
+    problem = _free_line_problem()
+    result = make("ompl:InformedRRTstar", seed=5).solve(problem, Budget(evaluations=2000, seconds=60.0))
+    assert result.feasible and result.extras["simplified"]
+    assert reduced and reduced[0] > ompl_adapter.SIMPLIFY_MAX_VERTICES  # the case is exercised
+    assert simplified and max(simplified) <= ompl_adapter.SIMPLIFY_MAX_VERTICES

@@ -176,3 +176,14 @@ def test_the_informed_planners_objective_has_the_curve_length_as_its_motion_heur
     assert length > 0
     assert objective.motionCostHeuristic(a, b).value() == pytest.approx(length)
     assert objective.motionCost(a, b).value() == pytest.approx(length)
+
+
+@pytest.mark.ompl
+def test_vana_owen_bitstar_ends_an_evaluation_budget_alone():
+    """BIT* finds the direct curve at once and then has nothing to do (no motion to check):
+    an evaluation budget without seconds ends (it never did before the idle rule)."""
+    from planners.ompl_adapter import IDLE_SLICES
+
+    # the seconds only guard against a regression
+    result = make("ompl-vo:BITstar", seed=5).solve(easy_problem(), Budget(evaluations=VO_EVALUATIONS, seconds=60.0))
+    assert result.feasible and result.extras["slices"] <= 5 + IDLE_SLICES
