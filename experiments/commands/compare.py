@@ -76,7 +76,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "cluster, store each finished run in OUT/store.sqlite (a rerun does only what is missing), and write "
         "runs.csv, table.csv, table.md and figures (anytime curves, performance profiles, box plots, gallery).",
     )
-    p.add_argument("--scenarios", type=name_list, default=["paper"], help=f"comma-separated: 'paper', problem families ({', '.join(FAMILIES)}; one instance as "
+    p.add_argument("--scenarios", "--scenario", type=name_list, default=["paper"], help=f"comma-separated: 'paper', problem families ({', '.join(FAMILIES)}; one instance as "
                    "walls-i2), 'suite' (every family), shipped scenarios or TOML files (default: paper)")
     p.add_argument("--scenario-seeds", type=seed_list, default=[0, 1, 2, 3], help="seeds of the paper scenario, e.g. 0-3 (default: 0-3, 20 problems)")
     p.add_argument("--planners", type=name_list, default=None, help="comma-separated planner names (default: every registered one of pso-paper, pso, de, nlp, pso+nlp, ompl:InformedRRTstar, ompl:BITstar, ompl:RRTstar, ompl:PRMstar)")

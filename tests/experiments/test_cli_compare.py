@@ -194,3 +194,12 @@ def test_fairness_warnings_and_run_order():
                           "budget_kind": ["seconds"] * 4, "budget": [1.0] * 4, "repetition": [0, 0, 0, 1]})
     got = order_runs(frame, ["c", "a"])
     assert got["planner"].tolist() == ["c", "a", "a", "b"] and got["problem"].tolist() == ["p", "p", "q", "p"]
+
+
+def test_scenario_is_accepted_for_scenarios_as_plan_and_mission_spell_it():
+    from experiments.cli import build_parser
+
+    parser = build_parser()
+    one = parser.parse_args(["compare", "--scenario", "city", "--out", "x"])
+    many = parser.parse_args(["compare", "--scenarios", "city", "--out", "x"])
+    assert one.scenarios == many.scenarios == ["city"]
