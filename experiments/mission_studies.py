@@ -99,8 +99,8 @@ class Study:
             raise ValueError(f"switches: unknown {unknown}; known (off by default): {', '.join(off)}")
 
 
-#: The switches of the candidate next default mission: the two still off by default.
-CANDIDATE = ("give_way", "base_flown_tubes")
+#: The switches of the candidate next default mission: those still off by default.
+CANDIDATE = ("give_way", "base_flown_tubes", "recheck_flight")
 
 
 #: The studies issue 11 asks for.
@@ -117,6 +117,8 @@ STUDIES = {
         Study("rate5000-candidate", tuple(range(100)), rate=5000.0, planners=(MISSION_PLANNER, "pso+nlp"), switches=CANDIDATE),
         Study("rate50000-candidate", tuple(range(100)), rate=50000.0, switches=CANDIDATE),
         Study("scale-candidate", (0,), sizes=(10, 20, 50, 100), switches=CANDIDATE),
+        Study("rate5000-recheck-flight", tuple(range(100)), rate=5000.0, switches=("recheck_flight",)),
+        Study("scale-recheck-flight", (0,), sizes=(10, 20, 50), switches=("recheck_flight",)),
     )
 }
 

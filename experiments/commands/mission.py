@@ -61,6 +61,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--no-share-sensing", action="store_true",
                    help="flyable missions: each UAV knows only the pop-ups and moving obstacles it senses itself, as "
                    "in the paper (by default a UAV tells those within communication range: MissionConfig.share_sensing)")
+    p.add_argument("--recheck-flight", action="store_true",
+                   help="flyable missions: on learning of an obstacle, check the guidance's flight of the adopted path "
+                   "again against what the UAV knows, and replan a flight that passes closer than the standoff "
+                   "(MissionConfig.recheck_flight; off by default)")
     p.add_argument("--max-departure-delay", type=nonneg_float, default=None, metavar="S",
                    help="flyable missions: the longest wait at the base of a UAV without a feasible plan there; it "
                    "departs at the first multiple of 2.5 s with one (0: launched at once along its infeasible plan; "

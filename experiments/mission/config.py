@@ -280,6 +280,15 @@ class MissionConfig:
         their next sensing on and replan around it as if sensed (``detect`` event "told by").
         On by default (the paper's UAVs know only what they sense: False, and the polyline
         mission, fly that).
+    recheck_flight : bool
+        Flyable missions: when a UAV learns of a pop-up or moving obstacle (sensed or told),
+        the guidance's flight of its adopted path is checked again against the obstacles it
+        now knows (:meth:`~experiments.mission.sim.MissionSim` ``_recheck_flight``): a contact
+        becomes a conflict, and a flight closer than the standoff is improved
+        (``improve_flight``). Without it the flight is judged once, when the path is adopted,
+        so an obstacle sensed later that leaves the path outside the check margin
+        (``check_fraction`` x the clearance, 4.1 m) but its flight inside the standoff is
+        flown past that close. Off by default (see ``give_way``).
 
     Raises
     ------
@@ -321,6 +330,7 @@ class MissionConfig:
     base_flown_tubes: bool = False
     improve_flight: bool = True
     share_sensing: bool = True
+    recheck_flight: bool = False
 
     def __post_init__(self) -> None:
         for name in ("dt", "initial_budget_s", "check_period"):

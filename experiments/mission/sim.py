@@ -21,6 +21,7 @@ from ..scenarios import MISSION_SWITCHES, Scenario
 from .config import MISSION_PLANNER, MissionConfig, MissionSettings, PlannerFactory, RegistryPlanner
 from .conflicts import find_conflict
 from .events import EVENT_COLUMNS, TRAJECTORY_COLUMNS, Event, EventKind, MissionLog, MissionStatus, UAVStatus, uav_name
+from .flight import flight_contact
 from .geometry import point_box_distance, time_to_maneuver
 from .obstacles import Threat, ThreatKind, WorldObstacles
 from .planning import Planning
@@ -162,6 +163,8 @@ class MissionSim:
             self._next_check = self.t + self.config.check_period
         for u in flying:
             detected = self._sense(u, ev)
+            if detected and self.settings.switches["recheck_flight"]:
+                self._recheck_flight(u)
             if detected or check_all:
                 self._react(u, ev)
                 # flyable missions: the fallback is re-checked with what was sensed and the
@@ -313,6 +316,20 @@ class MissionSim:
                 return Conflict(u.flight_contact, Threat(ThreatKind.FLIGHT))
             u.flight_contact = None
         return c
+
+    def _recheck_flight(self, u: UAVState) -> None:
+        """``recheck_flight``: judge the flight of ``u``'s adopted path again against the
+        obstacles it knows now (it just learnt of one): its margin (``improve_flight`` replans
+        a flight under the standoff) and its contact (a conflict). Not while a plan is pending
+        or the UAV flies its fallback: the pending plan and the fallback are checked as they
+        are made and held (:meth:`~experiments.mission.planning.Planning.hold`)."""
+        if u.pending or u.on_fallback:
+            return
+        flight = self.planning.flight(u, copy.deepcopy(u.follower))
+        u.flight_margin = flight.margin
+        contact = flight_contact(flight, self.t)
+        if contact is not None:
+            u.flight_contact = contact
 
     def _react(self, u: UAVState, ev: list[Event]) -> None:
         """Check ``u``'s remaining plan for a conflict and act on it (margin event or replan)."""

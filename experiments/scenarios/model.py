@@ -33,7 +33,9 @@ class UAVSpec:
 
 #: The switches of a flyable mission in ``[mission]`` (the ``MissionMode`` and
 #: ``MissionConfig`` fields of those names) and their defaults.
-MISSION_DEFAULTS = {"give_way": False, "base_flown_tubes": False, "improve_flight": True, "share_sensing": True}
+MISSION_DEFAULTS = {
+    "give_way": False, "base_flown_tubes": False, "improve_flight": True, "share_sensing": True, "recheck_flight": False,
+}
 #: Their names.
 MISSION_SWITCHES = tuple(MISSION_DEFAULTS)
 #: The longest wait at the base of a flyable mission's UAV without a feasible plan there,
@@ -63,6 +65,9 @@ class MissionMode:
     share_sensing : bool
         Whether its UAVs told those within communication range of the obstacles they sensed
         (``MissionConfig.share_sensing``).
+    recheck_flight : bool
+        Whether its UAVs checked their adopted path's flight again on learning of an
+        obstacle (``MissionConfig.recheck_flight``).
     max_departure_delay_s : float, s
         The longest wait at the base of a UAV without a feasible plan there
         (``MissionConfig.max_departure_delay_s``).
@@ -74,6 +79,7 @@ class MissionMode:
     base_flown_tubes: bool = False
     improve_flight: bool = True
     share_sensing: bool = True
+    recheck_flight: bool = False
     max_departure_delay_s: float = MAX_DEPARTURE_DELAY_S
 
 

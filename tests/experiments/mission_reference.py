@@ -76,7 +76,7 @@ _UAV_NAME = re.compile(r"UAV (\d+)")
 #: wait at the base, None in the polyline mission).
 _LATER_SUMMARY = ("unavoidable_forced", "unavoidable_defects", "turn_radius_m", "max_departure_delay_s")
 #: The mission switches recorded in the summary later (False: off, as every mission then flew).
-_LATER_SWITCHES = ("give_way", "base_flown_tubes", "improve_flight", "share_sensing")
+_LATER_SWITCHES = ("give_way", "base_flown_tubes", "improve_flight", "share_sensing", "recheck_flight")
 
 
 def as_now(ref: dict) -> dict:
