@@ -118,7 +118,7 @@ STUDIES = {
         Study("rate50000-candidate", tuple(range(100)), rate=50000.0, switches=CANDIDATE),
         Study("scale-candidate", (0,), sizes=(10, 20, 50, 100), switches=CANDIDATE),
         Study("rate5000-recheck-flight", tuple(range(100)), rate=5000.0, switches=("recheck_flight",)),
-        Study("scale-recheck-flight", (0,), sizes=(10, 20, 50), switches=("recheck_flight",)),
+        Study("scale-recheck-flight", (0,), sizes=(10, 20, 50, 100), switches=("recheck_flight",)),
     )
 }
 
