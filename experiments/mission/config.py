@@ -282,13 +282,13 @@ class MissionConfig:
         mission, fly that).
     recheck_flight : bool
         Flyable missions: when a UAV learns of a pop-up or moving obstacle (sensed or told),
-        the guidance's flight of its adopted path is checked again against the obstacles it
-        now knows (:meth:`~experiments.mission.sim.MissionSim` ``_recheck_flight``): a contact
-        becomes a conflict, and a flight closer than the standoff is improved
-        (``improve_flight``). Without it the flight is judged once, when the path is adopted,
-        so an obstacle sensed later that leaves the path outside the check margin
-        (``check_fraction`` x the clearance, 4.1 m) but its flight inside the standoff is
-        flown past that close. Off by default (see ``give_way``).
+        the guidance's flight of its adopted path is flown again against the boxes it now
+        knows (the static ones and the pop-ups it knows, as when a path is adopted; moving
+        obstacles stay with the conflict checks): a contact becomes a conflict, and a flight
+        closer than the standoff is improved (``improve_flight``). Without it the flight is
+        judged once, when the path is adopted, so a pop-up sensed later that leaves the path
+        outside the check margin (``check_fraction`` x the clearance) but its flight inside
+        the standoff is flown past that close. Off by default (see ``give_way``).
 
     Raises
     ------

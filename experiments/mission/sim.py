@@ -318,9 +318,9 @@ class MissionSim:
         return c
 
     def _recheck_flight(self, u: UAVState) -> None:
-        """``recheck_flight``: judge the flight of ``u``'s adopted path again against the
-        obstacles it knows now (it just learnt of one): its margin (``improve_flight`` replans
-        a flight under the standoff) and its contact (a conflict). Not while a plan is pending
+        """``recheck_flight``: fly ``u``'s adopted path again against the boxes it knows now
+        (it just learnt of an obstacle; :meth:`Planning.flight`): its margin (``improve_flight``
+        replans a flight under the standoff) and its contact (a conflict). Not while a plan is pending
         or the UAV flies its fallback: the pending plan and the fallback are checked as they
         are made and held (:meth:`~experiments.mission.planning.Planning.hold`)."""
         if u.pending or u.on_fallback:
