@@ -38,10 +38,10 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from .script_args import ScriptParser
 from .io import write_csv, write_json
 from .mission.config import MISSION_PLANNER
 from .scenarios import MISSION_DEFAULTS, MISSION_SWITCHES
+from .script_args import ScriptParser
 
 __all__ = ["Study", "STUDIES", "COLUMNS", "LEGACY_PLANNER", "mission_row", "explained_row", "fly_task", "task_row", "study_tasks", "git_commit", "run_study",
            "read_study", "summarise", "main"]

@@ -17,7 +17,7 @@ import pandas as pd
 
 from planners.timed import boxes_at, timed_contacts
 
-from ..scenarios import MISSION_SWITCHES, Scenario
+from ..scenarios import Scenario
 from .config import MISSION_PLANNER, MissionConfig, MissionSettings, PlannerFactory, RegistryPlanner
 from .conflicts import find_conflict
 from .events import EVENT_COLUMNS, TRAJECTORY_COLUMNS, Event, EventKind, MissionLog, MissionStatus, UAVStatus, uav_name
