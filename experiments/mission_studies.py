@@ -43,7 +43,7 @@ from .mission.config import MISSION_PLANNER
 from .scenarios import MISSION_DEFAULTS, MISSION_SWITCHES
 from .script_args import ScriptParser
 
-__all__ = ["Study", "STUDIES", "COLUMNS", "LEGACY_PLANNER", "mission_row", "explained_row", "fly_task", "task_row", "study_tasks", "git_commit", "run_study",
+__all__ = ["Study", "STUDIES", "RECHECK_FLIGHT", "COLUMNS", "LEGACY_PLANNER", "mission_row", "explained_row", "fly_task", "task_row", "study_tasks", "git_commit", "run_study",
            "read_study", "summarise", "main"]
 
 #: The columns of a study's CSV (scale rows also fill ``n_uavs``, ``sim_s``, ``wall_per_sim_s``).
@@ -117,10 +117,13 @@ STUDIES = {
         Study("rate5000-candidate", tuple(range(100)), rate=5000.0, planners=(MISSION_PLANNER, "pso+nlp"), switches=CANDIDATE),
         Study("rate50000-candidate", tuple(range(100)), rate=50000.0, switches=CANDIDATE),
         Study("scale-candidate", (0,), sizes=(10, 20, 50, 100), switches=CANDIDATE),
-        Study("rate5000-recheck-flight", tuple(range(100)), rate=5000.0, switches=("recheck_flight",)),
-        Study("scale-recheck-flight", (0,), sizes=(10, 20, 50, 100), switches=("recheck_flight",)),
     )
 }
+#: ``recheck_flight``, the switch the scale study asks for, flown on every study's missions
+#: (``STUDY-recheck-flight``): what making it the default would change, study by study.
+RECHECK_FLIGHT = tuple(dataclasses.replace(s, name=f"{s.name}-recheck-flight", switches=("recheck_flight",))
+                       for s in STUDIES.values() if not s.switches)
+STUDIES.update({s.name: s for s in RECHECK_FLIGHT})
 
 
 def mission_row(task: tuple) -> dict:
