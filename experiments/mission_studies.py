@@ -117,6 +117,8 @@ STUDIES = {
         Study("rate5000-candidate", tuple(range(100)), rate=5000.0, planners=(MISSION_PLANNER, "pso+nlp"), switches=CANDIDATE),
         Study("rate50000-candidate", tuple(range(100)), rate=50000.0, switches=CANDIDATE),
         Study("scale-candidate", (0,), sizes=(10, 20, 50, 100), switches=CANDIDATE),
+        Study("rate5000-loiter-room", tuple(range(100)), rate=5000.0, planners=(MISSION_PLANNER, "pso+nlp"),
+              switches=("loiter_room",)),
     )
 }
 #: ``recheck_flight``, the switch the scale study asks for, flown on every study's missions

@@ -23,6 +23,7 @@ from .base import (
 from .cost import CostModel, breakdown, path_cost, path_costs
 from .problem import MAX_WAYPOINTS, Box, MovingBox, Problem, World
 from .registry import PlannerSpec, available, make, register, spec
+from .room import LoiterRoom
 
 __all__ = [
     "World",
@@ -31,6 +32,7 @@ __all__ = [
     "Problem",
     "MAX_WAYPOINTS",
     "CostModel",
+    "LoiterRoom",
     "Budget",
     "PlanResult",
     "PlanStatus",

@@ -17,6 +17,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from .cost import CostModel
+from .room import LoiterRoom
 
 __all__ = ["Box", "MovingBox", "World", "Problem", "MAX_WAYPOINTS"]
 
@@ -350,6 +351,11 @@ class Problem:
     start_heading : float, radians, optional
         Heading at ``start`` (the guidance's ``psi``: from x toward y); the flown path
         starts with a turn of radius ``turn_radius`` from it. Requires ``turn_radius``.
+    loiter_room : planners.room.LoiterRoom, optional
+        A preference for room to break off into a loiter circle along the path: the cost
+        is Eq. 1 plus ``loiter_room.weight`` times the length along which no loiter of
+        that radius and clearance fits on either side (:mod:`planners.room`; feasibility
+        is unchanged). ``None`` (default): Eq. 1 alone.
 
     Raises
     ------
@@ -359,7 +365,8 @@ class Problem:
         ``moving`` holds something else than moving boxes, or is given without a
         positive finite ``speed``, or ``t_start`` is not finite; if ``turn_radius`` is
         not finite and positive or is below the minimum turn radius at ``speed``; if
-        ``start_heading`` is not finite or is given without ``turn_radius``.
+        ``start_heading`` is not finite or is given without ``turn_radius``; if
+        ``loiter_room`` is not a :class:`~planners.room.LoiterRoom`.
     """
 
     world: World
@@ -375,6 +382,7 @@ class Problem:
     max_slope: float | None = None
     turn_radius: float | None = None
     start_heading: float | None = None
+    loiter_room: LoiterRoom | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.world, World):
@@ -458,6 +466,8 @@ class Problem:
                 raise ValueError("Problem.start_heading: requires turn_radius (a heading means nothing to a polyline)")
             _finite("Problem.start_heading", self.start_heading)
             object.__setattr__(self, "start_heading", float(self.start_heading))
+        if self.loiter_room is not None and not isinstance(self.loiter_room, LoiterRoom):
+            raise ValueError(f"Problem.loiter_room: expected a LoiterRoom or None, got {type(self.loiter_room).__name__}")
         if self.turn_radius is not None:
             from .flyable_kernel import flown_model
 
@@ -557,7 +567,8 @@ class Problem:
             arr = arr[None]
         if arr.ndim != 3 or arr.shape[2] != 3 or arr.shape[1] < 2:
             raise ValueError(f"Problem.evaluate: expected paths of shape (N, K, 3) with K >= 2, got {arr.shape}")
-        if self.moving or self.max_turn is not None or self.max_slope is not None or self.turn_radius is not None:
+        if (self.moving or self.max_turn is not None or self.max_slope is not None or self.turn_radius is not None
+                or self.loiter_room is not None):
             costs, viol, _ = self.evaluate_full(arr)
             return costs, viol
         costs, viol, _ = evaluate_batch(
@@ -577,8 +588,17 @@ class Problem:
         arr = np.asarray(paths, dtype=float)
         if arr.ndim == 2:
             arr = arr[None]
-        if self.turn_radius is not None:
-            return self._evaluate_flown(arr)
+        costs, viol, raw = self._evaluate_flown(arr) if self.turn_radius is not None else self._evaluate_polyline(arr)
+        if self.loiter_room is None:
+            return costs, viol, raw
+        from .room import room_lengths
+
+        extra = self.loiter_room.weight * room_lengths(arr, self.world.box_array, self.world.lower, self.world.upper,
+                                                       self.loiter_room)
+        return costs + extra, viol, raw + extra
+
+    def _evaluate_polyline(self, arr: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`evaluate_full` of the polylines (no ``turn_radius``), without the loiter room."""
         from .collision import evaluate_batch
 
         costs, viol, raw = evaluate_batch(

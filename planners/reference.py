@@ -5,7 +5,8 @@ compiled kernels (:mod:`planners.collision`, :mod:`planners.timed`,
 :mod:`planners.flyable_kernel`) are checked against in the tests and measured against
 by ``uavplan bench``. Do not optimise them. Arcs of flown paths are intersected with
 boxes exactly by angle intervals (:func:`arc_box_fractions`); timed boxes against flown
-paths by dense time sampling (:func:`flown_hits_timed_box`).
+paths by dense time sampling (:func:`flown_hits_timed_box`); the room for a loiter
+(:mod:`planners.room`) point by point (:func:`room_length_reference`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ __all__ = [
     "flown_hits_box",
     "flown_positions",
     "flown_hits_timed_box",
+    "room_length_reference",
 ]
 
 
@@ -368,3 +370,36 @@ def flown_hits_timed_box(flown, tbox, speed: float, t_start: float = 0.0, step: 
     lo = np.asarray(tbox[:3])[None, :] + shift
     hi = np.asarray(tbox[3:6])[None, :] + shift
     return bool(np.any(np.all((pos >= lo) & (pos <= hi), axis=1)))
+
+
+def room_length_reference(path, boxes, lower, upper, radius: float, clearance: float, spacing: float) -> float:
+    """Length without room for a loiter of one path (:mod:`planners.room`), the plain loop:
+    every piece of every segment, both sides, every box."""
+    reach = radius + clearance
+    total = 0.0
+    for s in range(len(path) - 1):
+        a, b = [float(v) for v in path[s]], [float(v) for v in path[s + 1]]
+        e = [b[0] - a[0], b[1] - a[1], b[2] - a[2]]
+        length = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+        h = math.sqrt(e[0] * e[0] + e[1] * e[1])
+        nx, ny = (-e[1] / h, e[0] / h) if h > 0.0 else (1.0, 0.0)
+        n = max(1, int(math.ceil(length / spacing)))
+        for q in range(n):
+            f = (q + 0.5) / n
+            p = [a[0] + f * e[0], a[1] + f * e[1], a[2] + f * e[2]]
+            free_sides = 0
+            for side in (1.0, -1.0):
+                cx, cy = p[0] + side * radius * nx, p[1] + side * radius * ny
+                ok = (cx - reach >= lower[0] and cx + reach <= upper[0]
+                      and cy - reach >= lower[1] and cy + reach <= upper[1])
+                for box in boxes:
+                    if not ok:
+                        break
+                    if box[2] - clearance <= p[2] <= box[5] + clearance:
+                        dx = max(0.0, box[0] - cx, cx - box[3])
+                        dy = max(0.0, box[1] - cy, cy - box[4])
+                        ok = dx * dx + dy * dy >= reach * reach
+                free_sides += ok
+            if free_sides == 0:
+                total += length / n
+    return total

@@ -65,6 +65,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="flyable missions: on learning of an obstacle, check the guidance's flight of the adopted path "
                    "again against what the UAV knows, and replan a flight that passes closer than the standoff "
                    "(MissionConfig.recheck_flight; off by default)")
+    p.add_argument("--loiter-room", action="store_true",
+                   help="flyable missions: plan paths that keep room for the fallback loiter on either side (cost: "
+                   "Eq. 1 plus each metre without that room; MissionConfig.loiter_room; off by default)")
     p.add_argument("--max-departure-delay", type=nonneg_float, default=None, metavar="S",
                    help="flyable missions: the longest wait at the base of a UAV without a feasible plan there; it "
                    "departs at the first multiple of 2.5 s with one (0: launched at once along its infeasible plan; "

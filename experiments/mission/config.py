@@ -32,6 +32,7 @@ __all__ = [
     "tracking_bound",
     "TURN_RADIUS_FACTOR",
     "FLYABLE_MAX_SLOPE_DEG",
+    "LOITER_ROOM_WEIGHT",
 ]
 
 #: The mission's planning turn radius, as a multiple of the UAV's minimum turn radius
@@ -42,6 +43,10 @@ TURN_RADIUS_FACTOR = 1.2
 #: changes up to 20 deg (40 deg slope changes give 7.5 m), so plans climb and descend at
 #: most ``tan(20 deg)``.
 FLYABLE_MAX_SLOPE_DEG = 20.0
+#: With ``loiter_room``: the cost of a metre of path without room for the fallback loiter,
+#: on top of its Eq. 1 cost (a metre flown costs 1): a way around a street is taken when it
+#: is shorter than the street.
+LOITER_ROOM_WEIGHT = 1.0
 
 #: The mission's default planner: the paper's PSO parameters (Omega = 20, c1 = c2 =
 #: 0.5, lambda = 0.5, omega = 0.95) on the default PSO's machinery with Deb's
@@ -289,6 +294,14 @@ class MissionConfig:
         judged once, when the path is adopted, so a pop-up sensed later that leaves the path
         outside the check margin (``check_fraction`` x the clearance) but its flight inside
         the standoff is flown past that close. Off by default (see ``give_way``).
+    loiter_room : bool
+        Flyable missions: every plan (at the base, replans, improvements) prefers paths
+        with room for the fallback loiter: its cost is Eq. 1 plus
+        :data:`LOITER_ROOM_WEIGHT` times the length along which no loiter circle of the
+        turn radius fits on either side with the fallback clearance
+        (``Problem(loiter_room=...)``, :mod:`planners.room`). A UAV in a street narrower
+        than that cannot turn away from a pop-up sensed at its end; the tightest paths run
+        along such streets. Off by default (see ``give_way``).
 
     Raises
     ------
@@ -331,6 +344,7 @@ class MissionConfig:
     improve_flight: bool = True
     share_sensing: bool = True
     recheck_flight: bool = False
+    loiter_room: bool = False
 
     def __post_init__(self) -> None:
         for name in ("dt", "initial_budget_s", "check_period"):

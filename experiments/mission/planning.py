@@ -18,9 +18,9 @@ from typing import TYPE_CHECKING, Callable, Sequence
 import numpy as np
 
 from guidance import PathFollower
-from planners import Budget, PlanResult, Problem
+from planners import Budget, LoiterRoom, PlanResult, Problem
 
-from .config import Clock
+from .config import LOITER_ROOM_WEIGHT, Clock
 from .conflicts import known_moving, other_uavs
 from .events import Event, EventKind, UAVStatus
 from .flight import Flight, better_candidate, better_flight, fly, flight_contact
@@ -123,10 +123,12 @@ class Planning(Contingency):
                 world, start, u.goal, n_waypoints=n, cost=sc.cost, clearance=clearance,
                 moving=tuple(moving), t_start=t_start, speed=sc.speed, max_turn=st.max_turn, max_slope=st.max_slope,
             )
+        room = (LoiterRoom(st.turn_radius, st.fallback_clearance, LOITER_ROOM_WEIGHT)
+                if st.switches["loiter_room"] else None)
         return Problem(
             shrunk(world, st.tracking_bound, start, u.goal), start, u.goal, n_waypoints=n, cost=sc.cost,
             clearance=clearance, moving=tuple(moving), t_start=t_start, speed=sc.speed, max_turn=st.max_turn,
-            max_slope=st.max_slope, turn_radius=st.turn_radius, start_heading=heading,
+            max_slope=st.max_slope, turn_radius=st.turn_radius, start_heading=heading, loiter_room=room,
         )
 
     def new_follower(self, path: np.ndarray, state: np.ndarray) -> PathFollower:

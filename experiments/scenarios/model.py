@@ -35,6 +35,7 @@ class UAVSpec:
 #: ``MissionConfig`` fields of those names) and their defaults.
 MISSION_DEFAULTS = {
     "give_way": False, "base_flown_tubes": False, "improve_flight": True, "share_sensing": True, "recheck_flight": False,
+    "loiter_room": False,
 }
 #: Their names.
 MISSION_SWITCHES = tuple(MISSION_DEFAULTS)
@@ -68,6 +69,9 @@ class MissionMode:
     recheck_flight : bool
         Whether its UAVs checked their adopted path's flight again on learning of an
         obstacle (``MissionConfig.recheck_flight``).
+    loiter_room : bool
+        Whether its UAVs' plans preferred room for a loiter along the path
+        (``MissionConfig.loiter_room``).
     max_departure_delay_s : float, s
         The longest wait at the base of a UAV without a feasible plan there
         (``MissionConfig.max_departure_delay_s``).
@@ -80,6 +84,7 @@ class MissionMode:
     improve_flight: bool = True
     share_sensing: bool = True
     recheck_flight: bool = False
+    loiter_room: bool = False
     max_departure_delay_s: float = MAX_DEPARTURE_DELAY_S
 
 

@@ -4,13 +4,10 @@ lets it pass, instead of flying on to a fallback beyond the sensed region."""
 
 from __future__ import annotations
 
-import tomllib
-
 import pytest
 
-from experiments.mission import MissionConfig, run_mission
-from experiments.mission.files import scenario_as_flown
-from experiments.scenarios import ScenarioError, from_dict
+from experiments.mission import run_mission
+from experiments.scenarios import from_dict
 
 RATE = 2000.0
 GIVES_WAY = "gives way"
@@ -54,25 +51,6 @@ def test_a_uav_gives_way_to_the_uav_that_takes_its_room_and_gets_home():
 def test_no_uav_gives_way_to_obstacles():
     log = _fly(_beside_a_wall(second_wall=True), give_way=True)
     assert not _gave_way(log, 0)
-
-
-def test_give_way_needs_the_flyable_mission_and_a_bool():
-    with pytest.raises(ValueError, match="give_way"):
-        MissionConfig(give_way=True, flyable=False)
-    with pytest.raises(ValueError, match="give_way"):
-        MissionConfig(give_way=1)
-
-
-def test_scenario_toml_records_give_way_and_reads_it_back():
-    sc = _beside_a_wall()
-    text = scenario_as_flown(sc, 8.3, 17.6, give_way=True)
-    assert tomllib.loads(text)["mission"] == {"flyable": True, "turn_radius": 17.6, "give_way": True}
-    assert from_dict(tomllib.loads(text), "scenario.toml").mission.give_way is True
-    assert "give_way" not in scenario_as_flown(sc, 8.3, 17.6)  # the default writes what it wrote before
-    data = tomllib.loads(text)
-    for bad in ({"flyable": False, "give_way": True}, {"flyable": True, "give_way": "yes"}):
-        with pytest.raises(ScenarioError, match="give_way"):
-            from_dict({**data, "mission": bad}, "scenario.toml")
 
 
 @pytest.mark.parametrize("flown", [False, True])

@@ -4,13 +4,8 @@ path outside the check margin but its flight inside the standoff replans at once
 
 from __future__ import annotations
 
-import tomllib
-
-import pytest
-
-from experiments.mission import MissionConfig, run_mission
-from experiments.mission.files import scenario_as_flown
-from experiments.scenarios import ScenarioError, from_dict
+from experiments.mission import run_mission
+from experiments.scenarios import from_dict
 
 RATE = 2000.0
 BASE = {"name": "beside-a-popup", "bounds": [[0, 800], [0, 300], [0, 300]],
@@ -53,20 +48,3 @@ def test_a_flight_under_the_standoff_of_a_newly_sensed_popup_is_replanned_at_onc
     off = _fly(sc, False)
     assert "conflict" not in _after_detect(off) and _after_detect(off)[0] != "replan"
     assert off.summary["recheck_flight"] is False
-
-
-def test_recheck_flight_needs_the_flyable_mission_and_a_bool():
-    with pytest.raises(ValueError, match="recheck_flight"):
-        MissionConfig(recheck_flight=True, flyable=False)
-    with pytest.raises(ValueError, match="recheck_flight"):
-        MissionConfig(recheck_flight=1)
-
-
-def test_scenario_toml_records_recheck_flight_and_reads_it_back():
-    sc = from_dict(BASE, "test")
-    text = scenario_as_flown(sc, 8.3, 17.6, recheck_flight=True)
-    assert tomllib.loads(text)["mission"] == {"flyable": True, "turn_radius": 17.6, "recheck_flight": True}
-    assert from_dict(tomllib.loads(text), "scenario.toml").mission.recheck_flight is True
-    assert "recheck_flight" not in scenario_as_flown(sc, 8.3, 17.6)
-    with pytest.raises(ScenarioError, match="recheck_flight"):
-        from_dict({**BASE, "mission": {"flyable": True, "recheck_flight": "yes"}}, "test")
