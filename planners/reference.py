@@ -372,34 +372,61 @@ def flown_hits_timed_box(flown, tbox, speed: float, t_start: float = 0.0, step: 
     return bool(np.any(np.all((pos >= lo) & (pos <= hi), axis=1)))
 
 
-def room_length_reference(path, boxes, lower, upper, radius: float, clearance: float, spacing: float) -> float:
-    """Length without room for a loiter of one path (:mod:`planners.room`), the plain loop:
-    every piece of every segment, both sides, every box."""
+def room_length_reference(path, boxes, lower, upper, radius: float, clearance: float) -> float:
+    """Length without room for a loiter of one path (:mod:`planners.room`), the plain way:
+    on each segment, every value of ``t`` at which some condition can change (a centre
+    meeting a grown footprint's side or a corner's circle, the altitude meeting a grown
+    height range, a centre meeting the shrunk bounds) cuts [0, 1]; the point between two
+    cuts is tested on both sides against every box and the bounds."""
     reach = radius + clearance
     total = 0.0
     for s in range(len(path) - 1):
         a, b = [float(v) for v in path[s]], [float(v) for v in path[s + 1]]
         e = [b[0] - a[0], b[1] - a[1], b[2] - a[2]]
         length = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+        if length == 0.0:
+            continue
         h = math.sqrt(e[0] * e[0] + e[1] * e[1])
         nx, ny = (-e[1] / h, e[0] / h) if h > 0.0 else (1.0, 0.0)
-        n = max(1, int(math.ceil(length / spacing)))
-        for q in range(n):
-            f = (q + 0.5) / n
-            p = [a[0] + f * e[0], a[1] + f * e[1], a[2] + f * e[2]]
-            free_sides = 0
-            for side in (1.0, -1.0):
-                cx, cy = p[0] + side * radius * nx, p[1] + side * radius * ny
-                ok = (cx - reach >= lower[0] and cx + reach <= upper[0]
-                      and cy - reach >= lower[1] and cy + reach <= upper[1])
-                for box in boxes:
-                    if not ok:
-                        break
-                    if box[2] - clearance <= p[2] <= box[5] + clearance:
-                        dx = max(0.0, box[0] - cx, cx - box[3])
-                        dy = max(0.0, box[1] - cy, cy - box[4])
-                        ok = dx * dx + dy * dy >= reach * reach
-                free_sides += ok
-            if free_sides == 0:
-                total += length / n
+        centres = [(a[0] + side * radius * nx, a[1] + side * radius * ny) for side in (1.0, -1.0)]
+        cuts = {0.0, 1.0}
+
+        def at(c0: float, d: float, v: float) -> None:
+            if d != 0.0:
+                cuts.add((v - c0) / d)
+
+        for cx, cy in centres:
+            for v in (lower[0] + reach, upper[0] - reach):
+                at(cx, e[0], v)
+            for v in (lower[1] + reach, upper[1] - reach):
+                at(cy, e[1], v)
+            for box in boxes:
+                for v in (box[0] - reach, box[0], box[3], box[3] + reach):
+                    at(cx, e[0], v)
+                for v in (box[1] - reach, box[1], box[4], box[4] + reach):
+                    at(cy, e[1], v)
+                for kx, ky in ((box[0], box[1]), (box[3], box[1]), (box[0], box[4]), (box[3], box[4])):
+                    ux, uy = cx - kx, cy - ky
+                    qa, qb = e[0] * e[0] + e[1] * e[1], 2.0 * (ux * e[0] + uy * e[1])
+                    qc = ux * ux + uy * uy - reach * reach
+                    disc = qb * qb - 4.0 * qa * qc
+                    if qa > 0.0 and disc > 0.0:
+                        cuts.update(((-qb - math.sqrt(disc)) / (2.0 * qa), (-qb + math.sqrt(disc)) / (2.0 * qa)))
+        for box in boxes:
+            for v in (box[2] - clearance, box[5] + clearance):
+                at(a[2], e[2], v)
+        ts = sorted(t for t in cuts if 0.0 <= t <= 1.0)
+        for t0, t1 in zip(ts, ts[1:]):
+            t = 0.5 * (t0 + t1)
+            z = a[2] + t * e[2]
+            blocked = 0
+            for cx0, cy0 in centres:
+                cx, cy = cx0 + t * e[0], cy0 + t * e[1]
+                out = not (lower[0] + reach <= cx <= upper[0] - reach and lower[1] + reach <= cy <= upper[1] - reach)
+                near = any(box[2] - clearance <= z <= box[5] + clearance
+                           and max(0.0, box[0] - cx, cx - box[3]) ** 2 + max(0.0, box[1] - cy, cy - box[4]) ** 2
+                           < reach * reach for box in boxes)
+                blocked += out or near
+            if blocked == 2:
+                total += length * (t1 - t0)
     return total

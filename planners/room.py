@@ -13,16 +13,20 @@ radius ``R`` tangent to the path fits on either side with clearance ``c`` from t
 obstacles and the bounds. Feasibility is unchanged: a street is still allowed when no way
 around it is worth its length.
 
-How the length is measured. Each segment of the waypoint polyline is cut into
-``n = max(1, ceil(L / spacing))`` equal pieces; at the middle ``p`` of each piece the
-circle's centre is ``p +- R n_xy`` (``n_xy`` the horizontal normal of the segment, the x
-axis for a vertical one), and a side has room when the centre is at least ``R + c`` from
-the footprint of every obstacle whose height range grown by ``c`` contains ``p``'s
-altitude (a level loiter), and ``R + c`` inside the horizontal bounds. A piece with room on
-neither side adds its length ``L / n``. It is judged on the polyline, also for a flown
-problem, whose fillets lie within ``R (sec(a / 2) - 1)`` of it: a preference needs no
-exactness, a constraint would. :func:`room_lengths` is compiled (numba) and agrees with
-the pure-Python loop :func:`planners.reference.room_length_reference`.
+How the length is measured, exactly. Along a segment ``p(t) = a + t (b - a)``, ``t`` in
+[0, 1], the circle's centre on side ``+-1`` is ``p(t) +- R n_xy`` (``n_xy`` the segment's
+horizontal normal; the x axis for a vertical segment). A side is blocked where the centre
+is less than ``R + c`` from the footprint of an obstacle whose height range grown by ``c``
+holds ``p(t)``'s altitude (a level loiter), or less than ``R + c`` inside the horizontal
+bounds. For one obstacle that set of ``t`` is an interval: the centre runs along a line,
+the points within ``R + c`` of a rectangle form a convex rounded rectangle (two grown
+rectangles and four corner discs), and the altitude condition is an interval too. The
+length without room is the segment's length times the measure of the ``t`` where both
+sides are blocked. It is judged on the waypoint polyline, also for a flown problem, whose
+fillets lie within ``R (sec(a / 2) - 1)`` of it: a preference needs no more. :func:`room_lengths`
+is compiled (numba) and agrees with the plain loop
+:func:`planners.reference.room_length_reference`, which tests a point between every two
+consecutive critical values of ``t`` instead of merging intervals.
 """
 
 from __future__ import annotations
@@ -48,8 +52,6 @@ class LoiterRoom:
         Distance the circle keeps from the obstacles' footprints and the bounds, >= 0.
     weight : float
         Cost added per metre of path without room (Eq. 1's cost of a metre flown is 1), >= 0.
-    spacing : float, metres
-        Longest piece of a segment judged by one point, > 0.
 
     Raises
     ------
@@ -60,16 +62,14 @@ class LoiterRoom:
     radius: float
     clearance: float
     weight: float = 1.0
-    spacing: float = 5.0
 
     def __post_init__(self) -> None:
-        for name, low, strict in (("radius", 0.0, True), ("clearance", 0.0, False), ("weight", 0.0, False),
-                                  ("spacing", 0.0, True)):
+        for name, strict in (("radius", True), ("clearance", False), ("weight", False)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
                 raise ValueError(f"LoiterRoom.{name}: expected a finite number, got {v!r}")
-            if v < low or (strict and v == low):
-                raise ValueError(f"LoiterRoom.{name}: must be {'>' if strict else '>='} {low:g}, got {v!r}")
+            if v < 0 or (strict and v == 0):
+                raise ValueError(f"LoiterRoom.{name}: must be {'>' if strict else '>='} 0, got {v!r}")
             object.__setattr__(self, name, float(v))
 
 
@@ -95,45 +95,138 @@ def room_lengths(paths: np.ndarray, boxes: np.ndarray, lower: np.ndarray, upper:
         raise ValueError(f"room_lengths: expected paths of shape (N, K, 3), got {arr.shape}")
     b = np.ascontiguousarray(boxes, dtype=float).reshape(-1, 6)
     return _room_lengths(arr, b, np.asarray(lower, dtype=float), np.asarray(upper, dtype=float),
-                         room.radius, room.clearance, room.spacing)
+                         room.radius, room.clearance)
 
 
 @njit(cache=True)
-def _side_free(cx: float, cy: float, z: float, boxes: np.ndarray, near: np.ndarray, n_near: int,
-               lower: np.ndarray, upper: np.ndarray, reach: float, c: float) -> bool:
-    """Whether a loiter centred at ``(cx, cy)`` at altitude ``z`` keeps ``reach`` = R + c
-    from the bounds and from the footprints of the boxes ``near[:n_near]`` whose height
-    range grown by ``c`` holds ``z``."""
-    if cx - reach < lower[0] or cx + reach > upper[0] or cy - reach < lower[1] or cy + reach > upper[1]:
-        return False
+def clip(lo: float, hi: float, c0: float, d: float, a: float, b: float) -> tuple[float, float]:
+    """``[lo, hi]`` restricted to the ``t`` with ``a <= c0 + t d <= b`` (empty: ``lo >= hi``)."""
+    if d == 0.0:
+        return (lo, hi) if a <= c0 <= b else (1.0, 0.0)
+    t0, t1 = (a - c0) / d, (b - c0) / d
+    if t0 > t1:
+        t0, t1 = t1, t0
+    return max(lo, t0), min(hi, t1)
+
+
+@njit(cache=True)
+def disc_roots(ux: float, uy: float, dx: float, dy: float, r: float) -> tuple[float, float]:
+    """The ``t`` with ``|u + t d| < r`` (2D), as an interval (empty: ``lo >= hi``)."""
+    a = dx * dx + dy * dy
+    c = ux * ux + uy * uy - r * r
+    if a == 0.0:
+        return (-math.inf, math.inf) if c < 0.0 else (1.0, 0.0)
+    b = 2.0 * (ux * dx + uy * dy)
+    disc = b * b - 4.0 * a * c
+    if disc <= 0.0:
+        return 1.0, 0.0
+    s = math.sqrt(disc)
+    return (-b - s) / (2.0 * a), (-b + s) / (2.0 * a)
+
+
+@njit(cache=True)
+def _box_interval(cx: float, cy: float, dx: float, dy: float, az: float, ez: float, box: np.ndarray,
+                  reach: float, c: float) -> tuple[float, float]:
+    """The ``t`` in [0, 1] at which the centre ``(cx, cy) + t (dx, dy)`` is within ``reach``
+    of ``box``'s footprint while the altitude ``az + t ez`` is within its height range grown by ``c``."""
+    lo, hi = clip(0.0, 1.0, az, ez, box[2] - c, box[5] + c)
+    if lo >= hi:
+        return 1.0, 0.0
+    ulo, uhi = math.inf, -math.inf
+    for gx, gy in ((reach, 0.0), (0.0, reach)):  # the footprint grown in x, then in y
+        l1, h1 = clip(lo, hi, cx, dx, box[0] - gx, box[3] + gx)
+        l1, h1 = clip(l1, h1, cy, dy, box[1] - gy, box[4] + gy)
+        if l1 < h1:
+            ulo, uhi = min(ulo, l1), max(uhi, h1)
+    for kx, ky in ((box[0], box[1]), (box[3], box[1]), (box[0], box[4]), (box[3], box[4])):
+        l1, h1 = disc_roots(cx - kx, cy - ky, dx, dy, reach)
+        l1, h1 = max(lo, l1), min(hi, h1)
+        if l1 < h1:
+            ulo, uhi = min(ulo, l1), max(uhi, h1)
+    return ulo, uhi
+
+
+@njit(cache=True)
+def _merge(los: np.ndarray, his: np.ndarray, n: int) -> int:
+    """Sort the intervals ``[los[:n], his[:n]]`` by start and merge them in place; returns their count."""
+    for i in range(1, n):  # insertion sort: a handful of intervals
+        lo, hi, j = los[i], his[i], i - 1
+        while j >= 0 and los[j] > lo:
+            los[j + 1], his[j + 1] = los[j], his[j]
+            j -= 1
+        los[j + 1], his[j + 1] = lo, hi
+    m = 0
+    for i in range(n):
+        if m > 0 and los[i] <= his[m - 1]:
+            his[m - 1] = max(his[m - 1], his[i])
+        else:
+            los[m], his[m] = los[i], his[i]
+            m += 1
+    return m
+
+
+@njit(cache=True)
+def _overlap(alo: np.ndarray, ahi: np.ndarray, na: int, blo: np.ndarray, bhi: np.ndarray, nb: int) -> float:
+    """Measure of the intersection of two sorted, merged interval lists."""
+    i, j, total = 0, 0, 0.0
+    while i < na and j < nb:
+        lo, hi = max(alo[i], blo[j]), min(ahi[i], bhi[j])
+        if lo < hi:
+            total += hi - lo
+        if ahi[i] < bhi[j]:
+            i += 1
+        else:
+            j += 1
+    return total
+
+
+@njit(cache=True)
+def _blocked(cx: float, cy: float, dx: float, dy: float, az: float, ez: float, boxes: np.ndarray,
+             near: np.ndarray, n_near: int, lower: np.ndarray, upper: np.ndarray, reach: float, c: float,
+             los: np.ndarray, his: np.ndarray) -> int:
+    """The ``t`` in [0, 1] at which one side's centre ``(cx, cy) + t (dx, dy)`` is blocked
+    (by the bounds or a box ``near[:n_near]``), as merged intervals in ``los``, ``his``; their count."""
+    bl, bh = clip(0.0, 1.0, cx, dx, lower[0] + reach, upper[0] - reach)
+    bl, bh = clip(bl, bh, cy, dy, lower[1] + reach, upper[1] - reach)
+    n = 0
+    if bl >= bh:
+        los[0], his[0] = 0.0, 1.0
+        return 1
+    if bl > 0.0:
+        los[n], his[n] = 0.0, bl
+        n += 1
+    if bh < 1.0:
+        los[n], his[n] = bh, 1.0
+        n += 1
     for q in range(n_near):
-        j = near[q]
-        if z < boxes[j, 2] - c or z > boxes[j, 5] + c:
-            continue
-        dx = max(0.0, max(boxes[j, 0] - cx, cx - boxes[j, 3]))
-        dy = max(0.0, max(boxes[j, 1] - cy, cy - boxes[j, 4]))
-        if dx * dx + dy * dy < reach * reach:
-            return False
-    return True
+        lo, hi = _box_interval(cx, cy, dx, dy, az, ez, boxes[near[q]], reach, c)
+        if lo < hi:
+            los[n], his[n] = lo, hi
+            n += 1
+    return _merge(los, his, n)
 
 
 @njit(cache=True)
 def _room_lengths(paths: np.ndarray, boxes: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                  radius: float, clearance: float, spacing: float) -> np.ndarray:
+                  radius: float, clearance: float) -> np.ndarray:
     n_paths, k = paths.shape[0], paths.shape[1]
     out = np.zeros(n_paths)
     near = np.empty(boxes.shape[0], dtype=np.int64)
+    m = boxes.shape[0] + 2
+    alo, ahi, blo, bhi = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
     reach = radius + clearance
+    grow = radius + reach
     for i in range(n_paths):
         total = 0.0
         for s in range(k - 1):
             ax, ay, az = paths[i, s, 0], paths[i, s, 1], paths[i, s, 2]
             ex, ey, ez = paths[i, s + 1, 0] - ax, paths[i, s + 1, 1] - ay, paths[i, s + 1, 2] - az
             length = math.sqrt(ex * ex + ey * ey + ez * ez)
+            if length == 0.0:
+                continue
             h = math.sqrt(ex * ex + ey * ey)
             nx, ny = (-ey / h, ex / h) if h > 0.0 else (1.0, 0.0)
-            # the boxes that can block a circle of this segment (a superset: same result)
-            grow = radius + reach
+            # the boxes that can block a circle of this segment (a superset: the same result)
             x0, x1 = min(ax, ax + ex) - grow, max(ax, ax + ex) + grow
             y0, y1 = min(ay, ay + ey) - grow, max(ay, ay + ey) + grow
             z0, z1 = min(az, az + ez) - clearance, max(az, az + ez) + clearance
@@ -145,18 +238,12 @@ def _room_lengths(paths: np.ndarray, boxes: np.ndarray, lower: np.ndarray, upper
                     continue
                 near[n_near] = j
                 n_near += 1
-            n = max(1, int(math.ceil(length / spacing)))
-            piece = length / n
-            for q in range(n):
-                f = (q + 0.5) / n
-                px, py, pz = ax + f * ex, ay + f * ey, az + f * ez
-                free = False
-                for side in (1.0, -1.0):
-                    cx, cy = px + side * radius * nx, py + side * radius * ny
-                    if _side_free(cx, cy, pz, boxes, near, n_near, lower, upper, reach, clearance):
-                        free = True
-                        break
-                if not free:
-                    total += piece
+            na = _blocked(ax + radius * nx, ay + radius * ny, ex, ey, az, ez, boxes, near, n_near, lower, upper,
+                          reach, clearance, alo, ahi)
+            if na == 0:
+                continue
+            nb = _blocked(ax - radius * nx, ay - radius * ny, ex, ey, az, ez, boxes, near, n_near, lower, upper,
+                          reach, clearance, blo, bhi)
+            total += length * _overlap(alo, ahi, na, blo, bhi, nb)
         out[i] = total
     return out

@@ -5,7 +5,9 @@ written as plain numpy broadcasting, and the straightforward pure-Python loop ov
 segments and boxes (:func:`planners.reference.evaluate_reference`), on batches of
 paths with 6 segments against 20 boxes, and prints paths per second and the ratios;
 beside them, the same paths evaluated as flown (``Problem(turn_radius=...)``,
-:mod:`planners.flyable_kernel`) and its rate as a fraction of the polyline rate.
+:mod:`planners.flyable_kernel`) and its rate as a fraction of the polyline rate, and as
+flown with the preference for room to loiter (``Problem(loiter_room=...)``,
+:mod:`planners.room`) as a fraction of the flown rate.
 
 With ``--scale``, also the scale table: at constant obstacle density (world side
 ``1000 sqrt(n / 20)`` m for ``n`` boxes, :data:`SCALE_BOXES`) swarm-like paths across the
@@ -26,7 +28,7 @@ import time
 import numpy as np
 import pandas as pd
 
-from planners import Box, Problem, World
+from planners import Box, LoiterRoom, Problem, World
 from planners.timed import TimedBox
 from planners.flyable import min_turn_radius
 from planners.collision import CONTACT_VIOLATION
@@ -35,12 +37,14 @@ from planners.reference import evaluate_reference
 from ..io import ensure_out_dir, write_csv, write_json
 from .common import nonneg_int, pos_float, pos_int
 
-__all__ = ["add_parser", "run", "bench_world", "numpy_evaluate", "measure", "FLOWN_SPEED", "FLOWN_HEADROOM",
+__all__ = ["add_parser", "run", "bench_world", "numpy_evaluate", "measure", "FLOWN_SPEED", "FLOWN_HEADROOM", "ROOM_CLEARANCE",
            "ScaleCase", "scale_case", "scale_table", "SCALE_BOXES", "SCALE_TARGETS"]
 
 #: Speed (m/s) and turn-radius headroom over the minimum of the flown-model measurement.
 FLOWN_SPEED = 12.0
 FLOWN_HEADROOM = 1.2
+#: Clearance (m) of the loiter-room measurement: the flyable mission's fallback clearance.
+ROOM_CLEARANCE = 7.8
 #: Box counts of the scale table (the first is the reference rate).
 SCALE_BOXES = (20, 100, 1000, 5000)
 #: Issue 12's targets for the polyline kernel: rate over the 20-box rate, per box count.
@@ -228,6 +232,7 @@ def run(args: argparse.Namespace) -> int:
         problem, turn_radius=FLOWN_HEADROOM * min_turn_radius(FLOWN_SPEED), speed=FLOWN_SPEED,
         start_heading=math.atan2(goal[1] - start[1], goal[0] - start[0]),
     )
+    roomy = dataclasses.replace(flown, loiter_room=LoiterRoom(flown.turn_radius, ROOM_CLEARANCE))
     k = args.segments + 1
     uniform = rng.uniform(world.lower, world.upper, size=(args.batch, k, 3))
     swarm = problem.straight_line()[None] + rng.normal(0.0, 60.0, size=(args.batch, k, 3))
@@ -242,6 +247,7 @@ def run(args: argparse.Namespace) -> int:
         np.testing.assert_allclose(v, rv, rtol=1e-9, atol=1e-9)
         fast = measure(lambda: problem.evaluate(paths), args.batch, args.seconds)
         fly = measure(lambda: flown.evaluate(paths), args.batch, args.seconds)
+        room = measure(lambda: roomy.evaluate(paths), args.batch, args.seconds)
         vec = measure(lambda: numpy_evaluate(paths, problem), args.batch, args.seconds)
         ref = measure(lambda: evaluate_reference(paths[:n_ref].tolist(), *ref_args), n_ref, args.seconds)
         rows.append(
@@ -256,6 +262,8 @@ def run(args: argparse.Namespace) -> int:
                 "flyable_paths_per_s": fly,
                 "ratio_flyable_to_compiled": fly / fast,
                 "flyable_feasible_fraction": float(np.mean(np.isfinite(flown.evaluate(paths)[0]))),
+                "room_paths_per_s": room,
+                "ratio_room_to_flyable": room / fly,
             }
         )
     frame = pd.DataFrame(rows)
@@ -269,6 +277,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"flyable model (turn radius {flown.turn_radius:.1f} m, first turn from the heading to the goal), same paths:")
     for r in rows:
         print(f"{r['paths']:32s} {r['flyable_paths_per_s']:12,.0f}/s = {r['ratio_flyable_to_compiled']:.0%} of the polyline rate")
+    print(f"flown with room to loiter (radius {flown.turn_radius:.1f} m, clearance {ROOM_CLEARANCE:g} m), same paths:")
+    for r in rows:
+        print(f"{r['paths']:32s} {r['room_paths_per_s']:12,.0f}/s = {r['ratio_room_to_flyable']:.0%} of the flown rate")
     scale = scale_table(args.seed, args.batch, args.seconds) if args.scale else []
     if scale:
         _print_scale(scale)

@@ -45,8 +45,9 @@ TURN_RADIUS_FACTOR = 1.2
 FLYABLE_MAX_SLOPE_DEG = 20.0
 #: With ``loiter_room``: the cost of a metre of path without room for the fallback loiter,
 #: on top of its Eq. 1 cost (a metre flown costs 1): a way around a street is taken when it
-#: is shorter than the street.
-LOITER_ROOM_WEIGHT = 1.0
+#: is less than 4 times as long as the street. Chosen on ``pso+nlp``'s seeds 32, 35, 38, 41,
+#: 69, 88 and 95 at 5000/s (the README's "Room to loiter"), then measured on seeds 0-99.
+LOITER_ROOM_WEIGHT = 3.0
 
 #: The mission's default planner: the paper's PSO parameters (Omega = 20, c1 = c2 =
 #: 0.5, lambda = 0.5, omega = 0.95) on the default PSO's machinery with Deb's

@@ -15,7 +15,10 @@ from planners.reference import room_length_reference
 from planners.room import room_lengths
 
 LOWER, UPPER = np.array([0.0, 0.0, 0.0]), np.array([400.0, 300.0, 200.0])
-coord = st.floats(0.0, 1.0, allow_nan=False)
+#: Fractions of the bounds kept off round values: a centre exactly ``R + c`` from a face or a
+#: bound is where the kernel's intervals and the reference's point tests may round apart
+#: (a set of measure zero either way).
+coord = st.floats(0.02, 0.98, allow_nan=False).map(lambda f: f + 1.234567e-3)
 
 
 @st.composite
@@ -24,7 +27,7 @@ def boxes_st(draw):
     out = []
     for _ in range(n):
         lo = [draw(coord) * 400, draw(coord) * 300, draw(coord) * 150]
-        size = [draw(st.floats(1.0, 80.0)), draw(st.floats(1.0, 80.0)), draw(st.floats(1.0, 120.0))]
+        size = [draw(st.floats(1.3, 80.7)), draw(st.floats(1.3, 80.7)), draw(st.floats(1.3, 120.7))]
         out.append(lo + [lo[i] + size[i] for i in range(3)])
     return np.array(out, dtype=float).reshape(-1, 6)
 
@@ -39,15 +42,15 @@ def paths_st(draw):
     return np.array(pts, dtype=float)
 
 
-@settings(max_examples=120, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(boxes_st(), st.lists(paths_st(), min_size=1, max_size=3), st.sampled_from([10.0, 17.6, 40.0]),
-       st.sampled_from([0.0, 7.8]), st.sampled_from([2.0, 5.0, 25.0]))
-def test_the_compiled_length_is_the_plain_loop_exactly(boxes, paths, radius, clearance, spacing):
+       st.sampled_from([0.0, 7.8]))
+def test_the_compiled_length_is_the_plain_loop(boxes, paths, radius, clearance):
     k = max(len(p) for p in paths)
     batch = np.array([np.vstack([p, np.repeat(p[-1:], k - len(p), axis=0)]) for p in paths])
-    got = room_lengths(batch, boxes, LOWER, UPPER, LoiterRoom(radius, clearance, spacing=spacing))
-    want = [room_length_reference(p, boxes, LOWER, UPPER, radius, clearance, spacing) for p in batch]
-    assert got.tolist() == want
+    got = room_lengths(batch, boxes, LOWER, UPPER, LoiterRoom(radius, clearance))
+    want = [room_length_reference(p, boxes, LOWER, UPPER, radius, clearance) for p in batch]
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-7)
     lengths = np.linalg.norm(np.diff(batch, axis=1), axis=2).sum(axis=1)
     assert np.all(got >= 0.0) and np.all(got <= lengths * (1 + 1e-12))
 
@@ -63,16 +66,22 @@ def test_a_street_narrower_than_a_loiter_has_no_room_along_its_length():
     it fits when the half-width is at least 2R + c."""
     R, c = 17.6, 7.8
     path = np.array([[[40.0, 150.0, 50.0], [360.0, 150.0, 50.0]]])  # its circles inside the bounds
-    room = LoiterRoom(R, c, spacing=1.0)  # 320 pieces of 1 m, middles at x = 40.5, 41.5, ...
     need = 2 * (2 * R + c)
-    # 1 m short on each side: the centre, R from the path, is R + c - 1 from a block's face,
-    # so each circle meets the blocks from sqrt(2 (R + c) - 1) before them to as far after
+    # 1 m short on each side: each centre, R from the path, passes R + c - 1 from a block's
+    # face, so it is within R + c of the block from sqrt(2 (R + c) - 1) before it to as far after
     reach = math.sqrt((R + c) ** 2 - (R + c - 1.0) ** 2)
-    lo, hi = 150.0 - reach, 250.0 + reach
-    pieces = sum(1 for j in range(320) if lo < 40.5 + j < hi)
-    assert room_lengths(path, _street(need - 2.0), LOWER, UPPER, room)[0] == pytest.approx(pieces, abs=1e-9)
-    assert pieces == 114
-    assert room_lengths(path, _street(need + 2.0), LOWER, UPPER, room)[0] == 0.0
+    got = room_lengths(path, _street(need - 2.0), LOWER, UPPER, LoiterRoom(R, c))[0]
+    assert got == pytest.approx(100.0 + 2 * reach, rel=1e-12)
+    assert room_lengths(path, _street(need + 2.0), LOWER, UPPER, LoiterRoom(R, c))[0] == 0.0
+    # the same street climbed through from below its blocks' tops: no room only while level with them
+    climb = np.array([[[40.0, 150.0, 150.0], [360.0, 150.0, 250.0]]])
+    tops = _street(need - 2.0)
+    tops[:, 5] = 180.0
+    t_top = (180.0 + c - 150.0) / 100.0  # the altitude leaves the grown tops
+    x_top = 40.0 + 320.0 * t_top
+    no_room = max(0.0, min(x_top, 250.0 + reach) - (150.0 - reach))
+    assert room_lengths(climb, tops, LOWER, np.array([400.0, 300.0, 300.0]), LoiterRoom(R, c))[0] == pytest.approx(
+        no_room * math.hypot(320.0, 100.0) / 320.0, rel=1e-9)
 
 
 def test_a_block_lower_than_the_path_leaves_room_and_the_bounds_take_it():
@@ -81,6 +90,8 @@ def test_a_block_lower_than_the_path_leaves_room_and_the_bounds_take_it():
     low[:, 5] = 30.0  # the blocks end 20 m below the path, more than c
     path = np.array([[[40.0, 150.0, 50.0], [360.0, 150.0, 50.0]]])
     assert room_lengths(path, low, LOWER, UPPER, LoiterRoom(R, c))[0] == 0.0
+    low[:, 5] = 43.0  # 7 m below it, less than c: no room
+    assert room_lengths(path, low, LOWER, UPPER, LoiterRoom(R, c))[0] > 100.0
     # along the bound y = 0, 20 m from it: no circle fits on the bound's side, one does inside
     edge = np.array([[[40.0, 20.0, 50.0], [360.0, 20.0, 50.0]]])
     assert room_lengths(edge, np.zeros((0, 6)), LOWER, UPPER, LoiterRoom(R, c))[0] == 0.0
@@ -112,7 +123,7 @@ def test_the_problem_cost_is_eq1_plus_the_weighted_length_without_room():
 
 @pytest.mark.parametrize("kw", [dict(radius=0.0, clearance=1.0), dict(radius=10.0, clearance=-1.0),
                                 dict(radius=10.0, clearance=1.0, weight=math.inf),
-                                dict(radius=10.0, clearance=1.0, spacing=0.0), dict(radius=True, clearance=1.0)])
+                                dict(radius=True, clearance=1.0)])
 def test_loiter_room_refuses_bad_values(kw):
     with pytest.raises(ValueError, match="LoiterRoom"):
         LoiterRoom(**kw)
