@@ -28,6 +28,8 @@ import sys
 
 import numpy as np
 
+from experiments.scenarios import MISSION_SWITCHES
+
 #: Summary keys measured on the wall clock (they differ from run to run).
 WALL_KEYS = ("wall_s", "planner_wall_s", "sim_wall_s")
 #: Measures added to the summary after the reference was recorded (computed from the
@@ -75,8 +77,8 @@ _UAV_NAME = re.compile(r"UAV (\d+)")
 #: Summary fields added later (the classification of unavoidable situations, the turn radius and the longest
 #: wait at the base, None in the polyline mission).
 _LATER_SUMMARY = ("unavoidable_forced", "unavoidable_defects", "turn_radius_m", "max_departure_delay_s")
-#: The mission switches recorded in the summary later (False: off, as every mission then flew).
-_LATER_SWITCHES = ("give_way", "base_flown_tubes", "improve_flight", "share_sensing", "recheck_flight")
+#: The mission switches recorded in the summary later: all of them (False: off, as every mission then flew).
+_LATER_SWITCHES = MISSION_SWITCHES
 
 
 def as_now(ref: dict) -> dict:
