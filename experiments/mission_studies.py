@@ -119,6 +119,10 @@ STUDIES = {
         Study("scale-candidate", (0,), sizes=(10, 20, 50, 100), switches=CANDIDATE),
         Study("rate5000-loiter-room", tuple(range(100)), rate=5000.0, planners=(MISSION_PLANNER, "pso+nlp"),
               switches=("loiter_room",)),
+        Study("rate50000-loiter-room", tuple(range(100)), rate=50000.0, planners=(MISSION_PLANNER, "pso+nlp"),
+              switches=("loiter_room",)),
+        Study("planners-loiter-room", tuple(range(20)), planners=("pso+nlp", "pso", "pso-paper-params", "pso-paper"),
+              switches=("loiter_room",)),
     )
 }
 #: ``recheck_flight``, the switch the scale study asks for, flown on every study's missions
