@@ -43,7 +43,7 @@ from .mission.config import MISSION_PLANNER
 from .scenarios import MISSION_DEFAULTS, MISSION_SWITCHES
 from .script_args import ScriptParser
 
-__all__ = ["Study", "STUDIES", "RECHECK_FLIGHT", "COLUMNS", "LEGACY_PLANNER", "mission_row", "explained_row", "fly_task", "task_row", "study_tasks", "git_commit", "run_study",
+__all__ = ["Study", "STUDIES", "RECHECK_FLIGHT", "LOITER_ROOM", "COLUMNS", "LEGACY_PLANNER", "mission_row", "explained_row", "fly_task", "task_row", "study_tasks", "git_commit", "run_study",
            "read_study", "summarise", "main"]
 
 #: The columns of a study's CSV (scale rows also fill ``n_uavs``, ``sim_s``, ``wall_per_sim_s``).
@@ -117,12 +117,6 @@ STUDIES = {
         Study("rate5000-candidate", tuple(range(100)), rate=5000.0, planners=(MISSION_PLANNER, "pso+nlp"), switches=CANDIDATE),
         Study("rate50000-candidate", tuple(range(100)), rate=50000.0, switches=CANDIDATE),
         Study("scale-candidate", (0,), sizes=(10, 20, 50, 100), switches=CANDIDATE),
-        Study("rate5000-loiter-room", tuple(range(100)), rate=5000.0, planners=(MISSION_PLANNER, "pso+nlp"),
-              switches=("loiter_room",)),
-        Study("rate50000-loiter-room", tuple(range(100)), rate=50000.0, planners=(MISSION_PLANNER, "pso+nlp"),
-              switches=("loiter_room",)),
-        Study("planners-loiter-room", tuple(range(20)), planners=("pso+nlp", "pso", "pso-paper-params", "pso-paper"),
-              switches=("loiter_room",)),
     )
 }
 #: ``recheck_flight``, the switch the scale study asks for, flown on every study's missions
@@ -130,6 +124,13 @@ STUDIES = {
 RECHECK_FLIGHT = tuple(dataclasses.replace(s, name=f"{s.name}-recheck-flight", switches=("recheck_flight",))
                        for s in STUDIES.values() if not s.switches)
 STUDIES.update({s.name: s for s in RECHECK_FLIGHT})
+#: ``loiter_room`` flown on every study's missions (``STUDY-loiter-room``), with ``pso+nlp``
+#: beside the mission's planner (it is the planner the switch was built for): the studies a
+#: default mission with both would need.
+LOITER_ROOM = tuple(dataclasses.replace(s, name=f"{s.name}-loiter-room", switches=("loiter_room",),
+                                        planners=s.planners if len(s.planners) > 1 else (MISSION_PLANNER, "pso+nlp"))
+                    for s in STUDIES.values() if not s.switches)
+STUDIES.update({s.name: s for s in LOITER_ROOM})
 
 
 def mission_row(task: tuple) -> dict:
