@@ -99,7 +99,7 @@ def room_lengths(paths: np.ndarray, boxes: np.ndarray, lower: np.ndarray, upper:
 
 
 @njit(cache=True)
-def clip(lo: float, hi: float, c0: float, d: float, a: float, b: float) -> tuple[float, float]:
+def _clip(lo: float, hi: float, c0: float, d: float, a: float, b: float) -> tuple[float, float]:
     """``[lo, hi]`` restricted to the ``t`` with ``a <= c0 + t d <= b`` (empty: ``lo >= hi``)."""
     if d == 0.0:
         return (lo, hi) if a <= c0 <= b else (1.0, 0.0)
@@ -110,7 +110,7 @@ def clip(lo: float, hi: float, c0: float, d: float, a: float, b: float) -> tuple
 
 
 @njit(cache=True)
-def disc_roots(ux: float, uy: float, dx: float, dy: float, r: float) -> tuple[float, float]:
+def _disc_roots(ux: float, uy: float, dx: float, dy: float, r: float) -> tuple[float, float]:
     """The ``t`` with ``|u + t d| < r`` (2D), as an interval (empty: ``lo >= hi``)."""
     a = dx * dx + dy * dy
     c = ux * ux + uy * uy - r * r
@@ -129,17 +129,17 @@ def _box_interval(cx: float, cy: float, dx: float, dy: float, az: float, ez: flo
                   reach: float, c: float) -> tuple[float, float]:
     """The ``t`` in [0, 1] at which the centre ``(cx, cy) + t (dx, dy)`` is within ``reach``
     of ``box``'s footprint while the altitude ``az + t ez`` is within its height range grown by ``c``."""
-    lo, hi = clip(0.0, 1.0, az, ez, box[2] - c, box[5] + c)
+    lo, hi = _clip(0.0, 1.0, az, ez, box[2] - c, box[5] + c)
     if lo >= hi:
         return 1.0, 0.0
     ulo, uhi = math.inf, -math.inf
     for gx, gy in ((reach, 0.0), (0.0, reach)):  # the footprint grown in x, then in y
-        l1, h1 = clip(lo, hi, cx, dx, box[0] - gx, box[3] + gx)
-        l1, h1 = clip(l1, h1, cy, dy, box[1] - gy, box[4] + gy)
+        l1, h1 = _clip(lo, hi, cx, dx, box[0] - gx, box[3] + gx)
+        l1, h1 = _clip(l1, h1, cy, dy, box[1] - gy, box[4] + gy)
         if l1 < h1:
             ulo, uhi = min(ulo, l1), max(uhi, h1)
     for kx, ky in ((box[0], box[1]), (box[3], box[1]), (box[0], box[4]), (box[3], box[4])):
-        l1, h1 = disc_roots(cx - kx, cy - ky, dx, dy, reach)
+        l1, h1 = _disc_roots(cx - kx, cy - ky, dx, dy, reach)
         l1, h1 = max(lo, l1), min(hi, h1)
         if l1 < h1:
             ulo, uhi = min(ulo, l1), max(uhi, h1)
@@ -186,8 +186,8 @@ def _blocked(cx: float, cy: float, dx: float, dy: float, az: float, ez: float, b
              los: np.ndarray, his: np.ndarray) -> int:
     """The ``t`` in [0, 1] at which one side's centre ``(cx, cy) + t (dx, dy)`` is blocked
     (by the bounds or a box ``near[:n_near]``), as merged intervals in ``los``, ``his``; their count."""
-    bl, bh = clip(0.0, 1.0, cx, dx, lower[0] + reach, upper[0] - reach)
-    bl, bh = clip(bl, bh, cy, dy, lower[1] + reach, upper[1] - reach)
+    bl, bh = _clip(0.0, 1.0, cx, dx, lower[0] + reach, upper[0] - reach)
+    bl, bh = _clip(bl, bh, cy, dy, lower[1] + reach, upper[1] - reach)
     n = 0
     if bl >= bh:
         los[0], his[0] = 0.0, 1.0
