@@ -18,7 +18,9 @@ with each of several; the scale studies fly
 :func:`experiments.scenarios.scaled_scenario` to the end (every UAV home, or the
 mission's own time limit), so their rows are clean only when the whole mission is. A study with
 ``switches`` turns those :class:`~experiments.mission.MissionConfig` fields on (the
-``-candidate`` studies: every switch, the candidate next default mission).
+``-candidate`` studies: every switch, the candidate next default mission; the
+``-recheck-flight`` and ``-loiter-room`` studies, :data:`RECHECK_FLIGHT` and
+:data:`LOITER_ROOM`: every base study flown with that one switch).
 """
 
 from __future__ import annotations
