@@ -121,18 +121,26 @@ STUDIES = {
         Study("scale-candidate", (0,), sizes=(10, 20, 50, 100), switches=CANDIDATE),
     )
 }
+
+
+def _with_switch(switch: str, extra_planner: str | None = None) -> tuple[Study, ...]:
+    """Every base study (no switches) flown with ``switch`` on, named ``STUDY-switch-name``;
+    a study of the mission's planner alone gets ``extra_planner`` beside it."""
+    def planners(s: Study) -> tuple[str, ...]:
+        return s.planners if extra_planner is None or len(s.planners) > 1 else (MISSION_PLANNER, extra_planner)
+
+    return tuple(dataclasses.replace(s, name=f"{s.name}-{switch.replace('_', '-')}", switches=(switch,),
+                                     planners=planners(s)) for s in STUDIES.values() if not s.switches)
+
+
 #: ``recheck_flight``, the switch the scale study asks for, flown on every study's missions
 #: (``STUDY-recheck-flight``): what making it the default would change, study by study.
-RECHECK_FLIGHT = tuple(dataclasses.replace(s, name=f"{s.name}-recheck-flight", switches=("recheck_flight",))
-                       for s in STUDIES.values() if not s.switches)
-STUDIES.update({s.name: s for s in RECHECK_FLIGHT})
+RECHECK_FLIGHT = _with_switch("recheck_flight")
 #: ``loiter_room`` flown on every study's missions (``STUDY-loiter-room``), with ``pso+nlp``
 #: beside the mission's planner (it is the planner the switch was built for): the studies a
 #: default mission with both would need.
-LOITER_ROOM = tuple(dataclasses.replace(s, name=f"{s.name}-loiter-room", switches=("loiter_room",),
-                                        planners=s.planners if len(s.planners) > 1 else (MISSION_PLANNER, "pso+nlp"))
-                    for s in STUDIES.values() if not s.switches)
-STUDIES.update({s.name: s for s in LOITER_ROOM})
+LOITER_ROOM = _with_switch("loiter_room", "pso+nlp")
+STUDIES.update({s.name: s for s in RECHECK_FLIGHT + LOITER_ROOM})
 
 
 def mission_row(task: tuple) -> dict:

@@ -17,7 +17,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from .cost import CostModel
-from .room import LoiterRoom
+from .room import LoiterRoom, room_lengths
 
 __all__ = ["Box", "MovingBox", "World", "Problem", "MAX_WAYPOINTS"]
 
@@ -591,8 +591,6 @@ class Problem:
         costs, viol, raw = self._evaluate_flown(arr) if self.turn_radius is not None else self._evaluate_polyline(arr)
         if self.loiter_room is None:
             return costs, viol, raw
-        from .room import room_lengths
-
         extra = self.loiter_room.weight * room_lengths(arr, self.world.box_array, self.world.lower, self.world.upper,
                                                        self.loiter_room)
         return costs + extra, viol, raw + extra
