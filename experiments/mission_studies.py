@@ -11,16 +11,20 @@ With ``--explain`` it also writes, once complete, the explanation files of
 mission instead of a second one: for the long scale missions).
 ``DIR`` defaults to ``results/mission/studies``. :func:`read_study` reads a study back.
 
-Every mission is the default flyable mission (initial budget 10 s) of ``paper(seed)``
-with the planner seeded by ``seed``, flown with the mission's planner
-(:data:`experiments.mission.config.MISSION_PLANNER`) or, in the ``planners`` study,
-with each of several; the scale studies fly
+Every mission is the flyable mission (initial budget 10 s) of ``paper(seed)``
+with the planner seeded by ``seed``, flown with the study's planner (:data:`BASE_PLANNER`
+unless it names others; the ``planners`` study names several); the scale studies fly
 :func:`experiments.scenarios.scaled_scenario` to the end (every UAV home, or the
 mission's own time limit), so their rows are clean only when the whole mission is. A study with
 ``switches`` turns those :class:`~experiments.mission.MissionConfig` fields on (the
 ``-candidate`` studies: every switch, the candidate next default mission; the
 ``-recheck-flight`` and ``-loiter-room`` studies, :data:`RECHECK_FLIGHT` and
 :data:`LOITER_ROOM`: every base study flown with that one switch).
+
+A study does not follow the mission's defaults: its planners are named (the base studies
+fly :data:`BASE_PLANNER`) and every switch it does not turn on has its value in
+:data:`STUDY_BASE`, so that a store keeps meaning what it measured when a default changes.
+:func:`flies_default` says which of a study's planners fly today's default mission.
 """
 
 from __future__ import annotations
@@ -45,7 +49,7 @@ from .mission.config import MISSION_PLANNER
 from .scenarios import MISSION_DEFAULTS, MISSION_SWITCHES
 from .script_args import ScriptParser
 
-__all__ = ["Study", "STUDIES", "RECHECK_FLIGHT", "LOITER_ROOM", "COLUMNS", "LEGACY_PLANNER", "mission_row", "explained_row", "fly_task", "task_row", "study_tasks", "git_commit", "run_study",
+__all__ = ["Study", "STUDIES", "STUDY_BASE", "BASE_PLANNER", "mission_switches", "flies_default", "RECHECK_FLIGHT", "LOITER_ROOM", "COLUMNS", "LEGACY_PLANNER", "mission_row", "explained_row", "fly_task", "task_row", "study_tasks", "git_commit", "run_study",
            "read_study", "summarise", "main"]
 
 #: The columns of a study's CSV (scale rows also fill ``n_uavs``, ``sim_s``, ``wall_per_sim_s``).
@@ -54,6 +58,18 @@ COLUMNS = (
     "out_of_bounds_m", "min_clearance_m", "replans", "unavoidable", "unavoidable_forced", "unavoidable_defects",
     "fallbacks", "no_fallback", "mean_length_m", "mean_arrival_s", "sim_s", "wall_s", "wall_per_sim_s",
 )
+
+
+#: The switches of every study's mission before the study's own: the flyable mission as the
+#: studies began (every switch added since then off). A new switch joins here, off.
+STUDY_BASE = {
+    "give_way": False, "base_flown_tubes": False, "improve_flight": True, "share_sensing": True,
+    "recheck_flight": False, "loiter_room": False,
+}
+if set(STUDY_BASE) != set(MISSION_SWITCHES):
+    raise ImportError(f"STUDY_BASE names {sorted(STUDY_BASE)}, the mission's switches are {sorted(MISSION_SWITCHES)}")
+#: The planner of the base studies (the mission's planner when they were flown).
+BASE_PLANNER = "pso-paper-params"
 
 
 @dataclass(frozen=True)
@@ -76,10 +92,11 @@ class Study:
     initial_budget_s : float, s
         Budget of each initial plan (the report's 10 s).
     planners : tuple of str
-        The planners each seed is flown with (default: the mission's own).
+        The planners each seed is flown with (default: :data:`BASE_PLANNER`).
     switches : tuple of str
         Boolean :class:`~experiments.mission.MissionConfig` fields set to True in every
-        mission (:data:`experiments.scenarios.MISSION_SWITCHES`, off in the default mission).
+        mission (:data:`experiments.scenarios.MISSION_SWITCHES` off in :data:`STUDY_BASE`);
+        the others have their :data:`STUDY_BASE` values.
     """
 
     name: str
@@ -89,26 +106,43 @@ class Study:
     runs: int = 1
     sizes: tuple[int, ...] = ()
     initial_budget_s: float = 10.0
-    planners: tuple[str, ...] = (MISSION_PLANNER,)
+    planners: tuple[str, ...] = (BASE_PLANNER,)
     switches: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.planners or len(set(self.planners)) != len(self.planners):
             raise ValueError(f"planners: expected distinct planner names, got {self.planners!r}")
-        off = [k for k in MISSION_SWITCHES if not MISSION_DEFAULTS[k]]
+        off = [k for k in MISSION_SWITCHES if not STUDY_BASE[k]]
         unknown = sorted(set(self.switches) - set(off))
         if unknown:
-            raise ValueError(f"switches: unknown {unknown}; known (off by default): {', '.join(off)}")
+            raise ValueError(f"switches: unknown {unknown}; known (off in STUDY_BASE): {', '.join(off)}")
+
+    @property
+    def mission_switches(self) -> dict[str, bool]:
+        """Every switch of the study's missions: :data:`STUDY_BASE` with :attr:`switches` on."""
+        return mission_switches(self.switches)
 
 
-#: The switches of the candidate next default mission: those still off by default.
+def mission_switches(switches: Sequence[str]) -> dict[str, bool]:
+    """Every switch of a study mission with ``switches`` on: :data:`STUDY_BASE` with those on."""
+    return {k: STUDY_BASE[k] or k in switches for k in MISSION_SWITCHES}
+
+
+def flies_default(study: Study, planner: str) -> bool:
+    """Whether ``study``'s missions flown with ``planner`` are today's default mission (the
+    mission's planner, :data:`~experiments.mission.config.MISSION_PLANNER`, with the
+    default switches, :data:`~experiments.scenarios.MISSION_DEFAULTS`)."""
+    return planner == MISSION_PLANNER and study.mission_switches == MISSION_DEFAULTS
+
+
+#: The switches of an earlier candidate default mission (every switch then off by default).
 CANDIDATE = ("give_way", "base_flown_tubes", "recheck_flight")
 
 
 #: The studies issue 11 asks for.
 STUDIES = {
     s.name: s for s in (
-        Study("rate5000", tuple(range(100)), rate=5000.0, planners=(MISSION_PLANNER, "pso+nlp")),
+        Study("rate5000", tuple(range(100)), rate=5000.0, planners=(BASE_PLANNER, "pso+nlp")),
         Study("rate50000", tuple(range(100)), rate=50000.0),
         Study("rate500000", tuple(range(20)), rate=500000.0),
         Study("wall", (0,), clock="wall", rate=None, runs=5),
@@ -116,7 +150,7 @@ STUDIES = {
         Study("scale", (0,), sizes=(10, 20, 50, 100)),
         Study("planners", tuple(range(20)), planners=("pso+nlp", "pso", "pso-paper-params", "pso-paper")),
         Study("rate50000-give-way", tuple(range(100)), rate=50000.0, switches=("give_way",)),
-        Study("rate5000-candidate", tuple(range(100)), rate=5000.0, planners=(MISSION_PLANNER, "pso+nlp"), switches=CANDIDATE),
+        Study("rate5000-candidate", tuple(range(100)), rate=5000.0, planners=(BASE_PLANNER, "pso+nlp"), switches=CANDIDATE),
         Study("rate50000-candidate", tuple(range(100)), rate=50000.0, switches=CANDIDATE),
         Study("scale-candidate", (0,), sizes=(10, 20, 50, 100), switches=CANDIDATE),
     )
@@ -125,9 +159,9 @@ STUDIES = {
 
 def _with_switch(switch: str, extra_planner: str | None = None) -> tuple[Study, ...]:
     """Every base study (no switches) flown with ``switch`` on, named ``STUDY-switch-name``;
-    a study of the mission's planner alone gets ``extra_planner`` beside it."""
+    a study of the base planner alone gets ``extra_planner`` beside it."""
     def planners(s: Study) -> tuple[str, ...]:
-        return s.planners if extra_planner is None or len(s.planners) > 1 else (MISSION_PLANNER, extra_planner)
+        return s.planners if extra_planner is None or len(s.planners) > 1 else (BASE_PLANNER, extra_planner)
 
     return tuple(dataclasses.replace(s, name=f"{s.name}-{switch.replace('_', '-')}", switches=(switch,),
                                      planners=planners(s)) for s in STUDIES.values() if not s.switches)
@@ -164,7 +198,7 @@ def fly_task(task: tuple):
     from .scenarios import paper, scaled_scenario
 
     name, planner, seed, run, clock, rate, n_uavs, initial_s, switches = task
-    kw: dict = {"initial_budget_s": float(initial_s), **{k: True for k in switches}}
+    kw: dict = {"initial_budget_s": float(initial_s), **mission_switches(switches)}
     if clock == "evaluations":
         kw["evaluation_rate"] = float(rate)
     else:
@@ -324,7 +358,7 @@ def run_study(study: Study, out_dir: Path, *, workers: int = 1, seeds: Sequence[
 
 #: The planner of the stores written before studies named their planner (the mission's
 #: default then, the only planner those studies flew).
-LEGACY_PLANNER = "pso-paper-params"
+LEGACY_PLANNER = BASE_PLANNER
 
 
 def read_study(path: str | Path) -> tuple[pd.DataFrame, dict]:

@@ -480,7 +480,7 @@ def studies_section(store: Path) -> list[str]:
     outside the report): one line per study and size, with the command, commit and
     wall time of each; nothing when the store is absent."""
     from .mission_explain import SUFFIX
-    from .mission_studies import read_study, summarise
+    from .mission_studies import STUDIES, flies_default, read_study, summarise
 
     store = Path(store)
     paths = sorted(p for p in store.glob("*.csv") if not p.stem.endswith(SUFFIX)) if store.is_dir() else []
@@ -499,10 +499,13 @@ def studies_section(store: Path) -> list[str]:
         notes.append(f"- `{meta['study']}`: `{meta['command']}` at {meta['commit'][:10]}, {meta['started']}, "
                      f"{meta['wall_s']:.0f} s of wall time on {meta['workers']} workers ({state})")
     table = pd.concat(rows, ignore_index=True)
+    table.insert(2, "default", [name in STUDIES and flies_default(STUDIES[name], planner)
+                                for name, planner in zip(table["study"], table["planner"])])
     return [
         "### Studies of the flyable mission (read from the store)",
         "",
-        "Per study: missions, clean ones (every UAV home, no collision, no loss of separation, inside the bounds), "
+        "Per study and planner: whether it flies today's default mission (the mission's planner with the "
+        "default switches), missions, clean ones (every UAV home, no collision, no loss of separation, inside the bounds), "
         "collisions, losses of separation, the largest distance outside the bounds, the minimum flown clearance, "
         "replans per mission, unavoidable situations (forced, defects), fallbacks flown, checks without a fallback, "
         "mean flown length and arrival of the UAVs that arrived, wall time (missions summed) and wall time per "

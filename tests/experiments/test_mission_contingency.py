@@ -271,6 +271,37 @@ def test_a_study_names_each_planner_once():
     assert len(set(STUDIES["planners"].planners)) == 4
 
 
+def test_a_study_flies_its_own_switches_whatever_the_defaults(monkeypatch):
+    import experiments.mission as mission
+    from experiments import mission_studies as ms
+    from experiments.scenarios import MISSION_DEFAULTS, MISSION_SWITCHES
+
+    assert set(ms.STUDY_BASE) == set(MISSION_SWITCHES)
+    seen = {}
+    monkeypatch.setattr(mission, "run_mission", lambda sc, planner, **kw: seen.update(kw, planner=planner))
+    # a default turned on later must not reach the stores of the studies flown before it
+    monkeypatch.setitem(MISSION_DEFAULTS, "loiter_room", not ms.STUDY_BASE["loiter_room"])
+    study = ms.STUDIES["rate5000-recheck-flight"]
+    ms.fly_task(ms.study_tasks(study, seeds=[3])[0])
+    assert {k: seen[k] for k in MISSION_SWITCHES} == {**ms.STUDY_BASE, "recheck_flight": True}
+    assert seen["planner"] == ms.BASE_PLANNER and seen["evaluation_rate"] == 5000.0
+    with pytest.raises(ValueError, match="STUDY_BASE"):
+        ms.Study("on", (0,), switches=("improve_flight",))
+
+
+def test_a_study_knows_which_of_its_planners_fly_the_default_mission(monkeypatch):
+    from experiments import mission_studies as ms
+    from experiments.scenarios import MISSION_DEFAULTS
+
+    # the default mission is a study: the defaults turned on since STUDY_BASE, on
+    on = tuple(k for k, v in MISSION_DEFAULTS.items() if v and not ms.STUDY_BASE[k])
+    study = ms.Study("now", (0,), planners=(ms.MISSION_PLANNER, "pso"), switches=on)
+    assert study.mission_switches == MISSION_DEFAULTS
+    assert [ms.flies_default(study, p) for p in study.planners] == [True, False]
+    monkeypatch.setitem(MISSION_DEFAULTS, "give_way", not MISSION_DEFAULTS["give_way"])
+    assert not ms.flies_default(study, ms.MISSION_PLANNER)
+
+
 def test_a_study_commit_is_dirty_for_changed_code_not_for_changed_results(tmp_path):
     import subprocess
 
