@@ -94,11 +94,21 @@ def room_lengths(paths: np.ndarray, boxes: np.ndarray, lower: np.ndarray, upper:
     if arr.ndim != 3 or arr.shape[2] != 3:
         raise ValueError(f"room_lengths: expected paths of shape (N, K, 3), got {arr.shape}")
     b = np.ascontiguousarray(boxes, dtype=float).reshape(-1, 6)
-    return _room_lengths(arr, b, np.asarray(lower, dtype=float), np.asarray(upper, dtype=float),
-                         room.radius, room.clearance)
+    out = np.zeros(arr.shape[0])
+    near = np.empty(b.shape[0], dtype=np.int64)
+    scratch = np.empty((4, b.shape[0] + 2))  # the two sides' blocked intervals (starts, ends)
+    _room_lengths(arr, b, np.ascontiguousarray(lower, dtype=float), np.ascontiguousarray(upper, dtype=float),
+                  room.radius, room.clearance, near, scratch, out)
+    return out
 
 
-@njit(cache=True)
+# Compiled as the flyable kernel is (planners.flyable_kernel): no reference counting of the
+# arrays (``_nrt=False``; the caller allocates), numpy's error model (every division is
+# guarded), the obstacle passed by index rather than as a view.
+_JIT = dict(cache=True, error_model="numpy", _nrt=False)
+
+
+@njit(inline="always", **_JIT)
 def _clip(lo: float, hi: float, c0: float, d: float, a: float, b: float) -> tuple[float, float]:
     """``[lo, hi]`` restricted to the ``t`` with ``a <= c0 + t d <= b`` (empty: ``lo >= hi``)."""
     if d == 0.0:
@@ -109,7 +119,7 @@ def _clip(lo: float, hi: float, c0: float, d: float, a: float, b: float) -> tupl
     return max(lo, t0), min(hi, t1)
 
 
-@njit(cache=True)
+@njit(inline="always", **_JIT)
 def _disc_roots(ux: float, uy: float, dx: float, dy: float, r: float) -> tuple[float, float]:
     """The ``t`` with ``|u + t d| < r`` (2D), as an interval (empty: ``lo >= hi``)."""
     a = dx * dx + dy * dy
@@ -124,21 +134,22 @@ def _disc_roots(ux: float, uy: float, dx: float, dy: float, r: float) -> tuple[f
     return (-b - s) / (2.0 * a), (-b + s) / (2.0 * a)
 
 
-@njit(cache=True)
-def _box_interval(cx: float, cy: float, dx: float, dy: float, az: float, ez: float, box: np.ndarray,
+@njit(**_JIT)
+def _box_interval(cx: float, cy: float, dx: float, dy: float, az: float, ez: float, boxes: np.ndarray, j: int,
                   reach: float, c: float) -> tuple[float, float]:
     """The ``t`` in [0, 1] at which the centre ``(cx, cy) + t (dx, dy)`` is within ``reach``
-    of ``box``'s footprint while the altitude ``az + t ez`` is within its height range grown by ``c``."""
-    lo, hi = _clip(0.0, 1.0, az, ez, box[2] - c, box[5] + c)
+    of box ``j``'s footprint while the altitude ``az + t ez`` is within its height range grown by ``c``."""
+    x0, y0, z0, x1, y1, z1 = boxes[j, 0], boxes[j, 1], boxes[j, 2], boxes[j, 3], boxes[j, 4], boxes[j, 5]
+    lo, hi = _clip(0.0, 1.0, az, ez, z0 - c, z1 + c)
     if lo >= hi:
         return 1.0, 0.0
     ulo, uhi = math.inf, -math.inf
     for gx, gy in ((reach, 0.0), (0.0, reach)):  # the footprint grown in x, then in y
-        l1, h1 = _clip(lo, hi, cx, dx, box[0] - gx, box[3] + gx)
-        l1, h1 = _clip(l1, h1, cy, dy, box[1] - gy, box[4] + gy)
+        l1, h1 = _clip(lo, hi, cx, dx, x0 - gx, x1 + gx)
+        l1, h1 = _clip(l1, h1, cy, dy, y0 - gy, y1 + gy)
         if l1 < h1:
             ulo, uhi = min(ulo, l1), max(uhi, h1)
-    for kx, ky in ((box[0], box[1]), (box[3], box[1]), (box[0], box[4]), (box[3], box[4])):
+    for kx, ky in ((x0, y0), (x1, y0), (x0, y1), (x1, y1)):
         l1, h1 = _disc_roots(cx - kx, cy - ky, dx, dy, reach)
         l1, h1 = max(lo, l1), min(hi, h1)
         if l1 < h1:
@@ -146,7 +157,7 @@ def _box_interval(cx: float, cy: float, dx: float, dy: float, az: float, ez: flo
     return ulo, uhi
 
 
-@njit(cache=True)
+@njit(**_JIT)
 def _merge(los: np.ndarray, his: np.ndarray, n: int) -> int:
     """Sort the intervals ``[los[:n], his[:n]]`` by start and merge them in place; returns their count."""
     for i in range(1, n):  # insertion sort: a handful of intervals
@@ -165,7 +176,7 @@ def _merge(los: np.ndarray, his: np.ndarray, n: int) -> int:
     return m
 
 
-@njit(cache=True)
+@njit(**_JIT)
 def _overlap(alo: np.ndarray, ahi: np.ndarray, na: int, blo: np.ndarray, bhi: np.ndarray, nb: int) -> float:
     """Measure of the intersection of two sorted, merged interval lists."""
     i, j, total = 0, 0, 0.0
@@ -180,7 +191,7 @@ def _overlap(alo: np.ndarray, ahi: np.ndarray, na: int, blo: np.ndarray, bhi: np
     return total
 
 
-@njit(cache=True)
+@njit(**_JIT)
 def _blocked(cx: float, cy: float, dx: float, dy: float, az: float, ez: float, boxes: np.ndarray,
              near: np.ndarray, n_near: int, lower: np.ndarray, upper: np.ndarray, reach: float, c: float,
              los: np.ndarray, his: np.ndarray) -> int:
@@ -199,21 +210,18 @@ def _blocked(cx: float, cy: float, dx: float, dy: float, az: float, ez: float, b
         los[n], his[n] = bh, 1.0
         n += 1
     for q in range(n_near):
-        lo, hi = _box_interval(cx, cy, dx, dy, az, ez, boxes[near[q]], reach, c)
+        lo, hi = _box_interval(cx, cy, dx, dy, az, ez, boxes, near[q], reach, c)
         if lo < hi:
             los[n], his[n] = lo, hi
             n += 1
     return _merge(los, his, n)
 
 
-@njit(cache=True)
+@njit(**_JIT)
 def _room_lengths(paths: np.ndarray, boxes: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                  radius: float, clearance: float) -> np.ndarray:
+                  radius: float, clearance: float, near: np.ndarray, scratch: np.ndarray, out: np.ndarray) -> None:
     n_paths, k = paths.shape[0], paths.shape[1]
-    out = np.zeros(n_paths)
-    near = np.empty(boxes.shape[0], dtype=np.int64)
-    m = boxes.shape[0] + 2
-    alo, ahi, blo, bhi = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    alo, ahi, blo, bhi = scratch[0], scratch[1], scratch[2], scratch[3]
     reach = radius + clearance
     grow = radius + reach
     for i in range(n_paths):
@@ -230,11 +238,17 @@ def _room_lengths(paths: np.ndarray, boxes: np.ndarray, lower: np.ndarray, upper
             x0, x1 = min(ax, ax + ex) - grow, max(ax, ax + ex) + grow
             y0, y1 = min(ay, ay + ey) - grow, max(ay, ay + ey) + grow
             z0, z1 = min(az, az + ez) - clearance, max(az, az + ez) + clearance
+            # ... and farther than ``grow`` from the segment's line, beyond a margin far above rounding
+            far = grow + 1e-6 * (1.0 + grow + abs(ax) + abs(ay))
             n_near = 0
             for j in range(boxes.shape[0]):
                 if boxes[j, 0] > x1 or boxes[j, 3] < x0 or boxes[j, 1] > y1 or boxes[j, 4] < y0:
                     continue
                 if boxes[j, 2] > z1 or boxes[j, 5] < z0:
+                    continue
+                u0, u1 = (boxes[j, 0] - ax) * nx, (boxes[j, 3] - ax) * nx
+                v0, v1 = (boxes[j, 1] - ay) * ny, (boxes[j, 4] - ay) * ny
+                if min(u0, u1) + min(v0, v1) > far or max(u0, u1) + max(v0, v1) < -far:
                     continue
                 near[n_near] = j
                 n_near += 1
@@ -246,4 +260,3 @@ def _room_lengths(paths: np.ndarray, boxes: np.ndarray, lower: np.ndarray, upper
                           reach, clearance, blo, bhi)
             total += length * _overlap(alo, ahi, na, blo, bhi, nb)
         out[i] = total
-    return out
