@@ -32,7 +32,8 @@ import pandas as pd
 
 from .io import ensure_out_dir, save_figure, write_csv, write_json, write_text
 from .mission import INITIAL_BUDGET_S, MISSION_PLANNER
-from .scenarios import paper, scaled_scenario
+from .mission.config import LOITER_ROOM_WEIGHT
+from .scenarios import MISSION_DEFAULTS, paper, scaled_scenario
 
 __all__ = ["write_mission_section", "consistency_study", "scale_study", "studies_section", "unavoidable_section", "DEFAULT_RATE"]
 
@@ -268,11 +269,11 @@ def write_mission_section(
         A short version for tests (under ~15 s): 1 seed, a 5-UAV scale point, no
         wall-clock run, a short animation.
     n_seeds : int, optional
-        Seeds of the consistency study (default 20, quick 1; seeds 0-99 are the stored
-        ``rate5000`` study of :mod:`experiments.mission_studies`, read by :func:`studies_section`).
+        Seeds of the consistency study (default 20, quick 1; seeds 0-99 are stored studies
+        of :mod:`experiments.mission_studies`, read by :func:`studies_section`).
     scale_sizes : sequence of int, optional
-        UAV counts of the scale table (default 5, 10, 20; quick 5; 10-100 UAVs are the
-        stored ``scale`` study).
+        UAV counts of the scale table (default 5, 10, 20; quick 5; 10-100 UAVs are stored
+        ``scale`` studies).
     wall_clock : bool, optional
         Also fly the default mission on the wall clock (each replan gets T_m real
         seconds; about a minute); default: not quick.
@@ -281,7 +282,7 @@ def write_mission_section(
         Worker processes of the consistency studies (default: the machine's cores).
     compare_planners : sequence of str, optional
         Planners whose consistency over the same seeds is flown and tabulated next to
-        ``planner``'s (default none: the planner table is the stored ``planners`` study
+        ``planner``'s (default none: the planner tables are the stored ``planners`` studies
         of :mod:`experiments.mission_studies`, read by :func:`studies_section`).
     progress : bool, optional
         Progress bars (default: when standard error is a terminal).
@@ -305,6 +306,8 @@ def write_mission_section(
         progress = sys.stderr.isatty()
     clr = _clearance()
     rel = lambda p: Path(p).relative_to(out_dir).as_posix()  # noqa: E731
+    room = (f", and every plan prefers room for it (`loiter_room`: Eq. 1 plus {LOITER_ROOM_WEIGHT:g} x the length "
+            "along which no loiter fits beside the path)") if MISSION_DEFAULTS["loiter_room"] else ""
 
     lines = [
         "The multi-UAV mission of the paper (Sections II.B, II.C and V): 5 UAVs at 12 m/s in the 1000 m x 1000 m "
@@ -312,16 +315,13 @@ def write_mission_section(
         f"guidance K1 = K2 = 10, planner `{planner}`, clearance {clr:.1f} m. Flyable mission (the default, "
         "`MissionConfig.flyable`): plans with turn radius R = 1.2 x the minimum (17.6 m) from the UAV's heading, "
         "slopes within tan(20 deg), flown by the tracker; the clearance is the 5 m standoff + the tracking bound "
-        "+ V dt + 0.5 m sensing margin; a loiter circle of radius R is the fallback. Reproducible clock: "
-        f"{DEFAULT_RATE:g} evaluations per simulated second of budget, initial plans {DEFAULT_INITIAL_S:g} s at the "
-        "base (the paper: 60 s). Replans get T_m (capped at sensor range / V = 8.3 s); a plan's flight-check "
-        f"retries share its budget. The planner `{planner}` (`pso-paper-params` is the paper's PSO parameters, "
-        "Omega = 20, c1 = c2 = 0.5, lambda = 0.5, omega = 0.95, on the default PSO's structured swarm and restarts, "
-        "with Deb's feasibility rules) is the mission's default"
-        ": the planner of the safest missions in the stored `planners` study (seeds 0-19 flown with `pso+nlp`, `pso`, "
-        "`pso-paper-params` and `pso-paper`) and the `rate5000` study (seeds 0-99 with it and `pso+nlp`), in the "
-        "table of studies below. UAVs are named `uav0`, `uav1`, ... in figures, event details and the console "
-        "(`uav` = 0, 1, ... in the CSV files).",
+        f"+ V dt + 0.5 m sensing margin; a loiter circle of radius R is the fallback{room}. "
+        f"Reproducible clock: {DEFAULT_RATE:g} evaluations per simulated second of budget, initial plans "
+        f"{DEFAULT_INITIAL_S:g} s at the base (the paper: 60 s). Replans get T_m (capped at sensor range / V = "
+        f"8.3 s); a plan's flight-check retries share its budget. `{MISSION_PLANNER}` is the mission's default "
+        "planner, chosen from the stored studies in the table below (its `default` column marks the rows flown "
+        "with the default mission; the README's \"Where the mission stands\" gives the comparison). UAVs are "
+        "named `uav0`, `uav1`, ... in figures, event details and the console (`uav` = 0, 1, ... in the CSV files).",
         "",
     ]
     lines += _default_section(root, rel, planner, clr, quick=quick, wall_clock=wall_clock)

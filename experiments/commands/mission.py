@@ -13,7 +13,7 @@ import math
 import time
 
 from ..io import ensure_out_dir
-from ..mission.config import MISSION_PLANNER
+from ..mission.config import LOITER_ROOM_WEIGHT, MISSION_PLANNER
 from ..scenarios import MAX_DEPARTURE_DELAY_S, MISSION_DEFAULTS, MISSION_SWITCHES
 from .common import budget_seconds, nonneg_float, nonneg_int, pos_float, pos_int, scenario_help
 
@@ -65,9 +65,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="flyable missions: on learning of an obstacle, check the guidance's flight of the adopted path "
                    "again against what the UAV knows, and replan a flight that passes closer than the standoff "
                    "(MissionConfig.recheck_flight; off by default)")
-    p.add_argument("--loiter-room", action="store_true",
-                   help="flyable missions: plan paths that keep room for the fallback loiter on either side (cost: "
-                   "Eq. 1 plus each metre without that room; MissionConfig.loiter_room; off by default)")
+    p.add_argument("--no-loiter-room", action="store_true",
+                   help="flyable missions: plan for Eq. 1 alone, without the preference for room to break off into "
+                   "the fallback loiter on either side of the path (by default each metre without that room costs "
+                   f"{LOITER_ROOM_WEIGHT:g} more: MissionConfig.loiter_room)")
     p.add_argument("--max-departure-delay", type=nonneg_float, default=None, metavar="S",
                    help="flyable missions: the longest wait at the base of a UAV without a feasible plan there; it "
                    "departs at the first multiple of 2.5 s with one (0: launched at once along its infeasible plan; "

@@ -49,12 +49,13 @@ FLYABLE_MAX_SLOPE_DEG = 20.0
 #: 69, 88 and 95 at 5000/s (the README's "Room to loiter"), then measured on seeds 0-99.
 LOITER_ROOM_WEIGHT = 3.0
 
-#: The mission's default planner: the paper's PSO parameters (Omega = 20, c1 = c2 =
-#: 0.5, lambda = 0.5, omega = 0.95) on the default PSO's machinery with Deb's
-#: feasibility rules (:meth:`planners.pso.PSOConfig.paper_params`). Chosen from the
-#: stored studies of :mod:`experiments.mission_studies` (``planners``, ``rate5000``):
-#: the planner of the safest missions; the README gives the comparison.
-MISSION_PLANNER = "pso-paper-params"
+#: The mission's default planner: the default PSO refined by the CasADi NLP under the
+#: flyable model (``pso+nlp``). Chosen from the stored studies of
+#: :mod:`experiments.mission_studies` flown with ``loiter_room`` (``planners-loiter-room``,
+#: ``rate5000-loiter-room`` and the other ``-loiter-room`` studies): the planner of the
+#: shortest flights and, with room to loiter, of missions as safe as any; the README gives
+#: the comparison.
+MISSION_PLANNER = "pso+nlp"
 #: Default budget of an initial plan at the base, simulated seconds (the paper: 60 s;
 #: under the evaluation clock at 5000 per second this is 50000 evaluations).
 INITIAL_BUDGET_S = 10.0
@@ -266,8 +267,8 @@ class MissionConfig:
         within the sensed horizon but other UAVs' plans take it (a UAV flying alongside),
         fly the held fallback and let them pass instead of flying on to a fallback beyond
         the sensed region, which a pop-up sensed later may close
-        (:meth:`~experiments.mission.planning.Planning.hold`). Off by default: the
-        default mission stays that of the stored studies (see the README).
+        (:meth:`~experiments.mission.planning.Planning.hold`). Off by default: a default
+        changes only with the stored studies that measure it (see the README).
     base_flown_tubes : bool
         Flyable missions: at the base, a UAV plans around the tubes of the higher-priority
         UAVs' plans as flown (the flown geometry, the first turn from the heading at the
@@ -302,7 +303,8 @@ class MissionConfig:
         turn radius fits on either side with the fallback clearance
         (``Problem(loiter_room=...)``, :mod:`planners.room`). A UAV in a street narrower
         than that cannot turn away from a pop-up sensed at its end; the tightest paths run
-        along such streets. Off by default (see ``give_way``).
+        along such streets. On by default: with it ``pso+nlp``, the planner of the shortest
+        paths, is also the planner of the safest missions (the README's "Room to loiter").
 
     Raises
     ------
@@ -340,12 +342,12 @@ class MissionConfig:
     clock: Clock | None = None
     fallback_horizon_s: float = 20.0
     turn_radius: float | None = None
-    give_way: bool = False
-    base_flown_tubes: bool = False
-    improve_flight: bool = True
-    share_sensing: bool = True
-    recheck_flight: bool = False
-    loiter_room: bool = False
+    give_way: bool = MISSION_DEFAULTS["give_way"]
+    base_flown_tubes: bool = MISSION_DEFAULTS["base_flown_tubes"]
+    improve_flight: bool = MISSION_DEFAULTS["improve_flight"]
+    share_sensing: bool = MISSION_DEFAULTS["share_sensing"]
+    recheck_flight: bool = MISSION_DEFAULTS["recheck_flight"]
+    loiter_room: bool = MISSION_DEFAULTS["loiter_room"]
 
     def __post_init__(self) -> None:
         for name in ("dt", "initial_budget_s", "check_period"):

@@ -35,7 +35,7 @@ class UAVSpec:
 #: ``MissionConfig`` fields of those names) and their defaults.
 MISSION_DEFAULTS = {
     "give_way": False, "base_flown_tubes": False, "improve_flight": True, "share_sensing": True, "recheck_flight": False,
-    "loiter_room": False,
+    "loiter_room": True,
 }
 #: Their names.
 MISSION_SWITCHES = tuple(MISSION_DEFAULTS)
@@ -79,12 +79,12 @@ class MissionMode:
 
     flyable: bool
     turn_radius: float | None = None
-    give_way: bool = False
-    base_flown_tubes: bool = False
-    improve_flight: bool = True
-    share_sensing: bool = True
-    recheck_flight: bool = False
-    loiter_room: bool = False
+    give_way: bool = MISSION_DEFAULTS["give_way"]
+    base_flown_tubes: bool = MISSION_DEFAULTS["base_flown_tubes"]
+    improve_flight: bool = MISSION_DEFAULTS["improve_flight"]
+    share_sensing: bool = MISSION_DEFAULTS["share_sensing"]
+    recheck_flight: bool = MISSION_DEFAULTS["recheck_flight"]
+    loiter_room: bool = MISSION_DEFAULTS["loiter_room"]
     max_departure_delay_s: float = MAX_DEPARTURE_DELAY_S
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from planners import Box
 
-from .model import MAX_DEPARTURE_DELAY_S, MISSION_DEFAULTS, MISSION_SWITCHES, Scenario
+from .model import MAX_DEPARTURE_DELAY_S, MISSION_SWITCHES, Scenario
 
 __all__ = ["to_toml"]
 
@@ -44,9 +44,8 @@ def to_toml(sc: Scenario) -> str:
         lines += ["", "[mission]", f"flyable = {'true' if sc.mission.flyable else 'false'}"]
         if sc.mission.turn_radius is not None:
             lines.append(f"turn_radius = {_fmt(sc.mission.turn_radius)}")
-        if sc.mission.flyable:  # the switches that differ from their defaults
-            lines += [f"{k} = {'true' if getattr(sc.mission, k) else 'false'}" for k in MISSION_SWITCHES
-                      if getattr(sc.mission, k) != MISSION_DEFAULTS[k]]
+        if sc.mission.flyable:  # every switch: the file replays the same mission when a default changes
+            lines += [f"{k} = {'true' if getattr(sc.mission, k) else 'false'}" for k in MISSION_SWITCHES]
             if sc.mission.max_departure_delay_s != MAX_DEPARTURE_DELAY_S:
                 lines.append(f"max_departure_delay_s = {_fmt(sc.mission.max_departure_delay_s)}")
     for u in sc.uavs:

@@ -188,14 +188,19 @@ def test_replaying_scenario_toml_flies_the_same_mission(tmp_path, polyline):
 @pytest.mark.slow
 def test_seed_35_adopts_no_path_flown_closer_than_the_standoff():
     # it adopted a resume path from its fallback whose flight check passed 4.4 m (4.36 m flown at 57.2 s)
-    log = run_mission(paper(35), "pso-paper-params", seed=35, evaluation_rate=5000.0, initial_budget_s=10.0, time_limit=60.0)
+    from experiments.mission_studies import STUDY_BASE  # the mission it was found in
+
+    log = run_mission(paper(35), "pso-paper-params", seed=35, evaluation_rate=5000.0, initial_budget_s=10.0, time_limit=60.0,
+                      **STUDY_BASE)
     assert log.summary["min_clearance_m"] >= 5.0 and log.summary["collisions"] == 0
 
 
 @pytest.mark.slow
 def test_seed_63_climbs_out_of_a_pocket_and_gets_home():
     # a UAV loitering at 56 m among boxes of 136-409 m found no resume path for 330 s; it now climbs
-    log = run_mission(paper(63), "pso-paper-params", seed=63, evaluation_rate=5000.0, initial_budget_s=10.0)
+    from experiments.mission_studies import STUDY_BASE  # the mission it was found in
+
+    log = run_mission(paper(63), "pso-paper-params", seed=63, evaluation_rate=5000.0, initial_budget_s=10.0, **STUDY_BASE)
     s = log.summary
     assert s["status"] == "completed" and s["clean"] and s["min_clearance_m"] >= 5.0
 

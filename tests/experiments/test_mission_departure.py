@@ -17,15 +17,17 @@ from experiments.mission import MissionConfig, MissionSim, UAVStatus
 from experiments.mission.conflicts import other_uavs
 from experiments.mission.obstacles import ThreatKind
 from experiments.mission.planning import DEPARTURE_STEP_S
+from experiments.mission_studies import BASE_PLANNER, STUDY_BASE
 from experiments.scenarios import paper
 
 SEED = 61
-KW = dict(evaluation_rate=5000.0, initial_budget_s=10.0)
+# the mission of the stored studies, where seed 61 was found to crowd the base
+KW = dict(evaluation_rate=5000.0, initial_budget_s=10.0, **STUDY_BASE)
 
 
 @pytest.fixture(scope="module")
 def crowded() -> MissionSim:
-    return MissionSim(paper(SEED), seed=SEED, **KW)
+    return MissionSim(paper(SEED), BASE_PLANNER, seed=SEED, **KW)
 
 
 def _waiting(sim: MissionSim) -> list[int]:
@@ -53,7 +55,7 @@ def test_lower_priority_uavs_plan_around_its_tube_from_its_departure(crowded):
 
 
 def test_it_is_out_of_the_airspace_until_it_departs(crowded):
-    sim = MissionSim(paper(SEED), seed=SEED, **KW)
+    sim = MissionSim(paper(SEED), BASE_PLANNER, seed=SEED, **KW)
     k = _waiting(sim)[0]
     u = sim.uavs[k]
     departed = []
@@ -79,7 +81,7 @@ def test_it_is_out_of_the_airspace_until_it_departs(crowded):
 
 
 def test_without_a_delay_it_is_launched_at_once_as_before():
-    sim = MissionSim(paper(SEED), seed=SEED, max_departure_delay_s=0.0, **KW)
+    sim = MissionSim(paper(SEED), BASE_PLANNER, seed=SEED, max_departure_delay_s=0.0, **KW)
     assert not _waiting(sim)
     notes = [e.detail for e in sim._events if e.kind.value == "plan"]
     assert any("launched along the first segment" in d for d in notes)
@@ -98,7 +100,9 @@ def _cli_mission(tmp_path, name: str, *extra: str) -> dict:
 
     out = tmp_path / name
     # the initial plans decide the departures; one simulated second is enough to see them
-    argv = ["mission", "--evaluation-rate", "5000", "--time-limit", "1", "--frames", "0", "--out", str(out), *extra]
+    # the mission of the stored studies, where seed 61 crowds the base
+    argv = ["mission", "--evaluation-rate", "5000", "--time-limit", "1", "--frames", "0", "--out", str(out),
+            "--planner", BASE_PLANNER, "--no-loiter-room", *extra]
     assert main(argv) == 1  # nobody home after 1 s
     return json.loads((out / "summary.json").read_text())
 

@@ -27,7 +27,9 @@ def _beside_a_wall(second_wall: bool = False):
 
 
 def _fly(sc, give_way: bool):
-    return run_mission(sc, "pso", seed=0, evaluation_rate=RATE, initial_budget_s=1.0, give_way=give_way)
+    # loiter_room off: the scene is built for paths along the wall, which it steers away from
+    return run_mission(sc, "pso", seed=0, evaluation_rate=RATE, initial_budget_s=1.0, give_way=give_way,
+                       loiter_room=False)
 
 
 def _gave_way(log, uav: int) -> bool:
@@ -93,10 +95,11 @@ def test_improve_flight_takes_seed_31_at_50000_per_second_over_the_standoff():
     # its replan for pop-up 2 found only a path at half the clearance, flown 4.53 m from it (the
     # mission without shared sensing: with it, the default, uav0 is told of pop-up 2 earlier)
     from experiments.mission import run_mission
+    from experiments.mission_studies import STUDY_BASE  # the mission it was found in
     from experiments.scenarios import paper
 
     log = run_mission(paper(31), "pso-paper-params", seed=31, evaluation_rate=50000.0, initial_budget_s=10.0,
-                      share_sensing=False)
+                      **{**STUDY_BASE, "share_sensing": False})
     s = log.summary
     assert s["clean"] and s["improve_flight"] and s["min_clearance_m"] >= 5.0
     assert log.events["detail"].str.startswith("improve:").any()

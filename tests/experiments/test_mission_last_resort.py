@@ -80,7 +80,8 @@ def test_a_closed_corridor_is_loitered_in_not_flown_into():
     # no replan and no fallback at the full clearances; the UAV loiters at the emergency one
     wall = {"box": [420, 0, 0, 460, 1000, 600], "t": 1.0}
     sc = corridor(4.0, popups=[wall], x1=460.0)
-    log = run_mission(sc, "pso", seed=0, evaluation_rate=2000.0, initial_budget_s=1.0, time_limit=60.0)
+    # loiter_room off: with it the plan avoids the corridor before the pop-up closes it
+    log = run_mission(sc, "pso", seed=0, evaluation_rate=2000.0, initial_budget_s=1.0, time_limit=60.0, loiter_room=False)
     s = log.summary
     ev = log.events
     assert s["collisions"] == 0 and s["status"] == "time_limit"
@@ -93,7 +94,9 @@ def test_seed_32_at_50000_per_second_loiters_instead_of_hitting_popup_3():
     # uav3, boxed in by pop-ups 1 and 3 and uav2's plan with no fallback held, flew
     # best-effort paths into pop-up 3 at 32.3 s; then a last-resort loiter saved it; now it
     # holds a loiter clear of the obstacles alone (uav2's plan takes the room) and flies it
-    log = run_mission(paper(32), "pso-paper-params", seed=32, evaluation_rate=50000.0, initial_budget_s=10.0)
+    from experiments.mission_studies import STUDY_BASE  # the mission it was found in
+
+    log = run_mission(paper(32), "pso-paper-params", seed=32, evaluation_rate=50000.0, initial_budget_s=10.0, **STUDY_BASE)
     s = log.summary
     assert s["clean"] and s["min_clearance_m"] >= 5.0 and s["no_fallback"] == 0
     assert log.events["detail"].str.contains("holds one clear of the obstacles").any()

@@ -16,7 +16,9 @@ GAP = 4.8
 
 
 def _fly(sc, recheck: bool):
-    return run_mission(sc, "pso", seed=0, evaluation_rate=RATE, initial_budget_s=1.0, recheck_flight=recheck)
+    # loiter_room off: the pop-up is placed beside the path planned without it
+    return run_mission(sc, "pso", seed=0, evaluation_rate=RATE, initial_budget_s=1.0, recheck_flight=recheck,
+                       loiter_room=False)
 
 
 def _beside_a_popup():

@@ -46,26 +46,6 @@ def test_a_uav_out_of_communication_range_is_not_told():
     _run(sim, 25.0)
     assert 0 in sim.uavs[0].known_popups and 0 not in sim.uavs[1].known_popups
 
-
-def test_scenario_toml_records_sharing_off_and_reads_it_back():
-    import tomllib
-
-    from experiments.mission.files import scenario_as_flown
-    from experiments.scenarios import ScenarioError
-
-    sc = _sim(True).scenario
-    text = scenario_as_flown(sc, 8.3, 17.6, share_sensing=False)
-    assert tomllib.loads(text)["mission"] == {"flyable": True, "turn_radius": 17.6, "share_sensing": False}
-    assert from_dict(tomllib.loads(text), "scenario.toml").mission.share_sensing is False
-    on = scenario_as_flown(sc, 8.3, 17.6, share_sensing=True)
-    assert "share_sensing" not in on  # the default is not written
-    assert from_dict(tomllib.loads(on), "scenario.toml").mission.share_sensing is True
-    data = tomllib.loads(text)
-    for bad in ({"flyable": False, "share_sensing": False}, {"flyable": True, "share_sensing": 0}):
-        with pytest.raises(ScenarioError, match="share_sensing"):
-            from_dict({**data, "mission": bad}, "scenario.toml")
-
-
 def test_the_polyline_mission_never_shares():
     sim = MissionSim(_sim(True).scenario, "pso", seed=0, evaluation_rate=2000.0, initial_budget_s=0.5, flyable=False)
     _run(sim, 25.0)

@@ -1,5 +1,5 @@
-"""The mission switches that are off by default (``experiments.scenarios.MISSION_DEFAULTS``):
-each needs the flyable mission and a bool, and a ``scenario.toml`` records it and reads it
+"""The mission switches (``experiments.scenarios.MISSION_DEFAULTS``): each is a bool, one off
+by default needs the flyable mission, and a ``scenario.toml`` records every one and reads it
 back (one test for all, so that a new switch is checked by adding it to the defaults)."""
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ OFF = sorted(k for k, on in MISSION_DEFAULTS.items() if not on)
 
 
 def test_the_off_switches_are_the_measured_ones():
-    assert OFF == ["base_flown_tubes", "give_way", "loiter_room", "recheck_flight"]
+    assert OFF == ["base_flown_tubes", "give_way", "recheck_flight"]
 
 
 @pytest.mark.parametrize("switch", OFF)
@@ -30,13 +30,15 @@ def test_a_switch_needs_the_flyable_mission_and_a_bool(switch):
         MissionConfig(**{switch: 1})
 
 
-@pytest.mark.parametrize("switch", OFF)
-def test_scenario_toml_records_a_switch_and_reads_it_back(switch):
+@pytest.mark.parametrize("switch", sorted(MISSION_DEFAULTS))
+def test_scenario_toml_records_every_switch_and_reads_it_back(switch):
     sc = from_dict(BASE, "test")
-    text = scenario_as_flown(sc, 8.3, 17.6, **{switch: True})
-    assert tomllib.loads(text)["mission"] == {"flyable": True, "turn_radius": 17.6, switch: True}
-    assert getattr(from_dict(tomllib.loads(text), "scenario.toml").mission, switch) is True
-    assert switch not in scenario_as_flown(sc, 8.3, 17.6)  # the default writes what it wrote before
-    for bad in ({"flyable": False, switch: True}, {"flyable": True, switch: "yes"}):
+    other = not MISSION_DEFAULTS[switch]
+    text = scenario_as_flown(sc, 8.3, 17.6, **{switch: other})
+    # every switch is written, so that the file flies the same mission when a default changes
+    assert tomllib.loads(text)["mission"] == {"flyable": True, "turn_radius": 17.6, **MISSION_DEFAULTS, switch: other}
+    assert getattr(from_dict(tomllib.loads(text), "scenario.toml").mission, switch) is other
+    assert tomllib.loads(scenario_as_flown(sc, 8.3, 17.6))["mission"][switch] is MISSION_DEFAULTS[switch]
+    for bad in ({"flyable": False, switch: other}, {"flyable": True, switch: "yes"}):
         with pytest.raises(ScenarioError, match=switch):
             from_dict({**BASE, "mission": bad}, "test")
