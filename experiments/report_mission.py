@@ -475,6 +475,62 @@ def _scale_section(root: Path, rel, planner: str, clr: float, scale_sizes: Seque
     ]
 
 
+def default_mission_rows(store: Path) -> pd.DataFrame:
+    """Every stored study mission flown as today's default mission
+    (:func:`experiments.mission_studies.flies_default`), with its study's rows' columns."""
+    from .mission_explain import SUFFIX
+    from .mission_studies import COLUMNS, STUDIES, flies_default, read_study
+
+    store = Path(store)
+    frames = []
+    for p in sorted(store.glob("*.csv")) if store.is_dir() else []:
+        if p.stem.endswith(SUFFIX) or p.stem not in STUDIES:
+            continue
+        frame, _ = read_study(p)
+        keep = [flies_default(STUDIES[p.stem], planner) for planner in frame["planner"]]
+        frames.append(frame[keep])
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=list(COLUMNS))
+
+
+def rate_regressions(rows: pd.DataFrame) -> pd.DataFrame:
+    """The paper missions (5 UAVs) of ``rows`` on the evaluation clock that are clean at one
+    rate and not at a higher one, flown with the same planner and seed: a row per such pair
+    (``seed``, ``planner``, ``clean_at``, ``fails_at``); empty when more computation never hurt."""
+    ev = rows[(rows["clock"] == "evaluations") & (rows["n_uavs"] == 5)]
+    out = []
+    for (planner, seed), g in ev.groupby(["planner", "seed"], sort=True):
+        by_rate = g.groupby("rate")["clean"].all().sort_index()
+        rates = by_rate.index.tolist()
+        for i, low in enumerate(rates):
+            out += [{"seed": int(seed), "planner": planner, "clean_at": float(low), "fails_at": float(high)}
+                    for high in rates[i + 1:] if by_rate[low] and not by_rate[high]]
+    return pd.DataFrame(out, columns=["seed", "planner", "clean_at", "fails_at"])
+
+
+def _default_lines(store: Path) -> list[str]:
+    """The default mission's stored missions against issue 11's criteria: one line per
+    study, and whether a seed clean at a lower rate fails at a higher one."""
+    rows = default_mission_rows(store)
+    if rows.empty:
+        return []
+    g = rows.groupby(["study", "planner", "n_uavs"], sort=True)
+    table = g.agg(missions=("seed", "size"), clean=("clean", "sum"), min_clearance_m=("min_clearance_m", "min"),
+                  unavoidable=("unavoidable", "sum"), forced=("unavoidable_forced", "sum"),
+                  mean_length_m=("mean_length_m", "mean"), mean_arrival_s=("mean_arrival_s", "mean")).reset_index()
+    worse = rate_regressions(rows)
+    verdict = ("no seed clean at a lower rate fails at a higher one" if worse.empty else
+               f"{len(worse)} seeds clean at a lower rate fail at a higher one: "
+               + ", ".join(f"{r.seed} ({r.clean_at:g} -> {r.fails_at:g})" for r in worse.itertuples()))
+    return [
+        "The default mission in the stored studies (the rows marked `default` below), "
+        f"{int(table['clean'].sum())} of {int(table['missions'].sum())} missions clean, minimum flown clearance "
+        f"{rows['min_clearance_m'].min():.2f} m; on the evaluation clock {verdict}:",
+        "",
+        _md_table(table, ".2f"),
+        "",
+    ]
+
+
 def studies_section(store: Path) -> list[str]:
     """The issue-11 studies read from their store (``experiments.mission_studies``, run
     outside the report): one line per study and size, with the command, commit and
@@ -504,6 +560,7 @@ def studies_section(store: Path) -> list[str]:
     return [
         "### Studies of the flyable mission (read from the store)",
         "",
+        *_default_lines(store),
         "Per study and planner: whether it flies today's default mission (the mission's planner with the "
         "default switches), missions, clean ones (every UAV home, no collision, no loss of separation, inside the bounds), "
         "collisions, losses of separation, the largest distance outside the bounds, the minimum flown clearance, "

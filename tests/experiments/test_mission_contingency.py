@@ -329,3 +329,34 @@ def test_a_study_commit_is_dirty_for_changed_code_not_for_changed_results(tmp_pa
     assert git_commit(tmp_path) == head + "-dirty"
     git("checkout", "-q", "code.py")
     assert git_commit(tmp_path / "results") == head  # from a subdirectory: the repository's results/ still excluded
+
+
+def test_the_report_reads_the_default_missions_and_finds_a_seed_that_more_computation_broke(tmp_path):
+    import json
+
+    import pandas as pd
+
+    from experiments.mission_studies import COLUMNS, MISSION_PLANNER, STUDIES, flies_default
+    from experiments.report_mission import default_mission_rows, rate_regressions, studies_section
+
+    name = next(n for n, s in STUDIES.items() if flies_default(s, MISSION_PLANNER) and s.rate == 5000.0)
+    other = next(p for p in ("pso", "pso-paper-params") if p != MISSION_PLANNER)
+
+    def row(planner, seed, rate, clean):
+        r = {c: 0 for c in COLUMNS}
+        r.update(study=name, planner=planner, seed=seed, clock="evaluations", rate=rate, n_uavs=5, clean=clean,
+                 min_clearance_m=6.0, mean_length_m=1000.0, mean_arrival_s=90.0)
+        return r
+
+    rows = [row(MISSION_PLANNER, 0, 5000.0, True), row(MISSION_PLANNER, 1, 5000.0, True), row(other, 2, 5000.0, False)]
+    pd.DataFrame(rows, columns=list(COLUMNS)).to_csv(tmp_path / f"{name}.csv", index=False)
+    (tmp_path / f"{name}.json").write_text(json.dumps({"study": name, "command": "c", "commit": "x" * 40,
+                                                       "started": "s", "workers": 1, "wall_s": 1.0, "complete": True}))
+    got = default_mission_rows(tmp_path)
+    assert got["planner"].tolist() == [MISSION_PLANNER] * 2 and got["seed"].tolist() == [0, 1]
+    assert rate_regressions(got).empty
+    text = "\n".join(studies_section(tmp_path))
+    assert "2 of 2 missions clean" in text and "no seed clean at a lower rate fails at a higher one" in text
+    # seed 1 clean at 5000/s, not at 50 000/s: found
+    worse = rate_regressions(pd.concat([got, pd.DataFrame([row(MISSION_PLANNER, 1, 50000.0, False)])]))
+    assert worse.to_dict("records") == [{"seed": 1, "planner": MISSION_PLANNER, "clean_at": 5000.0, "fails_at": 50000.0}]
