@@ -17,7 +17,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from .cost import CostModel
-from .room import LoiterRoom, room_lengths
+from .room import LoiterRoom, room_grid, room_lengths
 
 __all__ = ["Box", "MovingBox", "World", "Problem", "MAX_WAYPOINTS"]
 
@@ -468,6 +468,8 @@ class Problem:
             object.__setattr__(self, "start_heading", float(self.start_heading))
         if self.loiter_room is not None and not isinstance(self.loiter_room, LoiterRoom):
             raise ValueError(f"Problem.loiter_room: expected a LoiterRoom or None, got {type(self.loiter_room).__name__}")
+        if self.loiter_room is not None:  # its broad phase, once per problem
+            object.__setattr__(self, "_room_grid", room_grid(self.world.box_array))
         if self.turn_radius is not None:
             from .flyable_kernel import flown_model
 
@@ -592,7 +594,7 @@ class Problem:
         if self.loiter_room is None:
             return costs, viol, raw
         extra = self.loiter_room.weight * room_lengths(arr, self.world.box_array, self.world.lower, self.world.upper,
-                                                       self.loiter_room)
+                                                       self.loiter_room, grid=self._room_grid)  # type: ignore[attr-defined]
         return costs + extra, viol, raw + extra
 
     def _evaluate_polyline(self, arr: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

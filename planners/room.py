@@ -24,7 +24,7 @@ rectangles and four corner discs), and the altitude condition is an interval too
 length without room is the segment's length times the measure of the ``t`` where both
 sides are blocked. It is judged on the waypoint polyline, also for a flown problem, whose
 fillets lie within ``R (sec(a / 2) - 1)`` of it: a preference needs no more. :func:`room_lengths`
-is compiled (numba) and agrees with the plain loop
+is compiled (numba, :mod:`planners.room_kernel`) and agrees with the plain loop
 :func:`planners.reference.room_length_reference`, which tests a point between every two
 consecutive critical values of ``t`` instead of merging intervals.
 """
@@ -33,11 +33,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
 
-__all__ = ["LoiterRoom", "room_lengths"]
+if TYPE_CHECKING:
+    from .broadphase import BoxGrid
+
+__all__ = ["LoiterRoom", "room_lengths", "room_grid", "ROOM_GRID_MIN_BOXES"]
+
+#: Box count from which :func:`room_grid` builds a broad phase for :func:`room_lengths`
+#: (below it the scan of every box is as fast; ``uavplan bench --scale`` measures both).
+ROOM_GRID_MIN_BOXES = 100
 
 
 @dataclass(frozen=True)
@@ -73,8 +80,17 @@ class LoiterRoom:
             object.__setattr__(self, name, float(v))
 
 
+def room_grid(boxes: np.ndarray) -> BoxGrid:
+    """The broad phase of :func:`room_lengths` over ``boxes`` (M, 6) (a
+    :mod:`planners.broadphase` grid, :data:`~planners.broadphase.NO_GRID` below
+    :data:`ROOM_GRID_MIN_BOXES` boxes): build it once per set of boxes."""
+    from .broadphase import grid_for  # the kernels' modules import base, which imports this one
+
+    return grid_for(boxes, min_boxes=ROOM_GRID_MIN_BOXES)
+
+
 def room_lengths(paths: np.ndarray, boxes: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                 room: LoiterRoom) -> np.ndarray:
+                 room: LoiterRoom, grid: BoxGrid | None = None) -> np.ndarray:
     """Length without room (metres) of each path of a batch (module notes).
 
     Parameters
@@ -85,178 +101,28 @@ def room_lengths(paths: np.ndarray, boxes: np.ndarray, lower: np.ndarray, upper:
     lower, upper : ndarray, shape (3,)
         The world's bounds.
     room : LoiterRoom
+    grid : BoxGrid, optional
+        :func:`room_grid` of ``boxes``: each segment then scans only the boxes the grid
+        returns near it instead of every box (the same lengths, bit for bit).
 
     Returns
     -------
     ndarray, shape (N,)
     """
+    from .broadphase import NO_GRID
+    from .room_kernel import room_lengths_into
+
     arr = np.ascontiguousarray(paths, dtype=float)
     if arr.ndim != 3 or arr.shape[2] != 3:
         raise ValueError(f"room_lengths: expected paths of shape (N, K, 3), got {arr.shape}")
     b = np.ascontiguousarray(boxes, dtype=float).reshape(-1, 6)
+    g = NO_GRID if grid is None else grid
+    if g.active and g.n_boxes != b.shape[0]:
+        raise ValueError(f"room_lengths: the grid indexes {g.n_boxes} boxes, got {b.shape[0]}")
     out = np.zeros(arr.shape[0])
-    near = np.empty(b.shape[0], dtype=np.int64)
-    scratch = np.empty((4, b.shape[0] + 2))  # the two sides' blocked intervals (starts, ends)
-    _room_lengths(arr, b, np.ascontiguousarray(lower, dtype=float), np.ascontiguousarray(upper, dtype=float),
-                  room.radius, room.clearance, near, scratch, out)
+    m = b.shape[0]
+    near, stamp, cand = np.empty(m, dtype=np.int64), np.zeros(m, dtype=np.int64), np.empty(m + 1, dtype=np.int64)
+    scratch = np.empty((4, m + 2))  # the two sides' blocked intervals (starts, ends)
+    room_lengths_into(arr, b, np.ascontiguousarray(lower, dtype=float), np.ascontiguousarray(upper, dtype=float),
+                      room.radius, room.clearance, g.arrays, near, stamp, cand, scratch, out)
     return out
-
-
-# Compiled as the flyable kernel is (planners.flyable_kernel): no reference counting of the
-# arrays (``_nrt=False``; the caller allocates), numpy's error model (every division is
-# guarded), the obstacle passed by index rather than as a view.
-_JIT = dict(cache=True, error_model="numpy", _nrt=False)
-
-
-@njit(inline="always", **_JIT)
-def _clip(lo: float, hi: float, c0: float, d: float, a: float, b: float) -> tuple[float, float]:
-    """``[lo, hi]`` restricted to the ``t`` with ``a <= c0 + t d <= b`` (empty: ``lo >= hi``)."""
-    if d == 0.0:
-        return (lo, hi) if a <= c0 <= b else (1.0, 0.0)
-    t0, t1 = (a - c0) / d, (b - c0) / d
-    if t0 > t1:
-        t0, t1 = t1, t0
-    return max(lo, t0), min(hi, t1)
-
-
-@njit(inline="always", **_JIT)
-def _disc_roots(ux: float, uy: float, dx: float, dy: float, r: float) -> tuple[float, float]:
-    """The ``t`` with ``|u + t d| < r`` (2D), as an interval (empty: ``lo >= hi``)."""
-    a = dx * dx + dy * dy
-    c = ux * ux + uy * uy - r * r
-    if a == 0.0:
-        return (-math.inf, math.inf) if c < 0.0 else (1.0, 0.0)
-    b = 2.0 * (ux * dx + uy * dy)
-    disc = b * b - 4.0 * a * c
-    if disc <= 0.0:
-        return 1.0, 0.0
-    s = math.sqrt(disc)
-    return (-b - s) / (2.0 * a), (-b + s) / (2.0 * a)
-
-
-@njit(**_JIT)
-def _box_interval(cx: float, cy: float, dx: float, dy: float, az: float, ez: float, boxes: np.ndarray, j: int,
-                  reach: float, c: float) -> tuple[float, float]:
-    """The ``t`` in [0, 1] at which the centre ``(cx, cy) + t (dx, dy)`` is within ``reach``
-    of box ``j``'s footprint while the altitude ``az + t ez`` is within its height range grown by ``c``."""
-    x0, y0, z0, x1, y1, z1 = boxes[j, 0], boxes[j, 1], boxes[j, 2], boxes[j, 3], boxes[j, 4], boxes[j, 5]
-    lo, hi = _clip(0.0, 1.0, az, ez, z0 - c, z1 + c)
-    if lo >= hi:
-        return 1.0, 0.0
-    ulo, uhi = math.inf, -math.inf
-    for gx, gy in ((reach, 0.0), (0.0, reach)):  # the footprint grown in x, then in y
-        l1, h1 = _clip(lo, hi, cx, dx, x0 - gx, x1 + gx)
-        l1, h1 = _clip(l1, h1, cy, dy, y0 - gy, y1 + gy)
-        if l1 < h1:
-            ulo, uhi = min(ulo, l1), max(uhi, h1)
-    for kx, ky in ((x0, y0), (x1, y0), (x0, y1), (x1, y1)):
-        l1, h1 = _disc_roots(cx - kx, cy - ky, dx, dy, reach)
-        l1, h1 = max(lo, l1), min(hi, h1)
-        if l1 < h1:
-            ulo, uhi = min(ulo, l1), max(uhi, h1)
-    return ulo, uhi
-
-
-@njit(**_JIT)
-def _merge(los: np.ndarray, his: np.ndarray, n: int) -> int:
-    """Sort the intervals ``[los[:n], his[:n]]`` by start and merge them in place; returns their count."""
-    for i in range(1, n):  # insertion sort: a handful of intervals
-        lo, hi, j = los[i], his[i], i - 1
-        while j >= 0 and los[j] > lo:
-            los[j + 1], his[j + 1] = los[j], his[j]
-            j -= 1
-        los[j + 1], his[j + 1] = lo, hi
-    m = 0
-    for i in range(n):
-        if m > 0 and los[i] <= his[m - 1]:
-            his[m - 1] = max(his[m - 1], his[i])
-        else:
-            los[m], his[m] = los[i], his[i]
-            m += 1
-    return m
-
-
-@njit(**_JIT)
-def _overlap(alo: np.ndarray, ahi: np.ndarray, na: int, blo: np.ndarray, bhi: np.ndarray, nb: int) -> float:
-    """Measure of the intersection of two sorted, merged interval lists."""
-    i, j, total = 0, 0, 0.0
-    while i < na and j < nb:
-        lo, hi = max(alo[i], blo[j]), min(ahi[i], bhi[j])
-        if lo < hi:
-            total += hi - lo
-        if ahi[i] < bhi[j]:
-            i += 1
-        else:
-            j += 1
-    return total
-
-
-@njit(**_JIT)
-def _blocked(cx: float, cy: float, dx: float, dy: float, az: float, ez: float, boxes: np.ndarray,
-             near: np.ndarray, n_near: int, lower: np.ndarray, upper: np.ndarray, reach: float, c: float,
-             los: np.ndarray, his: np.ndarray) -> int:
-    """The ``t`` in [0, 1] at which one side's centre ``(cx, cy) + t (dx, dy)`` is blocked
-    (by the bounds or a box ``near[:n_near]``), as merged intervals in ``los``, ``his``; their count."""
-    bl, bh = _clip(0.0, 1.0, cx, dx, lower[0] + reach, upper[0] - reach)
-    bl, bh = _clip(bl, bh, cy, dy, lower[1] + reach, upper[1] - reach)
-    n = 0
-    if bl >= bh:
-        los[0], his[0] = 0.0, 1.0
-        return 1
-    if bl > 0.0:
-        los[n], his[n] = 0.0, bl
-        n += 1
-    if bh < 1.0:
-        los[n], his[n] = bh, 1.0
-        n += 1
-    for q in range(n_near):
-        lo, hi = _box_interval(cx, cy, dx, dy, az, ez, boxes, near[q], reach, c)
-        if lo < hi:
-            los[n], his[n] = lo, hi
-            n += 1
-    return _merge(los, his, n)
-
-
-@njit(**_JIT)
-def _room_lengths(paths: np.ndarray, boxes: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                  radius: float, clearance: float, near: np.ndarray, scratch: np.ndarray, out: np.ndarray) -> None:
-    n_paths, k = paths.shape[0], paths.shape[1]
-    alo, ahi, blo, bhi = scratch[0], scratch[1], scratch[2], scratch[3]
-    reach = radius + clearance
-    grow = radius + reach
-    for i in range(n_paths):
-        total = 0.0
-        for s in range(k - 1):
-            ax, ay, az = paths[i, s, 0], paths[i, s, 1], paths[i, s, 2]
-            ex, ey, ez = paths[i, s + 1, 0] - ax, paths[i, s + 1, 1] - ay, paths[i, s + 1, 2] - az
-            length = math.sqrt(ex * ex + ey * ey + ez * ez)
-            if length == 0.0:
-                continue
-            h = math.sqrt(ex * ex + ey * ey)
-            nx, ny = (-ey / h, ex / h) if h > 0.0 else (1.0, 0.0)
-            # the boxes that can block a circle of this segment (a superset: the same result)
-            x0, x1 = min(ax, ax + ex) - grow, max(ax, ax + ex) + grow
-            y0, y1 = min(ay, ay + ey) - grow, max(ay, ay + ey) + grow
-            z0, z1 = min(az, az + ez) - clearance, max(az, az + ez) + clearance
-            # ... and farther than ``grow`` from the segment's line, beyond a margin far above rounding
-            far = grow + 1e-6 * (1.0 + grow + abs(ax) + abs(ay))
-            n_near = 0
-            for j in range(boxes.shape[0]):
-                if boxes[j, 0] > x1 or boxes[j, 3] < x0 or boxes[j, 1] > y1 or boxes[j, 4] < y0:
-                    continue
-                if boxes[j, 2] > z1 or boxes[j, 5] < z0:
-                    continue
-                u0, u1 = (boxes[j, 0] - ax) * nx, (boxes[j, 3] - ax) * nx
-                v0, v1 = (boxes[j, 1] - ay) * ny, (boxes[j, 4] - ay) * ny
-                if min(u0, u1) + min(v0, v1) > far or max(u0, u1) + max(v0, v1) < -far:
-                    continue
-                near[n_near] = j
-                n_near += 1
-            na = _blocked(ax + radius * nx, ay + radius * ny, ex, ey, az, ez, boxes, near, n_near, lower, upper,
-                          reach, clearance, alo, ahi)
-            if na == 0:
-                continue
-            nb = _blocked(ax - radius * nx, ay - radius * ny, ex, ey, az, ez, boxes, near, n_near, lower, upper,
-                          reach, clearance, blo, bhi)
-            total += length * _overlap(alo, ahi, na, blo, bhi, nb)
-        out[i] = total

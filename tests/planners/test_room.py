@@ -50,7 +50,9 @@ def test_the_compiled_length_is_the_plain_loop(boxes, paths, radius, clearance):
     batch = np.array([np.vstack([p, np.repeat(p[-1:], k - len(p), axis=0)]) for p in paths])
     got = room_lengths(batch, boxes, LOWER, UPPER, LoiterRoom(radius, clearance))
     want = [room_length_reference(p, boxes, LOWER, UPPER, radius, clearance) for p in batch]
-    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-7)
+    # atol: a centre line tangent to a corner's circle has a discriminant rounded a few ulp
+    # above 0, whose roots are sqrt(ulp) apart (1.7e-6 m on a 100 m segment, found here)
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-5)
     lengths = np.linalg.norm(np.diff(batch, axis=1), axis=2).sum(axis=1)
     assert np.all(got >= 0.0) and np.all(got <= lengths * (1 + 1e-12))
 
@@ -133,3 +135,33 @@ def test_problem_refuses_a_loiter_room_of_another_type():
     world = World(((0, 400), (0, 300), (0, 200)), [])
     with pytest.raises(ValueError, match="loiter_room"):
         Problem(world, [20, 150, 50], [380, 150, 50], loiter_room=(17.6, 7.8))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_broad_phase_gives_the_same_lengths_bit_for_bit(seed):
+    from planners.broadphase import grid_for
+    from planners.room import ROOM_GRID_MIN_BOXES, room_grid
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(ROOM_GRID_MIN_BOXES, 600))
+    side = 1000.0 * math.sqrt(n / 20.0)  # the paper's density
+    lo = rng.uniform(0.1 * side, 0.9 * side, size=(n, 2))
+    size = rng.uniform(20.0, 150.0, size=(n, 2))
+    b = np.column_stack([lo, np.zeros(n), lo + size, rng.uniform(30.0, 400.0, size=n)])
+    lower, upper = np.zeros(3), np.array([side, side, 600.0])
+    centre = rng.uniform(lower, upper, size=(300, 1, 3))
+    paths = np.concatenate([rng.uniform(lower, upper, size=(300, 5, 3)),  # long segments across the world
+                            centre + rng.normal(0.0, 60.0, size=(300, 5, 3))])  # short ones among the boxes
+    room = LoiterRoom(float(rng.uniform(10.0, 30.0)), float(rng.uniform(0.0, 10.0)))
+    grid = room_grid(b)
+    assert grid.active
+    scan = room_lengths(paths, b, lower, upper, room)
+    assert (scan > 0).any() and (scan < np.linalg.norm(np.diff(paths, axis=1), axis=2).sum(axis=1)).any()
+    assert np.array_equal(room_lengths(paths, b, lower, upper, room, grid=grid), scan)
+    # a problem keeps the grid and uses it
+    world = World(((0, side), (0, side), (0, 600)), [Box(*r) for r in b])
+    p = Problem(world, paths[0, 0], paths[0, -1], n_waypoints=3, loiter_room=room)
+    assert p._room_grid.active
+    with pytest.raises(ValueError, match="grid indexes"):
+        room_lengths(paths, b[:-1], lower, upper, room, grid=grid)
+    assert not room_grid(b[: ROOM_GRID_MIN_BOXES - 1]).active and grid_for(b[:5]) is not None
