@@ -12,7 +12,8 @@ flown with the preference for room to loiter (``Problem(loiter_room=...)``,
 With ``--scale``, also the scale table: at constant obstacle density (world side
 ``1000 sqrt(n / 20)`` m for ``n`` boxes, :data:`SCALE_BOXES`) swarm-like paths across the
 world, evaluated by the polyline, flyable and time-aware kernels (the last with the boxes
-as timed boxes: static, pop-ups, moving during a window), each rate with its ratio to the
+as timed boxes: static, pop-ups, moving during a window) and as flown with the loiter-room
+preference, each rate with its ratio to the
 20-box rate of the same run (the broad phase, :mod:`planners.broadphase`, should keep them
 above :data:`SCALE_TARGETS`).
 """
@@ -99,9 +100,9 @@ class ScaleCase:
     n_boxes : int
     side : float
         World side (m), ``1000 sqrt(n_boxes / 20)``.
-    problem, flown, timed : Problem
+    problem, flown, timed, roomy : Problem
         Polyline; flown (turn radius, start heading); time-aware (no static boxes, the
-        boxes as timed boxes).
+        boxes as timed boxes); flown with the preference for room to loiter.
     paths : ndarray, shape (batch, 7, 3)
         A swarm around the straight line (6 segments), spread 6 % of the side in x and y
         (60 m at 20 boxes, as the kernel table's swarm) and 60 m in z.
@@ -112,6 +113,7 @@ class ScaleCase:
     problem: Problem
     flown: Problem
     timed: Problem
+    roomy: Problem
     paths: np.ndarray
 
 
@@ -144,7 +146,14 @@ def scale_case(n_boxes: int, rng: np.random.Generator, batch: int = 1000, segmen
     spread = np.array([0.06 * side, 0.06 * side, 60.0])
     paths = problem.straight_line()[None] + rng.normal(0.0, 1.0, size=(batch, segments + 1, 3)) * spread
     paths[:, 0], paths[:, -1] = start, goal
-    return ScaleCase(n_boxes, side, problem, flown, timed, paths)
+    roomy = dataclasses.replace(flown, loiter_room=LoiterRoom(flown.turn_radius, ROOM_CLEARANCE))
+    return ScaleCase(n_boxes, side, problem, flown, timed, roomy, paths)
+
+
+def scale_kernels(case: ScaleCase) -> tuple[tuple[str, Problem], ...]:
+    """The kernels of the scale table and the problem each evaluates (``room``: the flown
+    model with the loiter-room preference, whose own broad phase is :func:`planners.room.room_grid`)."""
+    return (("polyline", case.problem), ("flyable", case.flown), ("timed", case.timed), ("room", case.roomy))
 
 
 def scale_table(seed: int, batch: int, seconds: float, boxes: tuple[int, ...] = SCALE_BOXES) -> list[dict]:
@@ -155,12 +164,13 @@ def scale_table(seed: int, batch: int, seconds: float, boxes: tuple[int, ...] = 
         case = scale_case(n, np.random.default_rng([seed, n]), batch)
         row = {"table": "scale", "boxes": n, "world_side_m": case.side,
                "grid": bool(case.problem._grid.active),  # type: ignore[attr-defined]
-               "timed_grid": bool(case.timed._timed_grid.active)}  # type: ignore[attr-defined]
-        for kernel, problem in (("polyline", case.problem), ("flyable", case.flown), ("timed", case.timed)):
+               "timed_grid": bool(case.timed._timed_grid.active),  # type: ignore[attr-defined]
+               "room_grid": bool(case.roomy._room_grid.active)}  # type: ignore[attr-defined]
+        for kernel, problem in scale_kernels(case):
             row[f"{kernel}_paths_per_s"] = measure(lambda: problem.evaluate(case.paths), batch, seconds)
         rows.append(row)
     for row in rows:
-        for kernel in ("polyline", "flyable", "timed"):
+        for kernel, _ in scale_kernels(case):
             row[f"{kernel}_ratio_to_{boxes[0]}"] = row[f"{kernel}_paths_per_s"] / rows[0][f"{kernel}_paths_per_s"]
         target = SCALE_TARGETS.get(row["boxes"])
         row["polyline_target"] = math.nan if target is None else target
@@ -170,16 +180,17 @@ def scale_table(seed: int, batch: int, seconds: float, boxes: tuple[int, ...] = 
 def _print_scale(rows: list[dict]) -> None:
     ref = rows[0]["boxes"]
     print(f"scale at constant density (side 1000 sqrt(n / 20) m, swarm paths across, 6 segments, one core), "
-          f"ratio to the {ref}-box rate; grids: static/timed broad phase used:")
-    print(f"{'boxes':>6s} {'side m':>7s} {'grids':>6s} {'polyline/s':>11s} {'ratio':>6s} {'target':>7s} "
-          f"{'flyable/s':>10s} {'ratio':>6s} {'timed/s':>10s} {'ratio':>6s}")
+          f"ratio to the {ref}-box rate; grids: static/timed/room broad phase used:")
+    print(f"{'boxes':>6s} {'side m':>7s} {'grids':>10s} {'polyline/s':>11s} {'ratio':>6s} {'target':>7s} "
+          f"{'flyable/s':>10s} {'ratio':>6s} {'timed/s':>10s} {'ratio':>6s} {'room/s':>9s} {'ratio':>6s}")
     for r in rows:
         target = "" if math.isnan(r["polyline_target"]) else f">={r['polyline_target']:.2f}"
-        grids = f"{'yes' if r['grid'] else 'no'}/{'yes' if r['timed_grid'] else 'no'}"
-        print(f"{r['boxes']:6d} {r['world_side_m']:7.0f} {grids:>6s} "
+        grids = "/".join("yes" if r[g] else "no" for g in ("grid", "timed_grid", "room_grid"))
+        print(f"{r['boxes']:6d} {r['world_side_m']:7.0f} {grids:>10s} "
               f"{r['polyline_paths_per_s']:11,.0f} {r[f'polyline_ratio_to_{ref}']:6.3f} {target:>7s} "
               f"{r['flyable_paths_per_s']:10,.0f} {r[f'flyable_ratio_to_{ref}']:6.3f} "
-              f"{r['timed_paths_per_s']:10,.0f} {r[f'timed_ratio_to_{ref}']:6.3f}")
+              f"{r['timed_paths_per_s']:10,.0f} {r[f'timed_ratio_to_{ref}']:6.3f} "
+              f"{r['room_paths_per_s']:9,.0f} {r[f'room_ratio_to_{ref}']:6.3f}")
 
 
 def numpy_evaluate(paths: np.ndarray, problem: Problem):

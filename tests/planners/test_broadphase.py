@@ -271,7 +271,9 @@ def test_bench_scale_writes_the_table(tmp_path, capsys):
     assert scale["boxes"].tolist() == [20, 100, 1000, 5000]
     assert scale["grid"].tolist() == [False, False, True, True]
     assert scale["timed_grid"].tolist() == [True, True, True, True]
+    assert scale["room_grid"].tolist() == [False, True, True, True]
     assert scale["polyline_ratio_to_20"].iloc[0] == 1.0 and (scale["timed_paths_per_s"] > 0).all()
+    assert (scale["room_paths_per_s"] > 0).all() and scale["room_ratio_to_20"].iloc[0] == 1.0
     info = json.loads((tmp_path / "bench.json").read_text())
     assert [r["boxes"] for r in info["scale"]] == [20, 100, 1000, 5000]
     assert info["scale"][2]["polyline_target"] == 0.12

@@ -49,6 +49,14 @@ viol, first = np.zeros(2), np.empty(2)
 timed._timed(np.ascontiguousarray(paths), rows, 0.0, 12.0, timed_grid.arrays, viol, first)
 assert (viol > 0).all()
 """,
+    "room": """
+from planners import LoiterRoom
+from planners.room import room_lengths
+room = LoiterRoom(5.0, 1.0)
+across = np.concatenate([paths, np.array([[[50, -10, 5], [50, 110, 5]], [[20, 20, 0], [20, 20, 9]]], float)])
+assert (room_lengths(across, boxes, lo, hi, room, grid=grid) == room_lengths(across, boxes, lo, hi, room)).all()
+assert (room_lengths(across, boxes, lo, hi, room) > 0).all()
+""",
     "flyable": """
 from planners.flyable_kernel import flown_model
 model = flown_model(boxes, lo, hi, 2.0, 0.5, 15.0, None, None, timed=rows, t_start=0.0, speed=12.0,
@@ -68,7 +76,7 @@ def _run_bounds_checked(kernel: str, cache: Path) -> subprocess.CompletedProcess
 
 
 @pytest.mark.parametrize("kernel", [
-    "queries", "polyline", "timed",
+    "queries", "polyline", "timed", "room",
     pytest.param("flyable", marks=pytest.mark.slow),  # compiling it bounds-checked takes about 40 s
 ])
 def test_kernel_stays_inside_its_arrays(kernel, tmp_path):
