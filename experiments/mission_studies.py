@@ -19,7 +19,8 @@ mission's own time limit), so their rows are clean only when the whole mission i
 ``switches`` turns those :class:`~experiments.mission.MissionConfig` fields on (the
 ``-candidate`` studies: every switch, the candidate next default mission; the
 ``-recheck-flight`` and ``-loiter-room`` studies, :data:`RECHECK_FLIGHT` and
-:data:`LOITER_ROOM`: every base study flown with that one switch).
+:data:`LOITER_ROOM`: every base study flown with that one switch; the ``-room-recheck``
+studies, :data:`ROOM_RECHECK`, with both).
 
 A study does not follow the mission's defaults: its planners are named (the base studies
 fly :data:`BASE_PLANNER`) and every switch it does not turn on has its value in
@@ -49,7 +50,7 @@ from .mission.config import MISSION_PLANNER
 from .scenarios import MISSION_DEFAULTS, MISSION_SWITCHES
 from .script_args import ScriptParser
 
-__all__ = ["Study", "STUDIES", "STUDY_BASE", "BASE_PLANNER", "mission_switches", "flies_default", "RECHECK_FLIGHT", "LOITER_ROOM", "COLUMNS", "LEGACY_PLANNER", "mission_row", "explained_row", "fly_task", "task_row", "study_tasks", "git_commit", "run_study",
+__all__ = ["Study", "STUDIES", "STUDY_BASE", "BASE_PLANNER", "mission_switches", "flies_default", "RECHECK_FLIGHT", "LOITER_ROOM", "ROOM_RECHECK", "COLUMNS", "LEGACY_PLANNER", "mission_row", "explained_row", "fly_task", "task_row", "study_tasks", "git_commit", "run_study",
            "read_study", "summarise", "main"]
 
 #: The columns of a study's CSV (scale rows also fill ``n_uavs``, ``sim_s``, ``wall_per_sim_s``).
@@ -157,13 +158,16 @@ STUDIES = {
 }
 
 
-def _with_switch(switch: str, extra_planner: str | None = None) -> tuple[Study, ...]:
-    """Every base study (no switches) flown with ``switch`` on, named ``STUDY-switch-name``;
-    a study of the base planner alone gets ``extra_planner`` beside it."""
+def _with_switch(switch: str, extra_planner: str | None = None, *, also: tuple[str, ...] = (),
+                 suffix: str | None = None) -> tuple[Study, ...]:
+    """Every base study (no switches) flown with ``switch`` (and ``also``) on, named
+    ``STUDY-switch-name`` (or ``STUDY-suffix``); a study of the base planner alone gets
+    ``extra_planner`` beside it."""
     def planners(s: Study) -> tuple[str, ...]:
         return s.planners if extra_planner is None or len(s.planners) > 1 else (BASE_PLANNER, extra_planner)
 
-    return tuple(dataclasses.replace(s, name=f"{s.name}-{switch.replace('_', '-')}", switches=(switch,),
+    tail = switch.replace("_", "-") if suffix is None else suffix
+    return tuple(dataclasses.replace(s, name=f"{s.name}-{tail}", switches=(switch, *also),
                                      planners=planners(s)) for s in STUDIES.values() if not s.switches)
 
 
@@ -174,7 +178,10 @@ RECHECK_FLIGHT = _with_switch("recheck_flight")
 #: beside the mission's planner (it is the planner the switch was built for): the studies a
 #: default mission with both would need.
 LOITER_ROOM = _with_switch("loiter_room", "pso+nlp")
-STUDIES.update({s.name: s for s in RECHECK_FLIGHT + LOITER_ROOM})
+#: The next candidate default mission, the default with ``recheck_flight`` too
+#: (``STUDY-room-recheck``): the 20-UAV scale mission flies under the standoff without it.
+ROOM_RECHECK = _with_switch("loiter_room", "pso+nlp", also=("recheck_flight",), suffix="room-recheck")
+STUDIES.update({s.name: s for s in RECHECK_FLIGHT + LOITER_ROOM + ROOM_RECHECK})
 
 
 def mission_row(task: tuple) -> dict:
